@@ -1,0 +1,32 @@
+# make demo: create .venv, install, run the main job on built-in defaults.
+# make test: create .venv if needed, install, run the tests.
+VENV ?= .venv
+PYTHON ?= python3
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-stamp
+OUT ?= out
+
+.PHONY: demo test bench system-deps clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e '.[all,test]'
+	touch $@
+
+system-deps:
+	bash scripts/system-deps.sh
+
+demo: system-deps $(STAMP)
+	$(VENV)/bin/shapegrasp demo --out $(OUT)
+
+test: system-deps $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	for f in benchmarks/bench_*.py; do $(PY) $$f || exit 1; done
+
+clean:
+	rm -rf $(VENV) $(OUT) build src/*.egg-info

@@ -1,0 +1,82 @@
+"""Speed of grasp selection (issue: selection library). Prints figures.
+
+Run: .venv/bin/python benchmarks/bench_select.py
+"""
+
+import statistics
+import time
+from math import comb
+
+import cv2
+import numpy as np
+
+import shapegrasp
+from shapegrasp import hands
+from shapegrasp.cli import example_paths
+from shapegrasp.contours import load_contour
+
+
+def median_ms(fn, repeat):
+    fn()  # warm up
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * statistics.median(times)
+
+
+def contour_700():
+    """A camera-like contour of about 700 boundary pixels and a desired shape."""
+    mask = np.zeros((480, 640), np.uint8)
+    cv2.ellipse(mask, (320, 240), (135, 110), 0, 0, 360, 255, -1)
+    found, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    initial = found[0][:, 0, :].astype(float)
+    u = np.deg2rad(np.arange(0, 360, 0.5))
+    r = 95 - sum(15 * np.exp(-0.5 * (np.angle(np.exp(1j * (u - np.deg2rad(a)))) / 0.1) ** 2) for a in (0, 130, 230))
+    desired = np.column_stack([320 + r * np.cos(u), 240 + r * np.sin(u)])
+    return initial, desired
+
+
+def main():
+    initial, desired = contour_700()
+    center = (320.0, 240.0)
+    print(f"contour: {len(initial)} points; desired: {len(desired)} points")
+    for step, repeat in ((1.0, 2000), (0.1, 500)):
+        ms = median_ms(lambda: shapegrasp.select_grasp(initial, desired, center=center, step_deg=step), repeat)
+        g = shapegrasp.select_grasp(initial, desired, center=center, step_deg=step)
+        print(f"select_grasp at {step:g} deg: median {ms:.3f} ms "
+              f"({len(g.candidate_theta_deg)} candidates, {g.valid_grasps} valid grasps)")
+
+    rng = np.random.default_rng(0)
+    n = 3600
+    bins = np.sort(rng.choice(n, 1000, replace=False))
+    values = rng.uniform(0.1, 10.0, 1000)
+    hand = hands.load("barrett")
+
+    def search():
+        return hand.find_grasps(bins, values, n, tolerance_deg=2.0, min_spread_deg=90.0, max_grasps=100)
+
+    ms = median_ms(search, 50)
+    print(f"1000 candidate peaks (0.1 deg grid): median {ms:.2f} ms, {search().count:,} valid grasps "
+          f"found without enumerating the {comb(1000, 3):,} triplets")
+
+    image_path, target_path = example_paths()
+    image = cv2.imread(str(image_path))
+    target = load_contour(target_path)
+
+    def frame():
+        region = shapegrasp.extract_object(image, (322, 236))
+        return shapegrasp.select_grasp(region.contour, target, center=region.centroid)
+
+    ms = median_ms(frame, 300)
+    print(f"whole {image.shape[1]}x{image.shape[0]} frame, image to grasp: median {ms:.2f} ms")
+    roi_ms = median_ms(
+        lambda: shapegrasp.select_grasp(
+            (r := shapegrasp.extract_object(image, (322, 236), roi=(170, 110, 300, 250))).contour,
+            target, center=r.centroid), 300)
+    print(f"same frame with a 300x250 ROI: median {roi_ms:.2f} ms")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,183 @@
+"""Contours: the project's conventions, loading and validation.
+
+Conventions (the whole project keeps to them)
+---------------------------------------------
+* A contour is an ``(N, 2) float64`` array of image ``(x, y)`` pixel
+  coordinates, in the order OpenCV uses: ``x`` grows to the right, ``y``
+  grows downwards. The polygon is closed implicitly (the last point joins
+  the first); its direction and start point carry no meaning.
+* An angle ``theta`` is measured at a centre ``(x0, y0)`` as
+  ``atan2(y - y0, x - x0)``, in degrees in ``[0, 360)``. Because image ``y``
+  points down, increasing ``theta`` turns **clockwise on the screen**:
+  0 deg points right, 90 deg points down, 180 deg left, 270 deg up. This is
+  the paper's equation (1) applied literally to image coordinates.
+* Images are ``(H, W, 3) uint8`` in BGR order (OpenCV's) unless a function
+  says otherwise.
+"""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .errors import InvalidInput
+
+__all__ = ["as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
+
+IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
+
+
+def as_contour(points, name="contour"):
+    """Return `points` as a new ``(N, 2) float64`` contour, checked.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 2) or (N, 1, 2)
+        Polygon vertices in image pixels. OpenCV's ``(N, 1, 2)`` layout is
+        accepted.
+    name : str
+        What to call the argument in error messages.
+
+    Returns
+    -------
+    contour : (N, 2) float64 ndarray
+        A copy; the input is never modified.
+
+    Raises
+    ------
+    InvalidInput
+        Fewer than 3 points, a wrong shape, non-finite values or zero area.
+
+    Examples
+    --------
+    >>> as_contour([[0, 0], [4, 0], [0, 3]]).shape
+    (3, 2)
+    >>> as_contour([[0, 0], [1, 1], [2, 2]])
+    Traceback (most recent call last):
+    ...
+    shapegrasp.errors.InvalidInput: contour has zero area: its points are collinear or repeated
+    """
+    try:
+        arr = np.array(points, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name} must be a sequence of [x, y] pairs of numbers") from None
+    if arr.ndim == 3 and arr.shape[1] == 1:
+        arr = arr[:, 0, :]
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise InvalidInput(f"{name} must have shape (N, 2), got {arr.shape}")
+    if len(arr) < 3:
+        raise InvalidInput(f"{name} needs at least 3 points, got {len(arr)}")
+    if not np.isfinite(arr).all():
+        raise InvalidInput(f"{name} has non-finite (NaN or infinite) coordinates")
+    if contour_area(arr) <= 1e-9:
+        raise InvalidInput(f"{name} has zero area: its points are collinear or repeated")
+    return arr
+
+
+def contour_area(contour):
+    """Area enclosed by `contour`, in square pixels (shoelace formula).
+
+    Examples
+    --------
+    >>> contour_area(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]))
+    4.0
+    """
+    x, y = contour[:, 0], contour[:, 1]
+    return float(abs(np.dot(x[:-1], y[1:]) - np.dot(y[:-1], x[1:]) + x[-1] * y[0] - y[-1] * x[0]) / 2.0)
+
+
+def contains(contour, point):
+    """Whether `point` ``(x, y)`` lies strictly inside `contour`."""
+    pts = np.asarray(contour, dtype=np.float32).reshape(-1, 1, 2)
+    return cv2.pointPolygonTest(pts, (float(point[0]), float(point[1])), False) > 0
+
+
+def validate_contour(contour, center, name="contour"):
+    """Check `contour` and that `center` lies inside it.
+
+    The polar transform needs its origin inside the contour (the paper's
+    section IV-B limitation).
+
+    Returns
+    -------
+    contour : (N, 2) float64 ndarray
+    """
+    contour = as_contour(contour, name)
+    if not contains(contour, center):
+        raise InvalidInput(
+            f"the centre ({center[0]:.1f}, {center[1]:.1f}) is not inside the {name}: "
+            "the polar transform needs its origin inside both contours"
+        )
+    return contour
+
+
+def mask_contour(mask, name="mask"):
+    """Outer contour of the largest nonzero region of a binary mask.
+
+    Parameters
+    ----------
+    mask : (H, W) array_like
+        Nonzero inside.
+
+    Returns
+    -------
+    contour : (N, 2) float64 ndarray
+    """
+    mask = np.asarray(mask)
+    if mask.ndim == 3:
+        mask = mask.max(axis=2)
+    if mask.ndim != 2 or mask.size == 0:
+        raise InvalidInput(f"{name} must be a non-empty 2-D image, got shape {mask.shape}")
+    binary = (mask != 0).astype(np.uint8)
+    found, _ = cv2.findContours(binary, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not found:
+        raise InvalidInput(f"{name} has no nonzero pixels")
+    largest = max(found, key=cv2.contourArea)
+    return as_contour(largest, name)
+
+
+def load_contour(source):
+    """Load a contour from a file or an array.
+
+    Parameters
+    ----------
+    source : str, Path or array_like
+        * a JSON file holding ``[[x, y], ...]`` or ``{"points": [[x, y], ...]}``;
+        * a binary mask image (nonzero inside; the largest region is used);
+        * an ``(N, 2)`` array of image pixels.
+
+    Returns
+    -------
+    contour : (N, 2) float64 ndarray
+
+    Raises
+    ------
+    InvalidInput
+        An unreadable file, an unknown format, or an invalid contour.
+    """
+    if not isinstance(source, (str, Path)):
+        return as_contour(source)
+    path = Path(source)
+    if not path.is_file():
+        raise InvalidInput(f"contour file '{path}' does not exist")
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InvalidInput(f"contour file '{path}' is not valid JSON: {exc}") from None
+        if isinstance(data, dict):
+            if "points" not in data:
+                raise InvalidInput(f"contour file '{path}' is an object without a 'points' field")
+            data = data["points"]
+        return as_contour(data, f"contour in '{path}'")
+    if suffix in IMAGE_SUFFIXES:
+        mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if mask is None:
+            raise InvalidInput(f"mask image '{path}' cannot be read")
+        return mask_contour(mask, f"mask '{path}'")
+    raise InvalidInput(
+        f"contour file '{path}' has an unknown type '{suffix}', must be .json or an image "
+        f"({', '.join(sorted(IMAGE_SUFFIXES))})"
+    )

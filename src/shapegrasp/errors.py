@@ -1,0 +1,43 @@
+"""The project's exceptions and warnings.
+
+Every error that shapegrasp raises on bad input derives from
+:class:`ShapeGraspError`, so a caller (and the CLI) can catch one type.
+Errors about a malformed argument also derive from :class:`ValueError`.
+"""
+
+
+class ShapeGraspError(Exception):
+    """Base class of every shapegrasp error."""
+
+
+class InvalidInput(ShapeGraspError, ValueError):
+    """An argument, file or image that is malformed or out of range."""
+
+
+class SegmentationError(ShapeGraspError):
+    """The object could not be segmented at the given point."""
+
+
+class NoValidGrasp(ShapeGraspError):
+    """No grasp satisfies the hand's constraints.
+
+    Attributes
+    ----------
+    reason : str
+        One of ``"too_few_peaks"``, ``"no_triplet"`` or ``"spread_too_small"``.
+    """
+
+    def __init__(self, message, reason):
+        super().__init__(message)
+        self.reason = reason
+
+
+class MissingDependency(ShapeGraspError, ImportError):
+    """An optional dependency (an extra) is not installed."""
+
+
+class RegionTouchesBorder(UserWarning):
+    """The segmented region touches the image or ROI border.
+
+    The object may extend beyond the crop, so its contour is cut.
+    """

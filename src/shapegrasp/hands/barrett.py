@@ -1,0 +1,256 @@
+"""The Barrett BH-262 hand (section III-B of the paper).
+
+Finger F3 is fixed; F1 and F2 turn about the palm together, symmetrically
+about F3. Seen from above along the palm normal, a grasp is three finger
+angles ``theta_c`` (F3), ``theta_c + phi`` (F1) and ``theta_c - phi`` (F2),
+in the project's angle convention (:mod:`shapegrasp.contours`). The hand's
+spread joint sets ``phi = 180 - spread``: spread 0 puts F1 and F2 side by
+side opposite F3, spread 180 folds them next to F3.
+
+Validity (Algorithm 1, settled)
+-------------------------------
+A triplet of candidate angles is a valid grasp with centre ``theta_c`` when
+the other two angles lie on *opposite* sides of ``theta_c`` and their
+circular distances ``phi_a`` (to the angle on the ``+`` side, F1) and
+``phi_b`` (F2) satisfy ``|phi_a - phi_b| < tolerance_deg``. The paper's
+Algorithm 1 compares the distances only; it also accepts two angles on the
+same side of the centre, which the hand cannot reach, so those are
+discarded ("also discard what the hand cannot reach"). A triplet close to
+equilateral may be valid with more than one centre; each is a separate
+grasp (a different finger becomes F3). ``phi`` is the distance to the F1
+angle, so F1 lands exactly on its peak and F2 takes the tolerance. Grasps
+with ``phi < min_spread_deg`` are discarded (the paper's stability rule,
+90 deg by default). :func:`algorithm1` keeps the paper's literal test for
+reference.
+
+Search
+------
+Enumerating all 3-combinations costs ``O(P^3)``. Instead, for each centre
+and each F1 peak on its ``+`` side (``O(P^2)`` pairs, generated only within
+the allowed ``phi`` range), the F2 peaks in the mirrored tolerance window
+are counted with a prefix sum over the angle grid, and the best one is
+found with a sparse-table range maximum. Only the pairs that can contain
+the best ``max_grasps`` grasps are expanded in full.
+
+Geometry (for simulation and drivers)
+-------------------------------------
+Published BH8-series figures: spread axes ``PIVOT_OFFSET`` from the palm
+centre, links of about 50 mm (palm offset), 70 mm (proximal) and 55 mm
+(distal), proximal joint 0-140 deg with the distal joint coupled at about
+1/3.
+"""
+
+import numpy as np
+
+from ..errors import InvalidInput
+from . import register
+from .base import GraspSet, HandModel
+
+__all__ = ["BarrettHand", "algorithm1"]
+
+
+def _circular_distance(a, b):
+    d = abs(a - b) % 360.0
+    return 360.0 - d if d > 180.0 else d
+
+
+def algorithm1(theta1, theta2, theta3, tolerance_deg):
+    """The paper's Algorithm 1, literally (typos fixed).
+
+    Returns ``(theta_c, phi)`` for the first centre whose two internal
+    angles agree within `tolerance_deg`, else ``None``. Kept for reference:
+    it depends on the argument order and accepts grasps the hand cannot
+    reach (see the module docstring); selection uses
+    :meth:`BarrettHand.check` and :meth:`BarrettHand.find_grasps`.
+
+    Examples
+    --------
+    >>> algorithm1(0.0, 120.0, 240.0, 2.0)
+    (0.0, 120.0)
+    >>> algorithm1(0.0, 100.0, 101.0, 2.0)  # both others on one side: not reachable
+    (0.0, 100.0)
+    """
+    t = (theta1, theta2, theta3)
+    phi = {(i, j): _circular_distance(t[i], t[j]) for i in range(3) for j in range(i + 1, 3)}
+    if abs(phi[0, 1] - phi[0, 2]) < tolerance_deg:
+        return theta1, phi[0, 1]
+    if abs(phi[0, 1] - phi[1, 2]) < tolerance_deg:
+        return theta2, phi[0, 1]
+    if abs(phi[1, 2] - phi[0, 2]) < tolerance_deg:
+        return theta3, phi[1, 2]
+    return None
+
+
+def _check_options(tolerance_deg, min_spread_deg):
+    tol = float(tolerance_deg)
+    if not np.isfinite(tol) or tol <= 0.0:
+        raise InvalidInput(f"tolerance_deg must be a positive number of degrees, got {tolerance_deg!r}")
+    spread = float(min_spread_deg)
+    if not np.isfinite(spread) or not 0.0 <= spread < 180.0:
+        raise InvalidInput(f"min_spread_deg must be in [0, 180) degrees, got {min_spread_deg!r}")
+    return tol, spread
+
+
+def _ranges(starts, counts):
+    """Concatenated ``arange(s, s + c)`` for each start and count."""
+    total = int(counts.sum())
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(starts, counts) + offsets
+
+
+@register("barrett")
+class BarrettHand(HandModel):
+    """Barrett BH-262: F3 fixed, F1/F2 at ``theta_c +- phi``."""
+
+    finger_names = ("F1", "F2", "F3")
+    SPREAD_RANGE_DEG = (0.0, 180.0)  # spread joint travel; phi = 180 - spread
+    PIVOT_OFFSET = 0.025  # (m) spread axes from the palm centre
+    PALM_OFFSET = 0.050  # (m) knuckle link
+    PROXIMAL_LENGTH = 0.070  # (m)
+    DISTAL_LENGTH = 0.055  # (m)
+    PROXIMAL_RANGE_DEG = (0.0, 140.0)
+    DISTAL_COUPLING = 1.0 / 3.0  # distal angle per proximal angle
+
+    def check(self, angles_deg, tolerance_deg, min_spread_deg=0.0):
+        """Every way a triplet of angles is a valid grasp.
+
+        Symmetric in the order of `angles_deg`.
+
+        Parameters
+        ----------
+        angles_deg : sequence of 3 float
+        tolerance_deg, min_spread_deg : float
+
+        Returns
+        -------
+        list of (theta_c_deg, phi_deg)
+            Sorted; empty when the triplet is not valid.
+
+        Examples
+        --------
+        >>> BarrettHand().check([10.0, 130.0, 249.0], 2.0)
+        [(10.0, 120.0), (130.0, 119.0)]
+        """
+        tol, min_spread = _check_options(tolerance_deg, min_spread_deg)
+        found = []
+        a = [float(x) % 360.0 for x in angles_deg]
+        for i in range(3):
+            others = [a[j] for j in range(3) if j != i]
+            signed = [(o - a[i] + 180.0) % 360.0 - 180.0 for o in others]
+            if signed[0] * signed[1] >= 0 or 180.0 in [abs(s) for s in signed]:
+                continue  # same side, or one of them opposite: F1 and F2 would coincide
+            plus = max(signed)
+            minus = -min(signed)
+            if abs(plus - minus) < tol and plus >= min_spread:
+                found.append((a[i], plus))
+        return sorted(found)
+
+    def find_grasps(self, peak_bins, peak_delta_r, n_bins, *, tolerance_deg, min_spread_deg, max_grasps=100):
+        tol, min_spread = _check_options(tolerance_deg, min_spread_deg)
+        p = np.asarray(peak_bins, dtype=np.intp)
+        v = np.asarray(peak_delta_r, dtype=np.float64)
+        n = int(n_bins)
+        step = 360.0 / n
+        npk = len(p)
+        dmax = int(np.ceil(tol / step - 1e-9)) - 1  # largest |phi_a - phi_b| in bins
+        o_max = (n - 1) // 2  # phi < 180
+        o_min = max(int(np.ceil(min_spread / step - 1e-9)), 1)
+        empty = GraspSet(
+            finger_bins=np.zeros((0, 3), np.intp),
+            peak_index=np.zeros((0, 3), np.intp),
+            params={"theta_c_deg": np.zeros(0), "phi_deg": np.zeros(0)},
+            total_delta_r=np.zeros(0),
+            count=0,
+        )
+        if npk < 3 or o_min > o_max:
+            return empty
+
+        # (centre, F1) pairs with F1 at offset o in [o_min, o_max] on the + side.
+        p2 = np.concatenate([p, p + n])
+        lo = np.searchsorted(p2, p + o_min, "left")
+        hi = np.searchsorted(p2, p + o_max, "right")
+        centre = np.repeat(np.arange(npk), hi - lo)
+        f1 = _ranges(lo, hi - lo)
+        o = p2[f1] - p[centre]
+        f1 %= npk
+
+        # F2 window: offsets -o' with o' in [o - dmax, o + dmax] and 0 < o' <= o_max,
+        # i.e. bins s..e of the doubled grid.
+        o_lo = np.maximum(o - dmax, 1)
+        o_hi = np.minimum(o + dmax, o_max)
+        s = p[centre] + n - o_hi
+        e = p[centre] + n - o_lo
+        occ = np.zeros(2 * n, np.intp)
+        occ[p] = 1
+        occ[p + n] = 1
+        cum = np.concatenate([[0], np.cumsum(occ)])
+        n_f2 = np.where(e >= s, cum[np.maximum(e + 1, s)] - cum[s], 0)
+        count = int(n_f2.sum())
+        if count == 0:
+            return empty
+        keep = n_f2 > 0
+        centre, f1, o, s, e = centre[keep], f1[keep], o[keep], s[keep], e[keep]
+
+        # Best F2 in each window: sparse-table range maximum over the grid.
+        val = np.full(2 * n, -np.inf)
+        val[p] = v
+        val[p + n] = v
+        table = [val]
+        width = 1
+        while 2 * width <= 2 * dmax + 1:
+            prev = table[-1]
+            table.append(np.maximum(prev[:-width], prev[width:]))
+            width *= 2
+        length = e - s + 1
+        level = np.floor(np.log2(length)).astype(np.intp)
+        best_f2 = np.empty(len(s))
+        for lev in np.unique(level):
+            sel = level == lev
+            tab = table[lev]
+            best_f2[sel] = np.maximum(tab[s[sel]], tab[e[sel] - (1 << lev) + 1])
+        pair_best = v[centre] + v[f1] + best_f2
+
+        # Expand only the pairs that can hold the best max_grasps grasps.
+        if len(pair_best) > max_grasps:
+            threshold = np.partition(pair_best, len(pair_best) - max_grasps)[len(pair_best) - max_grasps]
+            top = pair_best >= threshold
+            centre, f1, o, s, e = centre[top], f1[top], o[top], s[top], e[top]
+        length = e - s + 1
+        bins = _ranges(s, length)
+        owner = np.repeat(np.arange(len(s)), length)
+        hit = occ[bins] > 0
+        bins, owner = bins[hit], owner[hit]
+        c_idx, f1_idx, off = centre[owner], f1[owner], o[owner]
+        pid = np.full(2 * n, -1, np.intp)
+        pid[p] = np.arange(npk)
+        pid[p + n] = np.arange(npk)
+        f2_idx = pid[bins]
+        total = v[c_idx] + v[f1_idx] + v[f2_idx]
+        order = np.lexsort((p[f2_idx], p[f1_idx], p[c_idx], -total))[:max_grasps]
+        c_idx, f1_idx, f2_idx, off, total = c_idx[order], f1_idx[order], f2_idx[order], off[order], total[order]
+        theta_c = p[c_idx]
+        finger_bins = np.column_stack([(theta_c + off) % n, (theta_c - off) % n, theta_c])
+        return GraspSet(
+            finger_bins=finger_bins,
+            peak_index=np.column_stack([f1_idx, f2_idx, c_idx]),
+            params={"theta_c_deg": theta_c * step, "phi_deg": off * step},
+            total_delta_r=total,
+            count=count,
+        )
+
+    def commands(self, params):
+        """Spread and alignment for one grasp.
+
+        Returns
+        -------
+        dict
+            ``spread_deg``: the spread joint, ``180 - phi``.
+            ``rotation_deg``: how far to turn the hand about the palm normal,
+            from the pose where F3 points along image ``+x``, in the
+            project's angle convention (positive is clockwise on screen),
+            wrapped to ``(-180, 180]``.
+        """
+        theta_c = float(params["theta_c_deg"])
+        phi = float(params["phi_deg"])
+        rotation = 180.0 - (180.0 - theta_c) % 360.0  # in (-180, 180]
+        return {"spread_deg": 180.0 - phi, "rotation_deg": rotation + 0.0}

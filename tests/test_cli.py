@@ -1,0 +1,109 @@
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from common import PHOTOS, disk_image, dented
+from shapegrasp.cli import example_paths, main
+
+
+def run(capsys, *argv):
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:  # argparse's usage errors
+        code = exc.code
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def scene(tmp_path):
+    img = disk_image()
+    cv2.imwrite(str(tmp_path / "scene.png"), img)
+    target = dented(60, [(10, 14), (130, 14), (250, 14)], center=(160.0, 120.0))
+    (tmp_path / "target.json").write_text(json.dumps(target.tolist()))
+    return tmp_path
+
+
+def test_select_json(capsys, scene):
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                         "--target", str(scene / "target.json"), "--json")
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["center"] == pytest.approx([160, 120], abs=0.5)
+    g = result["grasp"]
+    assert g["hand"] == "barrett" and g["theta_c_deg"] in (10.0, 130.0, 250.0)
+    assert sorted(f["theta_deg"] for f in g["fingers"]) == [10.0, 130.0, 250.0]
+    assert result["valid_grasps"] >= 1 and len(result["candidates"]) >= 3
+
+
+def test_select_writes_figures(capsys, scene):
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                         "--target", str(scene / "target.json"), "--out", str(scene / "figs"))
+    assert code == 0, err
+    for name in ("fig4_profiles.png", "fig5_selection.png"):
+        img = cv2.imread(str(scene / "figs" / name))
+        assert img is not None and img.shape[0] > 300 and img.std() > 10
+    assert not list((scene / "figs").glob(".tmp-*"))
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["select", "missing.png", "--point", "1,1", "--target", "t.json"], "does not exist"),
+        (["select", "{scene}", "--point", "1", "--target", "{target}"], "--point must be 2"),
+        (["select", "{scene}", "--point", "9999,1", "--target", "{target}"], "outside the image"),
+        (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--roi", "0,0,10"], "--roi"),
+        (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--step-deg", "0.7"], "step_deg"),
+        (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--hand", "x"], "invalid choice"),
+        (["select", "{scene}", "--point", "160,150", "--target", "nope.json"], "does not exist"),
+        (["select", "{scene}", "--point", "160,150"], "--target"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(capsys, scene, argv, message):
+    argv = [a.format(scene=scene / "scene.png", target=scene / "target.json") for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_no_valid_grasp_exits_3_with_reason(capsys, scene, tmp_path):
+    bigger = dented(80, [], center=(160.0, 120.0))
+    (tmp_path / "big.json").write_text(json.dumps(bigger.tolist()))
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                         "--target", str(tmp_path / "big.json"))
+    assert code == 3
+    assert "too_few_peaks" in err and len(err.strip().splitlines()) == 1
+
+
+def test_console_script_usage_errors_are_one_line(scene):
+    cmd = [sys.executable, "-m", "shapegrasp.cli", "select", str(scene / "scene.png"), "--point", "x,y",
+           "--target", str(scene / "target.json")]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+
+
+def test_select_on_a_real_photo(capsys, tmp_path):
+    # smarties.png: pinch one red candy at three places
+    u = np.deg2rad(np.arange(0, 360, 1.0))
+    r = 25 - sum(7 * np.exp(-0.5 * (np.angle(np.exp(1j * (u - np.deg2rad(a)))) / 0.08) ** 2) for a in (30, 160, 260))
+    target = np.column_stack([287.4 + r * np.cos(u), 213.4 + r * np.sin(u)])
+    (tmp_path / "t.json").write_text(json.dumps({"points": target.tolist()}))
+    code, out, err = run(capsys, "select", str(PHOTOS / "smarties.png"), "--point", "290,210",
+                         "--target", str(tmp_path / "t.json"), "--json", "--tolerance-deg", "4")
+    assert code == 0, err
+    angles = sorted(f["theta_deg"] for f in json.loads(out)["grasp"]["fingers"])
+    assert angles == pytest.approx([30, 160, 260], abs=4)
+
+
+def test_demo_runs_on_the_bundled_example(capsys, tmp_path):
+    image, target = example_paths()
+    assert image.is_file() and target.is_file()
+    code, out, err = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--json")
+    assert code == 0, err
+    assert json.loads(out)["valid_grasps"] >= 1
