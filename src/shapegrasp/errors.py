@@ -41,3 +41,11 @@ class RegionTouchesBorder(UserWarning):
 
     The object may extend beyond the crop, so its contour is cut.
     """
+
+
+class SimulationUnstable(ShapeGraspError):
+    """The simulation diverged: NaN state, inverted elements or an ejected object."""
+
+
+class HandFault(ShapeGraspError):
+    """A hand reported a fault or stopped answering; its fingers were stopped."""

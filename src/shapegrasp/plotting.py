@@ -199,3 +199,126 @@ def write_selection_figures(out_dir, grasp, image=None, initial=None, desired=No
         save_figure(plot_selection(grasp, image, initial, desired, color_order=color_order), out / "fig5_selection.png"),
     ]
     return paths
+
+
+def _bgr(hex_colour):
+    h = hex_colour.lstrip("#")
+    r, g, b = (int(h[i : i + 2], 16) for i in (0, 2, 4))
+    return (b, g, r)
+
+
+def annotate_frame(frame, grasp, initial, desired, current, t=None, row=None):
+    """A camera frame with Ci blue, Cd green, CT red and the finger lines.
+
+    Drawn with OpenCV (fast enough for every video frame). Returns a new
+    BGR image; `frame` is not modified.
+    """
+    import cv2
+
+    out = frame.copy()
+    for contour, key in ((initial, "Ci"), (desired, "Cd"), (current, "CT")):
+        if contour is not None:
+            pts = np.round(np.asarray(contour) * 4).astype(np.int32).reshape(-1, 1, 2)
+            cv2.polylines(out, [pts], True, _bgr(CONTOUR_COLOURS[key]), 1, cv2.LINE_AA, shift=2)
+    x0, y0 = grasp.center
+    for f in grasp.fingers:
+        t_rad = np.deg2rad(f.theta_deg)
+        reach = 1.3 * np.hypot(f.contact[0] - x0, f.contact[1] - y0)
+        end = (int(round(x0 + reach * np.cos(t_rad))), int(round(y0 + reach * np.sin(t_rad))))
+        colour = _bgr(FINGER_COLOURS.get(f.name, "#ff7f0e"))
+        cv2.line(out, (int(round(x0)), int(round(y0))), end, colour, 2, cv2.LINE_AA)
+        cv2.circle(out, tuple(int(round(v)) for v in f.target), 3, colour, -1, cv2.LINE_AA)
+        cv2.putText(out, f.name, (end[0] - 8, end[1] + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv2.LINE_AA)
+    cv2.drawMarker(out, (int(round(x0)), int(round(y0))), (255, 0, 255), cv2.MARKER_CROSS, 12, 1)
+    if t is not None:
+        text = f"t = {t:5.2f} s"
+        if row is not None:
+            text += "   E = " + " ".join(f"{e:+5.1f}" for e in row["error_px"]) + f" px   Eg = {row['global_mse']:.1f}"
+        cv2.putText(out, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1, cv2.LINE_AA)
+    return out
+
+
+def _crop_box(grasp, contours, margin=1.35):
+    x0, y0 = grasp.center
+    pts = np.vstack([c for c in contours if c is not None])
+    half = margin * np.abs(pts - (x0, y0)).max()
+    return x0 - half, x0 + half, y0 + half, y0 - half
+
+
+def plot_sequence(grasp, first_frame, initial, desired, snapshots, n_frames=4):
+    """Fig. 5 for a run: candidates, selected grasp, then frames over time.
+
+    Parameters
+    ----------
+    snapshots : list of (t, annotated_bgr)
+        Frames kept during the run; `n_frames` evenly spaced ones are shown,
+        the last included.
+    """
+    plt = _pyplot()
+    if snapshots:
+        idx = np.unique(np.linspace(0, len(snapshots) - 1, min(n_frames, len(snapshots))).round().astype(int))
+        chosen = [snapshots[i] for i in idx]
+    else:
+        chosen = []
+    cols = 2 + len(chosen)
+    fig, axes = plt.subplots(1, cols, figsize=(3.3 * cols, 3.8), layout="constrained")
+    x0, y0 = grasp.center
+    box = _crop_box(grasp, [initial, desired])
+    ax = axes[0]
+    ax.imshow(first_frame[:, :, ::-1])
+    draw_contour(ax, initial, CONTOUR_COLOURS["Ci"], r"$C_i$", lw=1.2)
+    draw_contour(ax, desired, CONTOUR_COLOURS["Cd"], r"$C_d$", lw=1.2)
+    dr = np.asarray(grasp.candidate_delta_r)
+    scale = 0.9 * float(np.max(grasp.initial.r)) / max(float(dr.max(initial=0.0)), 1e-9)
+    for theta, d in zip(grasp.candidate_theta_deg, dr):
+        t = np.deg2rad(theta)
+        ax.plot([x0, x0 + scale * d * np.cos(t)], [y0, y0 + scale * d * np.sin(t)], color="#ffbf00", lw=1.8)
+    ax.plot(x0, y0, "+", color="magenta", ms=10, mew=2)
+    ax.set_title(f"(a) {len(dr)} candidates", fontsize=9)
+    ax = axes[1]
+    ax.imshow(first_frame[:, :, ::-1])
+    draw_contour(ax, initial, CONTOUR_COLOURS["Ci"], r"$C_i$", lw=1.2)
+    draw_contour(ax, desired, CONTOUR_COLOURS["Cd"], r"$C_d$", lw=1.2)
+    draw_grasp(ax, grasp, lw=2.0)
+    ax.set_title(f"(b) grasp θc={grasp.theta_c_deg:g}° φ={grasp.phi_deg:g}°", fontsize=9)
+    for ax, (t, img) in zip(axes[2:], chosen):
+        ax.imshow(img[:, :, ::-1])
+        ax.set_title(f"t = {t:.1f} s", fontsize=9)
+    for ax in axes:
+        ax.set_xlim(box[0], box[1])
+        ax.set_ylim(box[2], box[3])
+        ax.set_xticks([])
+        ax.set_yticks([])
+    axes[-1].plot([], [], color=CONTOUR_COLOURS["Ci"], label="$C_i$")
+    axes[-1].plot([], [], color=CONTOUR_COLOURS["Cd"], label="$C_d$")
+    axes[-1].plot([], [], color=CONTOUR_COLOURS["CT"], label="$C_T$")
+    axes[-1].legend(loc="lower right", fontsize=7, framealpha=0.7)
+    return fig
+
+
+def plot_errors(log, finger_names, summary=None):
+    """Fig. 6: per-finger control error and the global MSE over time."""
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, layout="constrained")
+    t = np.asarray(log["t"])
+    e = np.asarray(log["error_px"]).reshape(len(t), -1)
+    phase = np.asarray(log["phase"])
+    shaping = np.flatnonzero(phase == "shape")
+    for ax in (ax1, ax2):
+        if len(shaping) and shaping[0] > 0:
+            ax.axvspan(t[0], t[shaping[0]], color="0.9", lw=0)
+        ax.grid(alpha=0.3)
+    for i, name in enumerate(finger_names):
+        ax1.plot(t, e[:, i], color=FINGER_COLOURS.get(name, "#ff7f0e"), lw=1.6, label=name)
+    ax1.axhline(0, color="0.4", lw=0.8)
+    ax1.set_ylabel(r"$E(\theta_k) = C_T - C_d$ (px)")
+    ax1.legend(loc="upper right", fontsize=8, ncol=3)
+    title = "Control error per finger (grey: approach)"
+    if summary is not None:
+        title += f" — stop: {summary['stop_reason']}"
+    ax1.set_title(title)
+    ax2.plot(t, log["global_mse"], color="black", lw=1.6)
+    ax2.set_ylabel(r"global error $E_g$ (px$^2$)")
+    ax2.set_xlabel("time (s)")
+    ax2.set_ylim(bottom=0)
+    return fig

@@ -238,6 +238,84 @@ class BarrettHand(HandModel):
             count=count,
         )
 
+    def finger_lines(self, yaw, phi):
+        """Each finger's path in the top view, world frame.
+
+        Parameters
+        ----------
+        yaw : float
+            Hand rotation about the palm normal (rad, counter-clockwise
+            seen from above); F3 points along ``yaw``.
+        phi : float
+            Angle from F3 to F1 and F2 (rad); the spread joint is ``pi - phi``.
+
+        Returns
+        -------
+        dict of name to (point, direction)
+            A point on the line (m) and the outward unit direction; the
+            finger closes along ``-direction``. F3's line passes through the
+            palm centre, F1's and F2's through their spread pivots, which
+            are ``PIVOT_OFFSET`` from it, so they miss the centre by
+            ``PIVOT_OFFSET * |cos phi|``.
+        """
+        c, s = np.cos(yaw), np.sin(yaw)
+
+        def rot(x, y):
+            return np.array([c * x - s * y, s * x + c * y])
+
+        return {
+            "F1": (rot(0.0, -self.PIVOT_OFFSET), np.array([np.cos(yaw - phi), np.sin(yaw - phi)])),
+            "F2": (rot(0.0, self.PIVOT_OFFSET), np.array([np.cos(yaw + phi), np.sin(yaw + phi)])),
+            "F3": (np.zeros(2), np.array([c, s])),
+        }
+
+    def align(self, contacts, method="lines"):
+        """Hand yaw and spread that put the fingers on their contact points.
+
+        Parameters
+        ----------
+        contacts : dict of name to (2,) array
+            Contact points in the hand's top-view frame (m, palm centre at
+            the origin, world axes).
+        method : {"lines", "paper"}
+            ``"paper"`` turns F3 onto its contact direction and sets ``phi``
+            from the directions of F1's and F2's contacts seen from the palm
+            centre (the paper's approximation, fingers on lines through the
+            centre). ``"lines"`` models the real finger lines: F3 as before,
+            and ``phi`` such that the F1 and F2 lines, through their own
+            pivots, pass as near as they can to their contacts (the mean of
+            the two exact solutions, as the spread couples them).
+
+        Returns
+        -------
+        dict
+            ``yaw`` and ``phi`` (rad), ``spread`` (rad, ``pi - phi``) and
+            ``miss`` (m): each contact's distance from its finger's line.
+        """
+        if method not in ("lines", "paper"):
+            raise InvalidInput(f"{method!r} is not a valid alignment, must be one of 'lines', 'paper'")
+        p = {k: np.asarray(v, float) for k, v in contacts.items()}
+        yaw = float(np.arctan2(p["F3"][1], p["F3"][0]))
+
+        def wrap(a):
+            return (a + np.pi) % (2 * np.pi) - np.pi
+
+        if method == "paper":
+            phi1 = wrap(yaw - np.arctan2(p["F1"][1], p["F1"][0]))
+            phi2 = wrap(np.arctan2(p["F2"][1], p["F2"][0]) - yaw)
+        else:
+            lines = self.finger_lines(yaw, np.pi / 2)  # pivots depend on yaw only
+            d1 = p["F1"] - lines["F1"][0]
+            d2 = p["F2"] - lines["F2"][0]
+            phi1 = wrap(yaw - np.arctan2(d1[1], d1[0]))
+            phi2 = wrap(np.arctan2(d2[1], d2[0]) - yaw)
+        phi = float(np.clip((phi1 + phi2) / 2, 0.0, np.pi))
+        miss = {}
+        for name, (point, direction) in self.finger_lines(yaw, phi).items():
+            rel = p[name] - point
+            miss[name] = float(abs(rel[0] * direction[1] - rel[1] * direction[0]))
+        return {"yaw": yaw, "phi": phi, "spread": np.pi - phi, "miss": miss}
+
     def commands(self, params):
         """Spread and alignment for one grasp.
 

@@ -1,0 +1,310 @@
+"""A whole shaping task in simulation: setup, selection, alignment, loop, outputs.
+
+``run_simulation()`` is what ``shapegrasp simulate`` and ``shapegrasp demo``
+run. The camera frame goes through the same perception a real camera's
+would: the object is segmented by a click at its projected centre, the
+desired contour comes from a file or a built-in spec, the grasp is selected
+with :func:`shapegrasp.select_grasp`, the hand is turned and spread, and
+:func:`shapegrasp.shaping.shape` closes the loop.
+
+Target specs
+------------
+* a JSON contour or a mask image, in the camera's image pixels;
+* ``dent:at=A/B/C,depth=D[,width=W]``: the object's own contour pushed in by
+  ``D`` px (Gaussian, ``W`` deg wide, 10 by default) at image angles ``A``,
+  ``B``, ``C``; always reachable by pushing.
+"""
+
+import json
+import os
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from . import soft_objects
+from .errors import InvalidInput
+from .polar import polar_profile
+from .segmentation import extract_object
+from .selection import select_grasp
+from .shaping import LoopConfig, shape
+from .simulation import SimCamera, SimConfig, SimHand, Simulation
+
+__all__ = ["run_simulation", "dent_target", "parse_target", "DEFAULT_TARGET"]
+
+DEFAULT_TARGET = "dent:at=30/150/270,depth=10"
+SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
+ALIGN_SECONDS = 1.2  # (s) for the yaw and spread to reach their targets
+SNAPSHOT_EVERY = 0.5  # (s) of simulated time between Fig. 5 candidates
+
+
+def dent_target(contour, center, at_deg, depth_px, width_deg=10.0, step_deg=0.5):
+    """The contour pushed in by `depth_px` at each angle (Gaussian dents).
+
+    Returns
+    -------
+    (M, 2) float ndarray
+        Image pixels, sampled every `step_deg` around `center`.
+    """
+    profile = polar_profile(contour, center, step_deg)
+    theta = np.deg2rad(profile.theta_deg)
+    r = profile.r.copy()
+    for a in at_deg:
+        d = np.angle(np.exp(1j * (theta - np.deg2rad(a))))
+        r -= depth_px * np.exp(-0.5 * (d / np.deg2rad(width_deg)) ** 2)
+    if (r <= 1.0).any():
+        raise InvalidInput(f"dent depth {depth_px:g} px is deeper than the object at some angle")
+    return np.column_stack([center[0] + r * np.cos(theta), center[1] + r * np.sin(theta)])
+
+
+def parse_target(spec, contour, center):
+    """A desired contour from a spec (see the module docstring)."""
+    from .contours import load_contour
+
+    text = str(spec)
+    if not text.startswith("dent:"):
+        return load_contour(spec)
+    fields = {}
+    for part in text[len("dent:"):].split(","):
+        key, sep, value = part.partition("=")
+        if not sep:
+            raise InvalidInput(f"target spec '{text}': '{part}' is not key=value")
+        fields[key.strip()] = value.strip()
+    unknown = set(fields) - {"at", "depth", "width"}
+    if unknown or "at" not in fields or "depth" not in fields:
+        raise InvalidInput(f"target spec '{text}' must be dent:at=A/B/C,depth=D[,width=W]")
+    try:
+        at = [float(a) for a in fields["at"].split("/")]
+        depth = float(fields["depth"])
+        width = float(fields.get("width", 10.0))
+    except ValueError:
+        raise InvalidInput(f"target spec '{text}' has a value that is not a number") from None
+    if not at or depth <= 0 or width <= 0:
+        raise InvalidInput(f"target spec '{text}': needs at least one angle and positive depth and width")
+    return dent_target(contour, center, at, depth, width)
+
+
+def _atomic_path(path):
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
+    os.close(fd)
+    return Path(tmp)
+
+
+def _write_json(path, data):
+    tmp = _atomic_path(path)
+    tmp.write_text(json.dumps(data, indent=2))
+    os.replace(tmp, path)
+
+
+def _write_csv(path, log, finger_names):
+    arrays = log.arrays()
+    cols = ["t", "phase"]
+    cols += [f"E_{f}_px" for f in finger_names] + ["global_mse_px2"]
+    cols += [f"q_{f}_rad" for f in finger_names] + [f"cmd_{f}_rad" for f in finger_names]
+    cols += [f"force_{f}_N" for f in finger_names] + ["drift_x_px", "drift_y_px"]
+    tmp = _atomic_path(path)
+    with open(tmp, "w") as fh:
+        fh.write(",".join(cols) + "\n")
+        for i in range(len(log)):
+            row = [f"{arrays['t'][i]:.4f}", str(arrays["phase"][i])]
+            row += [f"{v:.4f}" for v in arrays["error_px"][i]] + [f"{arrays['global_mse'][i]:.4f}"]
+            row += [f"{v:.5f}" for v in arrays["finger_rad"][i]] + [f"{v:.5f}" for v in arrays["command_rad"][i]]
+            row += [f"{v:.4f}" for v in arrays["force"][i]] + [f"{v:.3f}" for v in arrays["drift_px"][i]]
+            fh.write(",".join(row) + "\n")
+    os.replace(tmp, path)
+
+
+def run_simulation(
+    obj="sponge-disk",
+    target=DEFAULT_TARGET,
+    *,
+    duration=15.0,
+    seed=0,
+    out=None,
+    misalign_deg=(0.0, 0.0, 0.0),
+    alignment="lines",
+    loop=None,
+    sim_config=None,
+    step_deg=1.0,
+    tolerance_deg=2.0,
+    min_spread_deg=90.0,
+    progress=False,
+    video=True,
+    material=None,
+):
+    """Run a shaping task in simulation and write its outputs.
+
+    Parameters
+    ----------
+    obj : str or SoftObject
+        A name from :func:`shapegrasp.soft_objects.names` or a mask image.
+    target : str
+        A target spec (see the module docstring).
+    duration : float
+        Loop time limit (simulated seconds).
+    seed : int
+        Seeds placement jitter and camera noise: same seed, same result.
+    out : str or Path, optional
+        Output folder for figures, video, ``summary.json`` and ``log.csv``.
+    misalign_deg : tuple of 3 float
+        Deliberate misalignment of F1, F2, F3 (deg).
+    alignment : {"lines", "paper"}
+        How to turn and spread the hand; see :meth:`BarrettHand.align`.
+    loop : LoopConfig, optional
+    sim_config : SimConfig, optional
+    progress : bool
+        Show a progress bar on stderr.
+    video : bool
+        Write ``run.mp4`` (needs ``out``).
+    material : dict, optional
+        Material overrides for the object (``young``, ``poisson``, ...).
+
+    Returns
+    -------
+    dict
+        The summary (also written to ``summary.json``).
+    """
+    from .hands.barrett import BarrettHand
+
+    wall0 = time.perf_counter()
+    loop = loop or LoopConfig(duration=duration)
+    if loop.duration != duration:
+        loop = replace(loop, duration=duration)
+    sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
+    soft = soft_objects.load(obj, **(material or {}))
+    out = Path(out) if out is not None else None
+    if out is not None:
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+
+    sim = Simulation(soft, sim_config, rng=seed)
+    hand, camera = SimHand(sim), SimCamera(sim)
+    hand.initialize()
+    sim.step(int(SETTLE_SECONDS / sim_config.timestep))
+
+    # Setup, as a user would: click the object in the first frame.
+    _, first = camera.peek()
+    click = sim.world_to_pixel(sim.object_centroid()[None, :2])[0]
+    seg = dict(loop.segmentation)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        region = extract_object(first, click, **seg)
+    desired = parse_target(target, region.contour, region.centroid)
+    grasp = select_grasp(region.contour, desired, center=region.centroid, step_deg=step_deg,
+                         tolerance_deg=tolerance_deg, min_spread_deg=min_spread_deg)
+
+    # Align: contacts in the hand frame (world metres, palm centre at the origin).
+    contacts = {f.name: sim.pixel_to_world([f.contact])[0] for f in grasp.fingers}
+    pose = BarrettHand().align(contacts, method=alignment)
+    hand.set_yaw(pose["yaw"])
+    hand.set_spread(pose["spread"])
+    sim.step(int(ALIGN_SECONDS / sim_config.timestep))
+
+    recorder = _Recorder(out, grasp, region.contour, desired, sim_config, video) if out is not None else None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
+
+    def on_frame(t, frame, contour, row):
+        if recorder is not None:
+            recorder.frame(t, frame, contour, row)
+        if bar is not None:
+            bar.update(round(t, 1) - bar.n)
+
+    sim.reset_timers()
+    result = shape(camera, hand, grasp, loop, on_frame=on_frame, health_check=sim.check)
+    if bar is not None:
+        bar.close()
+    wall = time.perf_counter() - wall0
+    log = result.log.arrays()
+    sim_seconds = float(log["t"][-1]) if len(result.log) else 0.0
+    loop_wall = sum(result.timings.values())
+    names = [f.name for f in grasp.fingers]
+    summary = {
+        "grasp": grasp.to_dict(),
+        "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
+                   "friction": soft.friction, "thickness_m": soft.thickness, "n_vertices": sim.layout["n_vertices"],
+                   "n_tetrahedra": sim.layout["n_tetrahedra"]},
+        "target": str(target),
+        "seed": seed,
+        "alignment": {"method": alignment, "yaw_deg": float(np.rad2deg(pose["yaw"])),
+                      "phi_deg": float(np.rad2deg(pose["phi"])),
+                      "miss_mm": {k: 1e3 * v for k, v in pose["miss"].items()},
+                      "misalign_deg": list(sim_config.misalign_deg)},
+        "px_per_mm": sim.px_per_m / 1e3,
+        "initial_global_mse": float(np.mean(grasp.difference**2)),
+        "final_global_mse": float(log["global_mse"][-1]) if len(result.log) else None,
+        "final_finger_errors": {n: float(e) for n, e in zip(names, log["error_px"][-1])} if len(result.log) else {},
+        "final_finger_errors_mm": ({n: float(e) / (sim.px_per_m / 1e3) for n, e in zip(names, log["error_px"][-1])}
+                                   if len(result.log) else {}),
+        "final_drift_px": float(np.hypot(*log["drift_px"][-1])) if len(result.log) else None,
+        "stop_reason": result.stop_reason,
+        "stop_message": result.message,
+        "frames": len(result.log),
+        "sim_seconds": sim_seconds,
+        "wall_seconds": wall,
+        "loop_wall_seconds": loop_wall,
+        "real_time_factor": sim_seconds / loop_wall if loop_wall > 0 else None,
+        "timings_s": {"physics": sim.timers["physics"], "render": sim.timers["render"],
+                      "perception": result.timings["perception"], "control": result.timings["control"]},
+        "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
+                     "frame_size": [sim_config.width, sim_config.height]},
+    }
+    if recorder is not None:
+        recorder.finish(summary, result.log, first, names)
+    return summary
+
+
+class _Recorder:
+    """Writes the video as frames arrive, keeps snapshots, then the figures."""
+
+    def __init__(self, out, grasp, initial, desired, config, video):
+        self.out, self.grasp, self.initial, self.desired = out, grasp, initial, desired
+        self.snapshots = []
+        self._next_snapshot = 0.0
+        self._writer = self._video_tmp = None
+        if video:
+            try:
+                import imageio_ffmpeg
+            except ImportError:
+                from .errors import MissingDependency
+
+                raise MissingDependency("the video needs imageio-ffmpeg: pip install 'shapegrasp[sim]'") from None
+            self._video_tmp = _atomic_path(out / "run.mp4")
+            self._writer = imageio_ffmpeg.write_frames(
+                str(self._video_tmp), (config.width, config.height), fps=config.frame_rate, codec="libx264",
+                pix_fmt_in="bgr24", quality=7, macro_block_size=16, ffmpeg_log_level="error",
+            )
+            self._writer.send(None)
+
+    def frame(self, t, frame, contour, row):
+        from .plotting import annotate_frame
+
+        if self._writer is not None or t >= self._next_snapshot:
+            annotated = annotate_frame(frame, self.grasp, self.initial, self.desired, contour, t, row)
+            if self._writer is not None:
+                self._writer.send(np.ascontiguousarray(annotated))
+            if t >= self._next_snapshot:
+                self.snapshots.append((t, annotated))
+                self._next_snapshot += SNAPSHOT_EVERY
+
+    def finish(self, summary, log, first, names):
+        from .plotting import save_figure, plot_errors, plot_profiles, plot_sequence
+
+        if self._writer is not None:
+            self._writer.close()
+            os.replace(self._video_tmp, self.out / "run.mp4")
+        save_figure(plot_profiles(self.grasp), self.out / "fig4_profiles.png")
+        save_figure(plot_sequence(self.grasp, first, self.initial, self.desired, self.snapshots),
+                    self.out / "fig5_sequence.png")
+        save_figure(plot_errors(log.arrays(), names, summary), self.out / "fig6_errors.png")
+        _write_csv(self.out / "log.csv", log, names)
+        _write_json(self.out / "summary.json", summary)

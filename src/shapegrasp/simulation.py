@@ -1,0 +1,416 @@
+"""MuJoCo simulation of the BH-262 hand shaping a soft slab, seen from above.
+
+The scene (``build_scene``) puts the hand of ``bh262.xml`` palm up at the
+origin, a rigid pedestal at its centre (the paper's cardboard blocks) and a
+soft slab on it at fingertip height, and an overhead camera. ``Simulation``
+steps it, renders BGR frames like a camera's (with sensor noise), and reads
+finger joints and contact forces. ``SimHand`` and ``SimCamera`` give it the
+same interface a real hand and camera have, so the shaping loop cannot tell
+them apart.
+
+Settings measured on these CPU-only machines (MuJoCo pinned to 4.0.1):
+discrete integrator, CG solver, Neo-Hookean flex elasticity switched on with
+``MjSpec`` (``flex.elastic3d = 1``; not settable in MJCF; the default StVK
+material inverts elements under fingertip pressure), ``impratio=10`` (the
+slab creeps away without it), contact ``solref`` 0.004 and friction 1 on
+fingers and pedestal, fingertip capsules meeting the slab 8 mm above its
+mid-plane (at the mid-plane it rides up onto them).
+
+World frame: z up, palm top at z = 0. The camera looks down with image x
+along world x and image y along world -y, so an image angle
+(:mod:`shapegrasp.contours`) is minus the world angle.
+"""
+
+import os
+import time
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InvalidInput, MissingDependency, SimulationUnstable
+from .hands.barrett import BarrettHand
+
+__all__ = ["SimConfig", "Simulation", "SimHand", "SimCamera", "SimulationUnstable", "build_scene"]
+
+HAND_XML = Path(__file__).with_name("bh262.xml")
+FINGERS = ("F1", "F2", "F3")
+TIP_ABOVE_MIDPLANE = 0.008  # (m) fingertip end-cap centre above the slab mid-plane
+CONTACT_ANGLE = np.deg2rad(6.0)  # (rad) proximal angle at which the tip height is matched
+NOISE_BANK = 6  # sensor-noise frames drawn at start
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Simulation settings.
+
+    Attributes
+    ----------
+    timestep : float
+        Physics step (s).
+    frame_rate : float
+        Camera frames per simulated second (Hz).
+    width, height : int
+        Frame size (px).
+    camera_height : float
+        Camera above the slab's top face (m).
+    fovy_deg : float
+        Vertical field of view.
+    misalign_deg : tuple of 3 float
+        Deliberate misalignment of F1, F2, F3 about the palm centre (deg,
+        image convention: positive turns clockwise on the image).
+    solver_tolerance : float
+        CG solver tolerance.
+    pixel_noise : float
+        Standard deviation of the camera's sensor noise (grey levels).
+    placement_jitter : float
+        Random offset of the object's initial position, each axis (m).
+    """
+
+    timestep: float = 0.004
+    frame_rate: float = 30.0
+    width: int = 640
+    height: int = 480
+    camera_height: float = 0.30
+    fovy_deg: float = 30.0
+    misalign_deg: tuple = (0.0, 0.0, 0.0)
+    solver_tolerance: float = 1e-4
+    pixel_noise: float = 2.0
+    placement_jitter: float = 0.001
+
+    def __post_init__(self):
+        if not 0.0005 <= self.timestep <= 0.01:
+            raise InvalidInput(f"timestep must be in [0.0005, 0.01] s, got {self.timestep!r}")
+        if not 1.0 <= self.frame_rate <= 120.0:
+            raise InvalidInput(f"frame_rate must be in [1, 120] Hz, got {self.frame_rate!r}")
+        if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
+            raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
+        if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
+            raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
+
+    @property
+    def steps_per_frame(self):
+        return max(int(round(1.0 / (self.frame_rate * self.timestep))), 1)
+
+
+def _fmt(values):
+    return " ".join(f"{v:.6g}" for v in np.ravel(values))
+
+
+def _tip_height(q):
+    """Height of a fingertip's end-cap centre above the palm at proximal angle q."""
+    h = BarrettHand
+    return 0.016 + h.PROXIMAL_LENGTH * np.cos(q) + h.DISTAL_LENGTH * np.cos(q * (1 + h.DISTAL_COUPLING))
+
+
+def build_scene(obj, config=SimConfig(), rng=None):
+    """The scene as an ``MjSpec``, with Neo-Hookean elasticity switched on.
+
+    Returns
+    -------
+    spec : mujoco.MjSpec
+    layout : dict
+        ``mid_z`` (slab mid-plane height), ``top_z``, ``camera_z`` and the
+        initial object offset, all in metres.
+    """
+    from .soft_objects import tetrahedralize
+
+    mujoco = _mujoco()
+    rng = np.random.default_rng(rng)
+    root = ET.parse(HAND_XML).getroot()
+    mid_z = _tip_height(CONTACT_ANGLE) - TIP_ABOVE_MIDPLANE
+    top_z = mid_z + obj.thickness / 2
+    camera_z = top_z + config.camera_height
+    offset = rng.uniform(-1.0, 1.0, 2) * config.placement_jitter
+
+    ET.SubElement(
+        root, "option",
+        timestep=f"{config.timestep}", integrator="discrete", solver="CG",
+        tolerance=f"{config.solver_tolerance}", impratio="10", cone="pyramidal",
+    )
+    visual = ET.SubElement(root, "visual")
+    ET.SubElement(visual, "global", offwidth=str(config.width), offheight=str(config.height))
+    ET.SubElement(visual, "quality", shadowsize="0", offsamples="0")
+    ET.SubElement(visual, "headlight", ambient="0.45 0.45 0.45", diffuse="0.55 0.55 0.55", specular="0.05 0.05 0.05")
+    world = root.find("worldbody")
+    ET.SubElement(world, "camera", name="overhead", pos=f"0 0 {camera_z:.6f}", xyaxes="1 0 0 0 1 0",
+                  fovy=f"{config.fovy_deg}")
+    pedestal_h = (mid_z - obj.thickness / 2) / 2
+    ET.SubElement(world, "geom", name="pedestal", type="cylinder", size=f"0.02 {pedestal_h:.6f}",
+                  pos=f"0 0 {pedestal_h:.6f}", rgba="0.35 0.33 0.30 1", contype="1", conaffinity="0",
+                  friction=f"{obj.friction} 0.005 0.0001", solref="0.004 1")
+    vertices, tets = tetrahedralize(obj.outline, obj.thickness, obj.mesh_size, obj.layers)
+    body = ET.SubElement(world, "body", name="object", pos=f"{offset[0]:.6f} {offset[1]:.6f} {mid_z:.6f}")
+    volume = _volumes(vertices, tets).sum()
+    flex = ET.SubElement(
+        body, "flexcomp", name="object", type="direct", dim="3", radius="0.0005",
+        rgba=_fmt(obj.rgba), mass=f"{obj.density * volume:.6g}", point=_fmt(vertices),
+        element=" ".join(str(i) for i in tets.ravel()),
+    )
+    ET.SubElement(flex, "edge", equality="false")
+    ET.SubElement(flex, "elasticity", young=f"{obj.young:g}", poisson=f"{obj.poisson:g}", damping=f"{obj.damping:g}")
+    ET.SubElement(flex, "contact", condim="3", solref="0.004 1", friction=f"{obj.friction}", selfcollide="none")
+
+    # Deliberate misalignment: turn each finger's base about the palm centre.
+    for name, angle in zip(FINGERS, config.misalign_deg):
+        if angle:
+            base = world.find(f".//body[@name='{name}_{'base' if name == 'F3' else 'pivot'}']")
+            world_angle = -np.deg2rad(float(angle))  # image -> world
+            pos = np.array([float(v) for v in base.get("pos").split()])
+            c, s = np.cos(world_angle), np.sin(world_angle)
+            base.set("pos", _fmt([c * pos[0] - s * pos[1], s * pos[0] + c * pos[1], pos[2]]))
+            base.set("euler", f"0 0 {np.rad2deg(world_angle):.6f}")
+
+    spec = mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
+    spec.flexes[0].elastic3d = 1  # Neo-Hookean; not settable in MJCF
+    layout = {"mid_z": mid_z, "top_z": top_z, "camera_z": camera_z, "object_offset": offset.tolist(),
+              "n_vertices": len(vertices), "n_tetrahedra": len(tets)}
+    return spec, layout
+
+
+def _volumes(vertices, tets):
+    v = vertices[tets]
+    return np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), v[:, 3] - v[:, 0]) / 6.0
+
+
+def _mujoco():
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        import mujoco
+    except ImportError:
+        raise MissingDependency("the simulation needs MuJoCo: pip install 'shapegrasp[sim]'") from None
+    return mujoco
+
+
+class Simulation:
+    """The scene, stepped and rendered.
+
+    Parameters
+    ----------
+    obj : SoftObject
+    config : SimConfig
+    rng : None, int or numpy Generator
+        Seeds the object's placement jitter and the camera noise.
+    """
+
+    def __init__(self, obj, config=SimConfig(), rng=None):
+        self.mujoco = _mujoco()
+        self.rng = np.random.default_rng(rng)
+        self.obj = obj
+        self.config = config
+        self.spec, self.layout = build_scene(obj, config, self.rng)
+        self.model = self.spec.compile()
+        self.data = self.mujoco.MjData(self.model)
+        m = self.model
+        self.flex_id = 0
+        self.actuator = {n: m.actuator(n).id for n in ("yaw", "spread", *FINGERS)}
+        self.prox_qpos = np.array([m.jnt_qposadr[m.joint(f"{f}_prox").id] for f in FINGERS])
+        self.prox_dof = np.array([m.jnt_dofadr[m.joint(f"{f}_prox").id] for f in FINGERS])
+        self.tip_geoms = {m.geom(f"{f}_tip").id: i for i, f in enumerate(FINGERS)}
+        self._tets = m.flex_elem[: m.flex_elemnum[0] * 4].reshape(-1, 4)  # vertex indices
+        self._renderer = None
+        self.reset_timers()
+        import cv2
+
+        self._cv2 = cv2
+        # Sensor noise: a bank of frames drawn once, one picked per render (cheap, seeded).
+        shape = (NOISE_BANK, config.height, config.width, 3)
+        self._noise = np.round(self.rng.normal(0.0, config.pixel_noise, shape)).astype(np.int16)
+        self._camera_id = m.camera("overhead").id
+        fovy = np.deg2rad(config.fovy_deg)
+        self.focal_px = (config.height / 2) / np.tan(fovy / 2)
+        self.mujoco.mj_forward(m, self.data)
+        self._vol0 = _volumes(self.vertices(), self._tets)
+
+    # -- time ---------------------------------------------------------------
+    @property
+    def time(self):
+        return float(self.data.time)
+
+    def reset_timers(self):
+        """Zero the wall-clock counters of physics and rendering."""
+        self.timers = {"physics": 0.0, "render": 0.0}
+
+    def step(self, n=1):
+        """Advance `n` physics steps; raise SimulationUnstable on divergence."""
+        t0 = time.perf_counter()
+        for _ in range(n):
+            self.mujoco.mj_step(self.model, self.data)
+        self.timers["physics"] += time.perf_counter() - t0
+        if not np.isfinite(self.data.qpos).all():
+            raise SimulationUnstable("the simulation state became NaN")
+
+    # -- camera -------------------------------------------------------------
+    @property
+    def px_per_m(self):
+        """Image scale at the slab's top face (px per metre)."""
+        return self.focal_px / self.config.camera_height
+
+    def world_to_pixel(self, points):
+        """Project world points ``(N, 3)`` (or ``(N, 2)`` on the top face) to image ``(x, y)``."""
+        p = np.atleast_2d(np.asarray(points, float))
+        z = p[:, 2] if p.shape[1] == 3 else np.full(len(p), self.layout["top_z"])
+        depth = self.layout["camera_z"] - z
+        return np.column_stack([
+            self.config.width / 2 + self.focal_px * p[:, 0] / depth,
+            self.config.height / 2 - self.focal_px * p[:, 1] / depth,
+        ])
+
+    def pixel_to_world(self, pixels):
+        """Image ``(x, y)`` to world ``(x, y)`` on the slab's top face."""
+        p = np.atleast_2d(np.asarray(pixels, float))
+        depth = self.config.camera_height
+        return np.column_stack([
+            (p[:, 0] - self.config.width / 2) * depth / self.focal_px,
+            -(p[:, 1] - self.config.height / 2) * depth / self.focal_px,
+        ])
+
+    def render(self):
+        """One camera frame: ``(H, W, 3) uint8`` BGR, with sensor noise."""
+        if self._renderer is None:
+            try:
+                self._renderer = self.mujoco.Renderer(self.model, self.config.height, self.config.width)
+            except Exception as exc:  # the GL back end is missing or broken
+                raise MissingDependency(
+                    f"offscreen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {exc}; "
+                    "install Mesa EGL (libegl1, libgl1-mesa-dri) or set MUJOCO_GL=osmesa with libosmesa6"
+                ) from None
+        t0 = time.perf_counter()
+        self._renderer.update_scene(self.data, camera=self._camera_id)
+        bgr = np.ascontiguousarray(self._renderer.render()[:, :, ::-1])
+        if self.config.pixel_noise > 0:
+            bgr = self._cv2.add(bgr, self._noise[self.rng.integers(len(self._noise))], dtype=self._cv2.CV_8U)
+        self.timers["render"] += time.perf_counter() - t0
+        return bgr
+
+    # -- state --------------------------------------------------------------
+    def vertices(self):
+        """Flex vertex positions ``(V, 3)`` (m)."""
+        return self.data.flexvert_xpos.reshape(-1, 3).copy()
+
+    def object_centroid(self):
+        """Mean vertex position ``(x, y, z)`` (m)."""
+        return self.vertices().mean(axis=0)
+
+    def finger_angles(self):
+        """Proximal joint angles of F1, F2, F3 (rad)."""
+        return self.data.qpos[self.prox_qpos].copy()
+
+    def finger_torques(self):
+        """Actuator torques on the proximal joints (N m)."""
+        return np.array([self.data.actuator_force[self.actuator[f]] for f in FINGERS])
+
+    def finger_forces(self):
+        """Total normal contact force between each fingertip and the object (N)."""
+        forces = np.zeros(3)
+        wrench = np.zeros(6)
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.flex[0] != self.flex_id and c.flex[1] != self.flex_id:
+                continue
+            finger = self.tip_geoms.get(int(c.geom[0]), self.tip_geoms.get(int(c.geom[1])))
+            if finger is None:
+                continue
+            self.mujoco.mj_contactForce(self.model, d, i, wrench)
+            forces[finger] += abs(wrench[0])
+        return forces
+
+    def check(self, max_drop=0.03, max_radius=0.12):
+        """Raise SimulationUnstable for NaN, inverted tetrahedra or an ejected object."""
+        v = self.vertices()
+        if not np.isfinite(v).all():
+            raise SimulationUnstable("object vertices became NaN")
+        inverted = int((_volumes(v, self._tets) * np.sign(self._vol0) <= 0.0).sum())
+        if inverted:
+            raise SimulationUnstable(f"{inverted} tetrahedra of the object inverted")
+        c = v.mean(axis=0)
+        if c[2] < self.layout["mid_z"] - max_drop or np.hypot(c[0], c[1]) > max_radius:
+            raise SimulationUnstable("the object was ejected from the hand")
+
+
+@dataclass
+class HandState:
+    """One reading of a hand (radians, newtons)."""
+
+    finger_rad: np.ndarray
+    spread_rad: float
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class SimHand:
+    """The simulated BH-262 behind the hand interface the loop uses.
+
+    Positions are radians: finger proximal joints 0-140 deg, spread 0-180 deg
+    (Barrett's convention: ``phi = pi - spread``), yaw the wrist rotation
+    about the palm normal in the image convention.
+    """
+
+    finger_names = FINGERS
+    FINGER_RANGE = (0.0, np.deg2rad(140.0))
+    SPREAD_RANGE = (0.0, np.pi)
+    has_wrist = True
+
+    def __init__(self, sim):
+        self.sim = sim
+        self._target = np.zeros(3)
+
+    def initialize(self):
+        self._target = np.zeros(3)
+        self._apply()
+
+    def set_yaw(self, yaw_rad):
+        """Turn the hand about the palm normal (world frame, counter-clockwise from above, radians)."""
+        self.sim.data.ctrl[self.sim.actuator["yaw"]] = float(yaw_rad)
+
+    def set_spread(self, spread_rad):
+        spread = float(np.clip(spread_rad, *self.SPREAD_RANGE))
+        self.sim.data.ctrl[self.sim.actuator["spread"]] = np.pi - spread  # F2_spread joint = phi
+
+    def move_fingers(self, targets_rad, incremental=False):
+        t = np.asarray(targets_rad, float)
+        self._target = np.clip(self._target + t if incremental else t, *self.FINGER_RANGE)
+        self._apply()
+        return self._target.copy()
+
+    def _apply(self):
+        for f, q in zip(FINGERS, self._target):
+            self.sim.data.ctrl[self.sim.actuator[f]] = q
+
+    def read(self):
+        return HandState(
+            finger_rad=self.sim.finger_angles(),
+            spread_rad=float(np.pi - self.sim.data.joint("F2_spread").qpos[0]),
+            force=self.sim.finger_forces(),
+            torque=self.sim.finger_torques(),
+        )
+
+    @property
+    def target(self):
+        return self._target.copy()
+
+    def stop(self):
+        """Hold the fingers where they are."""
+        self._target = np.clip(self.sim.finger_angles(), *self.FINGER_RANGE)
+        self._apply()
+
+    def close(self):
+        self.stop()
+
+
+class SimCamera:
+    """Frames from the overhead camera; each read advances one frame period."""
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def read(self):
+        """Step the physics by one frame period and render: ``(t, frame)``."""
+        self.sim.step(self.sim.config.steps_per_frame)
+        return self.sim.time, self.sim.render()
+
+    def peek(self):
+        """Render without advancing time."""
+        return self.sim.time, self.sim.render()
