@@ -183,8 +183,11 @@ def test_start_point_and_direction_do_not_matter(theta_c, phi, depths, extra, se
 @settings(max_examples=30, deadline=None)
 @given(*shape_args)
 def test_dented_triplet_is_found(theta_c, phi, depths, extra, seed):
+    assume(sum(d for _, d in extra) < min(depths) - 1.0)  # the designed dents are the deepest
     initial, desired = _shapes(theta_c, phi, depths, extra, seed)
     g = select_grasp(initial, desired, center=C)
-    # the three designed dents dominate: the grasp lands on them within a degree or two
-    assert min(abs((g.theta_c_deg - theta_c + 180) % 360 - 180), 360) <= 2.0 or g.phi_deg != phi
+    # the three designed dents dominate: each finger lands on one of them within the tolerance
+    designed = np.array([theta_c, theta_c + phi, theta_c - phi]) % 360
+    for f in g.fingers:
+        assert np.abs((designed - f.theta_deg + 180) % 360 - 180).min() <= 2.0
     assert g.total_delta_r > sum(depths) - 3.0 - 1.0  # Cd lies 1 px outside the noisy Ci

@@ -67,11 +67,78 @@ def build_parser():
     p.add_argument("--out", metavar="DIR", help="write Fig. 4 and Fig. 5 into DIR")
     p.set_defaults(run=cmd_select)
 
-    p = sub.add_parser("demo", help="run the main job on built-in defaults")
+    p = sub.add_parser("simulate", help="shape a soft object with the simulated hand (MuJoCo)")
+    _add_simulation_options(p)
+    p.set_defaults(run=cmd_simulate)
+
+    p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run")
     p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
-    p.add_argument("--json", action="store_true", help="print the result as one JSON object")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--duration", type=float, default=8.0, help="loop time limit, simulated seconds (default 8)")
     p.set_defaults(run=cmd_demo)
     return parser
+
+
+def _three(text):
+    return _pair(text, "--misalign", 3)
+
+
+def _add_simulation_options(p):
+    from .experiment import DEFAULT_TARGET
+
+    p.add_argument("--object", default="sponge-disk",
+                   help="object name (sponge-disk, sponge-rect, foam-ball) or a mask image (default sponge-disk)")
+    p.add_argument("--target", default=DEFAULT_TARGET,
+                   help=f"desired contour: JSON or mask in image pixels, or dent:at=A/B/C,depth=D[,width=W] "
+                        f"(default {DEFAULT_TARGET})")
+    p.add_argument("--duration", type=float, default=10.0, help="loop time limit, simulated seconds (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="seeds placement jitter and camera noise (default 0)")
+    p.add_argument("--out", metavar="DIR", help="write figures, run.mp4, summary.json and log.csv into DIR")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--misalign", type=_three, default=[0.0, 0.0, 0.0], metavar="F1,F2,F3",
+                   help="deliberate finger misalignment, degrees (default 0,0,0)")
+    p.add_argument("--alignment", choices=("lines", "paper"), default="lines",
+                   help="hand alignment: real finger lines (default) or the paper's lines through the centre")
+    p.add_argument("--young", type=float, help="override the object's Young's modulus (Pa)")
+    p.add_argument("--poisson", type=float, help="override the object's Poisson ratio")
+    p.add_argument("--friction", type=float, help="override the object's friction")
+    p.add_argument("--no-video", action="store_true", help="skip run.mp4")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def cmd_simulate(args):
+    from .experiment import run_simulation
+
+    if not (0 < args.duration <= 600):
+        from .errors import InvalidInput
+
+        raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
+    material = {k: getattr(args, k) for k in ("young", "poisson", "friction") if getattr(args, k) is not None}
+    summary = run_simulation(
+        args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
+        misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
+        progress=not (args.no_progress or args.json), video=not args.no_video,
+    )
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        g = summary["grasp"]["grasp"]
+        print(f"grasp: theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg; hand turned "
+              f"{summary['alignment']['yaw_deg']:.1f} deg, phi set to {summary['alignment']['phi_deg']:.1f} deg")
+        print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s")
+        errs = ", ".join(f"{k} {v:+.2f}" for k, v in summary["final_finger_errors"].items())
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2; "
+              f"final errors {errs} px")
+        print(f"real-time factor {summary['real_time_factor']:.2f} "
+              f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
+        if args.out:
+            print(f"outputs written to {args.out}")
+    return EXIT_OK
+
+
+def cmd_demo(args):
+    argv = ["simulate", "--out", args.out, "--duration", str(args.duration)] + (["--json"] if args.json else [])
+    return cmd_simulate(build_parser().parse_args(argv))
 
 
 def example_paths():
@@ -80,15 +147,6 @@ def example_paths():
 
     data = files("shapegrasp") / "data"
     return data / "sponge.png", data / "sponge_target.json"
-
-
-def cmd_demo(args):
-    image, target = example_paths()
-    args = build_parser().parse_args(
-        ["select", str(image), "--point", "322,236", "--target", str(target), "--out", args.out]
-        + (["--json"] if args.json else [])
-    )
-    return cmd_select(args)
 
 
 def cmd_select(args):

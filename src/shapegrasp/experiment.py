@@ -34,7 +34,7 @@ from .simulation import SimCamera, SimConfig, SimHand, Simulation
 
 __all__ = ["run_simulation", "dent_target", "parse_target", "DEFAULT_TARGET"]
 
-DEFAULT_TARGET = "dent:at=30/150/270,depth=10"
+DEFAULT_TARGET = "dent:at=30/150/270,depth=12,width=20"
 SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
 ALIGN_SECONDS = 1.2  # (s) for the yaw and spread to reach their targets
 SNAPSHOT_EVERY = 0.5  # (s) of simulated time between Fig. 5 candidates
@@ -133,6 +133,7 @@ def run_simulation(
     progress=False,
     video=True,
     material=None,
+    wrap_camera=None,
 ):
     """Run a shaping task in simulation and write its outputs.
 
@@ -160,6 +161,9 @@ def run_simulation(
         Write ``run.mp4`` (needs ``out``).
     material : dict, optional
         Material overrides for the object (``young``, ``poisson``, ...).
+    wrap_camera : callable, optional
+        ``wrap_camera(camera, sim) -> camera`` wraps the simulated camera
+        used by the loop: for fault injection and custom sensors.
 
     Returns
     -------
@@ -211,7 +215,7 @@ def run_simulation(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
+        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
 
     def on_frame(t, frame, contour, row):
         if recorder is not None:
@@ -219,6 +223,8 @@ def run_simulation(
         if bar is not None:
             bar.update(round(t, 1) - bar.n)
 
+    if wrap_camera is not None:
+        camera = wrap_camera(camera, sim)
     sim.reset_timers()
     result = shape(camera, hand, grasp, loop, on_frame=on_frame, health_check=sim.check)
     if bar is not None:

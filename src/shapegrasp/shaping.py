@@ -33,6 +33,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from .contours import contains, contour_area
 from .control import PID, PIDGains
 from .errors import HandFault, InvalidInput, SegmentationError, SimulationUnstable
 from .polar import polar_profile
@@ -140,13 +141,19 @@ class ShapingResult:
     timings: dict = field(default_factory=dict)
 
 
-def _errors(frame, click, center, grasp, seg):
+AREA_RANGE = (0.5, 2.0)  # plausible object area, as a fraction of its initial area
+
+
+def _errors(frame, click, center, grasp, seg, area0):
     """Segment, then E at the grasp angles and E_g, around the fixed centre."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         region = extract_object(frame, click, **seg)
-    from .contours import contains
-
+    if not AREA_RANGE[0] * area0 <= region.area <= AREA_RANGE[1] * area0:
+        raise SegmentationError(
+            f"the object is lost: the region at the click has {region.area:.0f} px, "
+            f"the object had {area0:.0f} px"
+        )
     if not contains(region.contour, center):
         raise SegmentationError("the object no longer surrounds the initial centre")
     current = polar_profile(region.contour, center, grasp.initial.step_deg)
@@ -177,6 +184,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
     ShapingResult
     """
     center = grasp.center
+    area0 = contour_area(grasp.initial.points())
     seg = dict(config.segmentation)
     pids = [PID(config.gains) for _ in grasp.fingers]
     log = ShapingLog()
@@ -199,7 +207,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
             dt = (t - last_t) if last_t is not None else 0.0
             last_t = t
             try:
-                region, e, eg = _errors(frame, click, center, grasp, seg)
+                region, e, eg = _errors(frame, click, center, grasp, seg, area0)
             except SegmentationError as exc:
                 reason, message = "object_lost", str(exc)
                 break

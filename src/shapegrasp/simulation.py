@@ -220,6 +220,8 @@ class Simulation:
         self._camera_id = m.camera("overhead").id
         fovy = np.deg2rad(config.fovy_deg)
         self.focal_px = (config.height / 2) / np.tan(fovy / 2)
+        w = self.mujoco.mjtWarning
+        self._bad_warnings = [int(w.mjWARN_BADQACC), int(w.mjWARN_BADQVEL), int(w.mjWARN_BADQPOS)]
         self.mujoco.mj_forward(m, self.data)
         self._vol0 = _volumes(self.vertices(), self._tets)
 
@@ -240,6 +242,12 @@ class Simulation:
         self.timers["physics"] += time.perf_counter() - t0
         if not np.isfinite(self.data.qpos).all():
             raise SimulationUnstable("the simulation state became NaN")
+        # MuJoCo resets the state itself when it meets NaN or huge values, and
+        # counts a warning: an instability all the same. (Index by integer:
+        # d.warning["name"] crashes in 4.0.1.)
+        for kind in self._bad_warnings:
+            if self.data.warning[kind].number:
+                raise SimulationUnstable(f"MuJoCo reported {self.mujoco.mjtWarning(kind).name} at t = {self.time:.3f} s")
 
     # -- camera -------------------------------------------------------------
     @property

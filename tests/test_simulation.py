@@ -1,0 +1,217 @@
+"""Simulation tests: coarse meshes and short runs, so the suite stays fast."""
+
+import json
+
+import numpy as np
+import pytest
+
+from shapegrasp import soft_objects
+from shapegrasp.errors import InvalidInput, NoValidGrasp, SimulationUnstable
+from shapegrasp.experiment import run_simulation
+from shapegrasp.hands.barrett import BarrettHand
+from shapegrasp.shaping import LoopConfig, shape
+from shapegrasp.simulation import SimCamera, SimConfig, SimHand, Simulation
+
+COARSE = {"mesh_size": 0.01}  # about 130 vertices: fast, still stable
+FAST = {"material": COARSE, "video": False}
+
+
+@pytest.fixture(scope="module")
+def sponge_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sponge")
+    summary = run_simulation(duration=4.0, out=out, seed=3, material=COARSE, video=True)
+    return out, summary
+
+
+@pytest.mark.parametrize("name", soft_objects.names())
+def test_every_object_compiles_with_positive_tetrahedra(name):
+    obj = soft_objects.load(name, mesh_size=0.01)
+    vertices, tets = soft_objects.tetrahedralize(obj.outline, obj.thickness, obj.mesh_size, obj.layers)
+    v = vertices[tets]
+    vol = np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), v[:, 3] - v[:, 0])
+    assert (vol > 0).all()
+    sim = Simulation(obj, rng=0)
+    assert sim.model.nflex == 1 and sim.spec.flexes[0].elastic3d == 1  # Neo-Hookean switched on
+    assert sim.model.nu == 5
+    frame = sim.render()
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
+    b, g, r = frame[240, 320].astype(int)
+    assert r > 150 and g > 60 and b < 90  # the object's warm colour at the centre
+
+
+def test_mask_silhouette_object(tmp_path):
+    import cv2
+
+    from common import SHAPES
+
+    obj = soft_objects.load(SHAPES / "1.png", mesh_size=0.01)
+    assert obj.name == "1" and 0.02 < obj.radius < 0.06
+    Simulation(obj, rng=0).step(10)
+
+
+def test_unknown_object_and_bad_material():
+    with pytest.raises(InvalidInput, match="not a known object"):
+        soft_objects.load("banana")
+    with pytest.raises(InvalidInput, match="poisson"):
+        soft_objects.load("sponge-disk", poisson=0.7)
+    with pytest.raises(InvalidInput, match="not a known object"):
+        run_simulation("banana", duration=0.1)
+
+
+def test_unreachable_target_is_a_clear_error(tmp_path):
+    # a target larger than the object everywhere: fingers cannot pull
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    big = np.column_stack([320 + 150 * np.cos(t), 240 + 150 * np.sin(t)])
+    (tmp_path / "big.json").write_text(json.dumps(big.tolist()))
+    with pytest.raises(NoValidGrasp) as err:
+        run_simulation(target=tmp_path / "big.json", duration=0.5, **FAST)
+    assert err.value.reason == "too_few_peaks"
+    with pytest.raises(InvalidInput, match="target spec"):
+        run_simulation(target="dent:depth=3", duration=0.5, **FAST)
+
+
+def test_fingers_move_along_their_lines():
+    sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
+    hand = SimHand(sim)
+    yaw, phi = np.deg2rad(20.0), np.deg2rad(120.0)
+    hand.set_yaw(yaw)
+    hand.set_spread(np.pi - phi)
+    sim.step(300)
+    lines = BarrettHand().finger_lines(yaw, phi)
+    hand.move_fingers([0.12, 0.12, 0.02])
+    misses = {f: [] for f in ("F1", "F2", "F3")}
+    for _ in range(40):
+        sim.step(5)
+        if sim.finger_forces().max() > 0:
+            break
+        for f in misses:
+            tip = sim.data.body(f"{f}_distal").xpos[:2]
+            point, direction = lines[f]
+            rel = tip - point
+            misses[f].append(abs(rel[0] * direction[1] - rel[1] * direction[0]))
+    for f, m in misses.items():
+        assert len(m) > 5 and max(m) < 1e-3, f  # within 1 mm of the modelled line
+
+
+def test_same_seed_same_result():
+    a = run_simulation(duration=0.6, seed=7, **FAST)
+    b = run_simulation(duration=0.6, seed=7, **FAST)
+    for s in (a, b):
+        for key in ("wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s"):
+            s.pop(key)
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+def test_short_sponge_run_halves_the_global_error(sponge_run):
+    out, s = sponge_run
+    assert s["stop_reason"] == "converged"
+    assert s["final_global_mse"] <= 0.5 * s["initial_global_mse"]
+    assert all(abs(e) < 2.0 for e in s["final_finger_errors"].values())  # bound: 2 px (0.7 mm)
+    for name in ("fig4_profiles.png", "fig5_sequence.png", "fig6_errors.png", "run.mp4", "summary.json", "log.csv"):
+        assert (out / name).stat().st_size > 1000, name
+    saved = json.loads((out / "summary.json").read_text())
+    for key in ("grasp", "initial_global_mse", "final_global_mse", "final_finger_errors", "stop_reason",
+                "sim_seconds", "wall_seconds", "real_time_factor"):
+        assert key in saved
+    assert set(saved["final_finger_errors"]) == {"F1", "F2", "F3"}
+    assert not list(out.glob(".tmp-*"))
+
+
+def test_video_has_the_run_frames(sponge_run):
+    import cv2
+
+    out, s = sponge_run
+    cap = cv2.VideoCapture(str(out / "run.mp4"))
+    frames = []
+    ok, frame = cap.read()
+    while ok:
+        frames.append(frame)
+        ok, frame = cap.read()
+    cap.release()
+    assert len(frames) == s["frames"] and frames[0].shape == (480, 640, 3)
+    # annotated: the finger lines' colours are drawn on the frames
+    blue_line = (frames[-1][:, :, 0] > 150) & (frames[-1][:, :, 2] < 80)
+    assert blue_line.sum() > 50
+
+
+@pytest.mark.parametrize(
+    "loop, reason",
+    [
+        ({"duration": 0.4}, "time_limit"),
+        ({"max_force": 0.005}, "force_limit"),
+        ({"max_drift_px": 0.05}, "off_centre"),
+        ({"stall_rad": 0.0005, "stall_frames": 2, "contact_force": 0.001}, "finger_stall"),
+    ],
+)
+def test_stop_conditions_save_results(tmp_path, loop, reason):
+    s = run_simulation(duration=loop.pop("duration", 3.0), loop=LoopConfig(**loop), out=tmp_path, **FAST)
+    assert s["stop_reason"] == reason, s["stop_message"]
+    saved = json.loads((tmp_path / "summary.json").read_text())
+    assert saved["stop_reason"] == reason and saved["frames"] == s["frames"] >= 1
+    assert (tmp_path / "fig6_errors.png").is_file() and (tmp_path / "log.csv").is_file()
+
+
+class _Faulty:
+    """Wraps the simulated camera and injects a fault at the `at`-th frame."""
+
+    def __init__(self, camera, sim, fault, at=6):
+        self.camera, self.sim, self.fault, self.at, self.n = camera, sim, fault, at, 0
+
+    def read(self):
+        self.n += 1
+        if self.n == self.at:
+            if self.fault == "nan":
+                self.sim.data.qvel[-5:] = np.nan  # an instability, injected
+            elif self.fault == "interrupt":
+                raise KeyboardInterrupt
+        t, frame = self.camera.read()
+        if self.fault == "blind" and self.n >= self.at:
+            frame = np.zeros_like(frame)
+        return t, frame
+
+
+@pytest.mark.parametrize("fault, reason", [("nan", "unstable"), ("blind", "object_lost"), ("interrupt", "interrupted")])
+def test_injected_faults_stop_and_save(tmp_path, fault, reason):
+    s = run_simulation(duration=3.0, out=tmp_path, wrap_camera=lambda cam, sim: _Faulty(cam, sim, fault), **FAST)
+    assert s["stop_reason"] == reason
+    assert s["frames"] >= 4  # the frames before the fault are kept
+    assert json.loads((tmp_path / "summary.json").read_text())["stop_reason"] == reason
+
+
+def test_inverted_elements_are_detected():
+    sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
+    sim.check()
+    v = sim.model.flex_vert0.copy()
+    # squash one vertex through the slab: its tetrahedra invert
+    tets = sim._tets
+    k = tets[0, 3]
+    sim.data.qpos[:] = sim.data.qpos  # no-op; positions below are set directly on the vertex bodies
+    body = sim.model.flex_vertbodyid[k]
+    adr = sim.model.jnt_qposadr[sim.model.body_jntadr[body]]
+    sim.data.qpos[adr : adr + 3] -= [0.0, 0.0, 0.05]
+    sim.mujoco.mj_kinematics(sim.model, sim.data)
+    sim.mujoco.mj_flex(sim.model, sim.data)
+    with pytest.raises(SimulationUnstable, match="inverted"):
+        sim.check()
+    assert v is not None
+
+
+def test_shaping_loop_holds_fingers_after_a_stop():
+    sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
+    hand, camera = SimHand(sim), SimCamera(sim)
+
+    class Grasp:  # the loop needs only these
+        pass
+
+    from shapegrasp.experiment import parse_target
+    from shapegrasp.segmentation import extract_object
+    from shapegrasp.selection import select_grasp
+
+    sim.step(100)
+    _, frame = camera.peek()
+    region = extract_object(frame, (320, 240))
+    grasp = select_grasp(region.contour, parse_target("dent:at=30/150/270,depth=12,width=20", region.contour,
+                                                      region.centroid), center=region.centroid)
+    result = shape(camera, hand, grasp, LoopConfig(duration=0.3))
+    assert result.stop_reason == "time_limit"
+    np.testing.assert_allclose(hand.target, np.clip(sim.finger_angles(), 0, None), atol=1e-9)
