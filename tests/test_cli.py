@@ -101,9 +101,28 @@ def test_select_on_a_real_photo(capsys, tmp_path):
     assert angles == pytest.approx([30, 160, 260], abs=4)
 
 
-def test_demo_runs_on_the_bundled_example(capsys, tmp_path):
+def test_bundled_select_example_exists():
     image, target = example_paths()
     assert image.is_file() and target.is_file()
-    code, out, err = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--json")
+
+
+def test_demo_runs_the_simulation(capsys, tmp_path):
+    code, out, err = run(capsys, "demo", "--out", str(tmp_path / "demo"), "--json", "--duration", "0.5")
     assert code == 0, err
-    assert json.loads(out)["valid_grasps"] >= 1
+    summary = json.loads(out)
+    assert summary["stop_reason"] == "time_limit" and summary["frames"] >= 10
+    assert (tmp_path / "demo" / "summary.json").is_file()
+
+
+@pytest.mark.parametrize(
+    "argv, code, message",
+    [
+        (["simulate", "--object", "banana", "--duration", "1"], 2, "not a known object"),
+        (["simulate", "--duration", "-1"], 2, "--duration"),
+        (["simulate", "--target", "dent:at=x,depth=2"], 2, "not a number"),
+        (["simulate", "--misalign", "1,2"], 2, "--misalign must be 3"),
+    ],
+)
+def test_simulate_bad_input(capsys, argv, code, message):
+    got, out, err = run(capsys, *argv)
+    assert got == code and message in err and len(err.strip().splitlines()) == 1
