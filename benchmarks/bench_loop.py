@@ -14,10 +14,11 @@ from shapegrasp.experiment import run_simulation
 from shapegrasp.simulation import SimConfig
 
 VARIANTS = [
-    ("default: 7.5 mm mesh, CG tol 1e-4, 4 ms step", {}, {}),
-    ("CG tolerance 1e-3", {}, {"solver_tolerance": 1e-3}),
-    ("8.5 mm mesh", {"mesh_size": 0.0085}, {}),
-    ("320x240 frames", {}, {"width": 320, "height": 240, "fovy_deg": 30.0}),
+    ("default: 7.5 mm mesh, 5 ms step, CG <= 25 iter", {}, {}),
+    ("4 ms step, CG <= 100 iterations (measured probe)", {}, {"timestep": 0.004, "solver_iterations": 100}),
+    ("4 ms step, CG <= 20 iterations", {}, {"timestep": 0.004, "solver_iterations": 20}),
+    ("5 ms step, CG <= 100 iterations", {}, {"solver_iterations": 100}),
+    ("8.5 mm mesh (216 vertices)", {"mesh_size": 0.0085}, {}),
 ]
 
 

@@ -62,13 +62,17 @@ class SimConfig:
         image convention: positive turns clockwise on the image).
     solver_tolerance : float
         CG solver tolerance.
+    solver_iterations : int, optional
+        Most CG iterations a step; by default the object's own
+        (``SoftObject.solver_iterations``: soft sponges need few, stiff foam
+        jitters unless the solver converges).
     pixel_noise : float
         Standard deviation of the camera's sensor noise (grey levels).
     placement_jitter : float
         Random offset of the object's initial position, each axis (m).
     """
 
-    timestep: float = 0.004
+    timestep: float = 0.005
     frame_rate: float = 30.0
     width: int = 640
     height: int = 480
@@ -76,6 +80,7 @@ class SimConfig:
     fovy_deg: float = 30.0
     misalign_deg: tuple = (0.0, 0.0, 0.0)
     solver_tolerance: float = 1e-4
+    solver_iterations: int = None
     pixel_noise: float = 2.0
     placement_jitter: float = 0.001
 
@@ -127,7 +132,8 @@ def build_scene(obj, config=SimConfig(), rng=None):
     ET.SubElement(
         root, "option",
         timestep=f"{config.timestep}", integrator="discrete", solver="CG",
-        tolerance=f"{config.solver_tolerance}", impratio="10", cone="pyramidal",
+        tolerance=f"{config.solver_tolerance}", iterations=str(config.solver_iterations or obj.solver_iterations), impratio="10",
+        cone="pyramidal",
     )
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth=str(config.width), offheight=str(config.height))

@@ -56,6 +56,9 @@ class SoftObject:
         Tetrahedron layers through the thickness.
     rgba : tuple of float
         Colour, chosen to contrast with the dark hand and background.
+    solver_iterations : int
+        CG iterations a step that keep this material stable: a soft sponge
+        is stable and 30% faster with 25; stiff foam jitters under 100.
     """
 
     name: str
@@ -69,6 +72,7 @@ class SoftObject:
     mesh_size: float = 0.0075
     layers: int = 2
     rgba: tuple = (0.95, 0.78, 0.10, 1.0)
+    solver_iterations: int = 25
 
     def __post_init__(self):
         checks = [
@@ -167,8 +171,8 @@ def _foam_ball():
     # A stiffer foam "ball", simulated as a thick disk (the view from above
     # is what the method sees), orange so it reads apart from the sponge.
     return SoftObject(
-        "foam-ball", _centred(disk(0.032)), thickness=0.026, young=1.2e5, poisson=0.3, damping=0.002,
-        friction=0.6, density=90.0, mesh_size=0.008, layers=2, rgba=(0.95, 0.45, 0.08, 1.0),
+        "foam-ball", _centred(disk(0.032)), thickness=0.026, young=2e5, poisson=0.3, damping=0.002,
+        friction=0.3, density=90.0, mesh_size=0.008, layers=2, rgba=(0.95, 0.45, 0.08, 1.0), solver_iterations=100,
     )
 
 

@@ -297,8 +297,8 @@ class BarrettHand(HandModel):
         p = {k: np.asarray(v, float) for k, v in contacts.items()}
         yaw = float(np.arctan2(p["F3"][1], p["F3"][0]))
 
-        def wrap(a):
-            return (a + np.pi) % (2 * np.pi) - np.pi
+        def wrap(a):  # F1 and F2 angles from F3, measured away from F3: in [0, 2 pi)
+            return a % (2 * np.pi)
 
         if method == "paper":
             phi1 = wrap(yaw - np.arctan2(p["F1"][1], p["F1"][0]))
@@ -309,7 +309,12 @@ class BarrettHand(HandModel):
             d2 = p["F2"] - lines["F2"][0]
             phi1 = wrap(yaw - np.arctan2(d1[1], d1[0]))
             phi2 = wrap(np.arctan2(d2[1], d2[0]) - yaw)
-        phi = float(np.clip((phi1 + phi2) / 2, 0.0, np.pi))
+        phi = (phi1 + phi2) / 2
+        if not 0.0 <= phi <= np.pi:
+            raise InvalidInput(
+                f"the hand cannot reach these contacts: they need phi = {np.rad2deg(phi):.1f} deg, outside [0, 180]"
+            )
+        phi = float(phi)
         miss = {}
         for name, (point, direction) in self.finger_lines(yaw, phi).items():
             rel = p[name] - point
