@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 OUT ?= out
 
-.PHONY: demo test bench system-deps clean
+.PHONY: demo test bench paper system-deps clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,12 @@ demo: system-deps $(STAMP)
 
 test: system-deps $(STAMP)
 	$(PY) -m pytest -q
+
+# The paper's two results (section IV), in simulation: out/paper-sponge, out/paper-ball.
+paper: system-deps $(STAMP)
+	$(VENV)/bin/shapegrasp simulate --out $(OUT)/paper-sponge
+	$(VENV)/bin/shapegrasp simulate --object foam-ball --friction 0.1 --misalign 0,0,20 \
+	    --target dent:at=30/150/270,depth=10,width=20 --out $(OUT)/paper-ball
 
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do $(PY) $$f || exit 1; done

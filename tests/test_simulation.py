@@ -215,3 +215,13 @@ def test_shaping_loop_holds_fingers_after_a_stop():
     result = shape(camera, hand, grasp, LoopConfig(duration=0.3))
     assert result.stop_reason == "time_limit"
     np.testing.assert_allclose(hand.target, np.clip(sim.finger_angles(), 0, None), atol=1e-9)
+
+
+def test_paper_result_2_stiff_ball_with_a_misaligned_finger():
+    # The paper's ball: stiffer foam, F3 not aligned; the ball is pushed off
+    # centre and the global error rises instead of falling.
+    s = run_simulation("foam-ball", "dent:at=30/150/270,depth=10,width=20", duration=6.0,
+                       misalign_deg=(0, 0, 20), material={"friction": 0.1}, video=False)
+    assert s["final_global_mse"] > s["initial_global_mse"]
+    assert s["final_drift_px"] > 4.0
+    assert s["stop_reason"] in {"force_limit", "off_centre", "finger_stall", "time_limit"}

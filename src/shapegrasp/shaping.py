@@ -85,7 +85,7 @@ class LoopConfig:
     max_force: float = 25.0
     stall_rad: float = 0.08
     stall_frames: int = 20
-    approach_speed: float = 0.3
+    approach_speed: float = 0.15
     contact_force: float = 0.02
     segmentation: dict = field(default_factory=dict)
 
