@@ -71,6 +71,15 @@ def build_parser():
     _add_simulation_options(p)
     p.set_defaults(run=cmd_simulate)
 
+    p = sub.add_parser("hand-emulator", help="serve an emulated BH8-262 on a pseudo-terminal; prints its device")
+    p.add_argument("--time-scale", type=float, default=1.0, help="motion time multiplier (default 1: real timing)")
+    p.add_argument("--contact", type=_three, metavar="C1,C2,C3",
+                   help="finger positions (counts) where an emulated object blocks F1, F2, F3")
+    p.add_argument("--fault", choices=("silence", "garbage", "err", "disconnect", "disconnect_mid_move"),
+                   help="start with this fault")
+    p.add_argument("--seconds", type=float, default=0.0, help="stop after this long (default: until Ctrl-C)")
+    p.set_defaults(run=cmd_hand_emulator)
+
     p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run")
     p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -133,6 +142,28 @@ def cmd_simulate(args):
               f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
         if args.out:
             print(f"outputs written to {args.out}")
+    return EXIT_OK
+
+
+def cmd_hand_emulator(args):
+    import time
+
+    from .drivers.emulator import HandEmulator
+
+    if args.time_scale < 0:
+        raise InvalidInput(f"--time-scale must be >= 0, got {args.time_scale:g}")
+    emu = HandEmulator(time_scale=args.time_scale, contact_counts=args.contact)
+    emu.fault = args.fault
+    with emu:
+        print(emu.device, flush=True)
+        print(f"shapegrasp: emulated BH8-262 on {emu.device} (9600 baud); open it with --hand bh262:{emu.device}; "
+              "Ctrl-C stops", file=sys.stderr, flush=True)
+        deadline = time.monotonic() + args.seconds if args.seconds > 0 else None
+        try:
+            while deadline is None or time.monotonic() < deadline:
+                time.sleep(0.1)
+        except KeyboardInterrupt:
+            pass
     return EXIT_OK
 
 

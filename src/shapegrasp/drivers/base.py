@@ -1,0 +1,139 @@
+"""The hand interface, its state record and fail-safe helpers."""
+
+import contextlib
+import signal
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import HandFault
+
+# Barrett's status codes (a bitmask), as the BarrettHand API documents them.
+ERR_MEANINGS = {
+    1: "no motor board found",
+    2: "no motor found",
+    4: "motor not initialized",
+    16: "could not reach position",
+    32: "unknown command",
+    64: "unknown parameter name",
+    128: "invalid value",
+    256: "write to a read-only parameter",
+    1024: "too many arguments",
+    2048: "invalid real-time header",
+    4096: "invalid motor prefix",
+    8192: "overtemperature fault",
+    16384: "aborted by Ctrl-C",
+}
+
+
+def err_meaning(code):
+    """What an ``ERR n`` means, decoding Barrett's bitmask where it can."""
+    if code in ERR_MEANINGS:
+        return ERR_MEANINGS[code]
+    parts = [text for bit, text in ERR_MEANINGS.items() if code & bit]
+    return " and ".join(parts) if parts else "meaning unknown (see the BH8-262 manual)"
+
+
+class HandError(HandFault):
+    """The hand answered ``ERR n``.
+
+    Attributes
+    ----------
+    code : int
+    command : str
+    """
+
+    def __init__(self, code, command):
+        self.code, self.command = code, command
+        super().__init__(f"the hand answered ERR {code} ({err_meaning(code)}) to '{command}'")
+
+
+@dataclass
+class HandState:
+    """One reading of a hand.
+
+    Attributes
+    ----------
+    finger_rad : (3,) float ndarray
+        Proximal joint angles of F1, F2, F3.
+    spread_rad : float
+    force : (3,) float ndarray
+        Contact force or strain per finger, in the driver's unit (N for the
+        simulation, strain-gauge counts for the BH8-262).
+    """
+
+    finger_rad: np.ndarray
+    spread_rad: float
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class Hand:
+    """Interface of every hand the loop can drive.
+
+    Subclasses implement ``initialize``, ``set_spread``, ``move_fingers``,
+    ``read``, ``stop`` and ``close``. ``has_wrist`` says whether
+    ``set_yaw`` exists (the BH-262 has no wrist: the user turns it).
+    """
+
+    finger_names = ("F1", "F2", "F3")
+    FINGER_RANGE = (0.0, np.deg2rad(140.0))
+    SPREAD_RANGE = (0.0, np.pi)
+    has_wrist = False
+
+    def initialize(self):
+        raise NotImplementedError
+
+    def set_spread(self, spread_rad):
+        raise NotImplementedError
+
+    def move_fingers(self, targets_rad, incremental=False):
+        """Move F1, F2, F3 to `targets_rad` (or by it); returns the targets set."""
+        raise NotImplementedError
+
+    def read(self):
+        raise NotImplementedError
+
+    def stop(self):
+        """Stop every motor and hold."""
+        raise NotImplementedError
+
+    def close(self):
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        try:
+            self.stop()
+        finally:
+            self.close()
+        return False
+
+
+@contextlib.contextmanager
+def stop_on_signals(hand):
+    """Turn SIGTERM into KeyboardInterrupt and stop the hand on any exit.
+
+    Inside the block, Ctrl-C and SIGTERM both raise KeyboardInterrupt (the
+    loop catches it and holds the fingers); whatever happens, ``hand.stop()``
+    runs on the way out.
+    """
+
+    def _terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread: signals cannot be caught here
+        previous = None
+    try:
+        yield hand
+    finally:
+        try:
+            hand.stop()
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
