@@ -80,6 +80,13 @@ def build_parser():
     p.add_argument("--seconds", type=float, default=0.0, help="stop after this long (default: until Ctrl-C)")
     p.set_defaults(run=cmd_hand_emulator)
 
+    p = sub.add_parser("replay", help="rebuild a run's figures and summary from its rosbag2 log")
+    p.add_argument("log", help="the run's log folder (OUT/rosbag), closed or left by a crash")
+    p.add_argument("--out", metavar="DIR", help="write the figures, summary.json and log.csv into DIR")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--repair", action="store_true", help="also write a closed copy of a log left by a crash")
+    p.set_defaults(run=cmd_replay)
+
     p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run")
     p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -164,6 +171,28 @@ def cmd_hand_emulator(args):
                 time.sleep(0.1)
         except KeyboardInterrupt:
             pass
+    return EXIT_OK
+
+
+def cmd_replay(args):
+    from .experiment import replay
+
+    summary = replay(args.log, args.out)
+    if args.repair and summary["recovered"]:
+        from .recording import repair
+
+        summary["repaired_to"] = str(repair(args.log))
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        state = "recovered from an unclosed log (the run was killed)" if summary["recovered"] else "closed log"
+        print(f"{args.log}: {state}; {summary['frames']} frames, {summary['sim_seconds']:.2f} s; "
+              f"stop: {summary['stop_reason']}")
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']} px^2")
+        if "repaired_to" in summary:
+            print(f"closed copy written to {summary['repaired_to']}")
+        if args.out:
+            print(f"outputs written to {args.out}")
     return EXIT_OK
 
 

@@ -98,8 +98,7 @@ def _write_json(path, data):
     os.replace(tmp, path)
 
 
-def _write_csv(path, log, finger_names):
-    arrays = log.arrays()
+def _write_csv(path, arrays, finger_names):
     cols = ["t", "phase"]
     cols += [f"E_{f}_px" for f in finger_names] + ["global_mse_px2"]
     cols += [f"q_{f}_rad" for f in finger_names] + [f"cmd_{f}_rad" for f in finger_names]
@@ -107,7 +106,7 @@ def _write_csv(path, log, finger_names):
     tmp = _atomic_path(path)
     with open(tmp, "w") as fh:
         fh.write(",".join(cols) + "\n")
-        for i in range(len(log)):
+        for i in range(len(arrays["t"])):
             row = [f"{arrays['t'][i]:.4f}", str(arrays["phase"][i])]
             row += [f"{v:.4f}" for v in arrays["error_px"][i]] + [f"{arrays['global_mse'][i]:.4f}"]
             row += [f"{v:.5f}" for v in arrays["finger_rad"][i]] + [f"{v:.5f}" for v in arrays["command_rad"][i]]
@@ -210,32 +209,8 @@ def run_simulation(
     hand.set_spread(pose["spread"])
     sim.step(int(ALIGN_SECONDS / sim_config.timestep))
 
-    recorder = _Recorder(out, grasp, region.contour, desired, sim_config, video) if out is not None else None
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
-
-    def on_frame(t, frame, contour, row):
-        if recorder is not None:
-            recorder.frame(t, frame, contour, row)
-        if bar is not None:
-            bar.update(round(t, 1) - bar.n)
-
-    if wrap_camera is not None:
-        camera = wrap_camera(camera, sim)
-    sim.reset_timers()
-    result = shape(camera, hand, grasp, loop, on_frame=on_frame, health_check=sim.check)
-    if bar is not None:
-        bar.close()
-    wall = time.perf_counter() - wall0
-    log = result.log.arrays()
-    sim_seconds = float(log["t"][-1]) if len(result.log) else 0.0
-    loop_wall = sum(result.timings.values())
-    names = [f.name for f in grasp.fingers]
-    summary = {
-        "grasp": grasp.to_dict(),
+    setup = {
+        "version": SETUP_VERSION,
         "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
                    "friction": soft.friction, "thickness_m": soft.thickness, "n_vertices": sim.layout["n_vertices"],
                    "n_tetrahedra": sim.layout["n_tetrahedra"]},
@@ -246,37 +221,141 @@ def run_simulation(
                       "miss_mm": {k: 1e3 * v for k, v in pose["miss"].items()},
                       "misalign_deg": list(sim_config.misalign_deg)},
         "px_per_mm": sim.px_per_m / 1e3,
-        "initial_global_mse": float(np.mean(grasp.difference**2)),
-        "final_global_mse": float(log["global_mse"][-1]) if len(result.log) else None,
-        "final_finger_errors": {n: float(e) for n, e in zip(names, log["error_px"][-1])} if len(result.log) else {},
-        "final_finger_errors_mm": ({n: float(e) / (sim.px_per_m / 1e3) for n, e in zip(names, log["error_px"][-1])}
-                                   if len(result.log) else {}),
-        "final_drift_px": float(np.hypot(*log["drift_px"][-1])) if len(result.log) else None,
-        "stop_reason": result.stop_reason,
-        "stop_message": result.message,
-        "frames": len(result.log),
-        "sim_seconds": sim_seconds,
-        "wall_seconds": wall,
-        "loop_wall_seconds": loop_wall,
-        "real_time_factor": sim_seconds / loop_wall if loop_wall > 0 else None,
-        "timings_s": {"physics": sim.timers["physics"], "render": sim.timers["render"],
-                      "perception": result.timings["perception"], "control": result.timings["control"]},
         "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
                      "frame_size": [sim_config.width, sim_config.height]},
+        "selection": {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg,
+                      "hand": grasp.hand, "method": grasp.method},
+        "center": list(grasp.center),
+        "initial_contour": region.contour.tolist(),
+        "desired_contour": np.asarray(desired).tolist(),
     }
+    recorder = _Recorder(out, grasp, region.contour, desired, sim_config, video, setup) if out is not None else None
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None,
+                   bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
+
+    def on_frame(t, frame, contour, row):
+        if recorder is not None:
+            recorder.frame(t, frame, contour, row)
+        if bar is not None:
+            bar.update(round(t, 1) - bar.n)
+
+    if wrap_camera is not None:
+        camera = wrap_camera(camera, sim)
+    sim.reset_timers()
+    try:
+        result = shape(camera, hand, grasp, loop, on_frame=on_frame, health_check=sim.check)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - wall0
+    loop_wall = sum(result.timings.values())
+    summary = summarize(setup, grasp, result.log.arrays(), result.stop_reason, result.message)
+    summary.update({
+        "wall_seconds": wall,
+        "loop_wall_seconds": loop_wall,
+        "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
+        "timings_s": {"physics": sim.timers["physics"], "render": sim.timers["render"],
+                      "perception": result.timings["perception"], "control": result.timings["control"]},
+    })
     if recorder is not None:
-        recorder.finish(summary, result.log, first, names)
+        recorder.finish(summary, result.log.arrays(), first, [f.name for f in grasp.fingers])
+    return summary
+
+
+SETUP_VERSION = 1
+
+
+def summarize(setup, grasp, log, stop_reason, stop_message):
+    """The summary of a run from its setup and per-frame log (live or replayed)."""
+    names = [f.name for f in grasp.fingers]
+    n = len(log["t"])
+    px_per_mm = setup["px_per_mm"]
+    last = {k: (log[k][-1] if n else None) for k in ("error_px", "global_mse", "drift_px")}
+    return {
+        "grasp": grasp.to_dict(),
+        **{k: setup[k] for k in ("object", "target", "seed", "alignment", "px_per_mm")},
+        "initial_global_mse": float(np.mean(grasp.difference**2)),
+        "final_global_mse": float(last["global_mse"]) if n else None,
+        "final_finger_errors": {k: float(e) for k, e in zip(names, last["error_px"])} if n else {},
+        "final_finger_errors_mm": {k: float(e) / px_per_mm for k, e in zip(names, last["error_px"])} if n else {},
+        "final_drift_px": float(np.hypot(*last["drift_px"])) if n else None,
+        "stop_reason": stop_reason,
+        "stop_message": stop_message,
+        "frames": n,
+        "sim_seconds": round(float(log["t"][-1]), 6) if n else 0.0,  # logs keep ns
+        "settings": setup["settings"],
+    }
+
+
+def replay(log_path, out=None):
+    """Rebuild a run's figures and summary from its log alone.
+
+    The grasp is selected again from the logged contours and settings (the
+    selection is deterministic); every other number comes from the logged
+    frames. A log left by a crash is recovered; its stop reason is
+    ``"crashed"``.
+
+    Returns
+    -------
+    dict
+        The summary, with ``replayed_from`` and ``recovered``.
+    """
+    from .recording import read_log
+
+    data = read_log(log_path)
+    setup = data.setup
+    if setup.get("version") != SETUP_VERSION:
+        raise InvalidInput(f"run log '{log_path}' has setup version {setup.get('version')!r}, "
+                           f"this shapegrasp reads version {SETUP_VERSION}")
+    sel = setup["selection"]
+    grasp = select_grasp(setup["initial_contour"], setup["desired_contour"], center=setup["center"],
+                         hand=sel["hand"], step_deg=sel["step_deg"], tolerance_deg=sel["tolerance_deg"],
+                         min_spread_deg=sel["min_spread_deg"], method=sel["method"])
+    log = {k: np.array([row[k] for row in data.rows]) for k in
+           ("t", "phase", "error_px", "global_mse", "finger_rad", "command_rad", "force", "drift_px", "centroid_px")}
+    if not data.rows:
+        log = {k: np.zeros(0) for k in log}
+    stop = data.stop or {"stop_reason": "crashed", "stop_message": "the log ends without a stop: the run was killed"}
+    summary = summarize(setup, grasp, log, stop["stop_reason"], stop["stop_message"])
+    summary.update({"replayed_from": str(log_path), "recovered": data.recovered})
+    if out is not None:
+        import cv2
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        initial = np.asarray(setup["initial_contour"])
+        desired = np.asarray(setup["desired_contour"])
+        rec = _Recorder(out, grasp, initial, desired, None, False, None)
+        first = None
+        for (t, jpeg), contour, row in zip(data.frames, data.contours, data.rows):
+            frame = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
+            first = frame if first is None else first
+            rec.frame(t, frame, contour, row)
+        if first is not None:
+            rec.finish(summary, log, first, [f.name for f in grasp.fingers])
     return summary
 
 
 class _Recorder:
     """Writes the video as frames arrive, keeps snapshots, then the figures."""
 
-    def __init__(self, out, grasp, initial, desired, config, video):
+    def __init__(self, out, grasp, initial, desired, config, video, setup):
         self.out, self.grasp, self.initial, self.desired = out, grasp, initial, desired
         self.snapshots = []
         self._next_snapshot = 0.0
         self._writer = self._video_tmp = None
+        self.runlog = None
+        if setup is not None:
+            from .recording import RunLog
+
+            self.runlog = RunLog(out / "rosbag")
+            self.runlog.setup(setup)
+            self.runlog.grasp(grasp)
+        self._last_t = 0.0
         if video:
             try:
                 import imageio_ffmpeg
@@ -294,6 +373,9 @@ class _Recorder:
     def frame(self, t, frame, contour, row):
         from .plotting import annotate_frame
 
+        self._last_t = t
+        if self.runlog is not None:
+            self.runlog.frame(t, frame, contour, row)
         if self._writer is not None or t >= self._next_snapshot:
             annotated = annotate_frame(frame, self.grasp, self.initial, self.desired, contour, t, row)
             if self._writer is not None:
@@ -305,12 +387,15 @@ class _Recorder:
     def finish(self, summary, log, first, names):
         from .plotting import save_figure, plot_errors, plot_profiles, plot_sequence
 
+        if self.runlog is not None:
+            self.runlog.stop(summary["stop_reason"], summary["stop_message"], self._last_t)
+            self.runlog.close()
         if self._writer is not None:
             self._writer.close()
             os.replace(self._video_tmp, self.out / "run.mp4")
         save_figure(plot_profiles(self.grasp), self.out / "fig4_profiles.png")
         save_figure(plot_sequence(self.grasp, first, self.initial, self.desired, self.snapshots),
                     self.out / "fig5_sequence.png")
-        save_figure(plot_errors(log.arrays(), names, summary), self.out / "fig6_errors.png")
+        save_figure(plot_errors(log, names, summary), self.out / "fig6_errors.png")
         _write_csv(self.out / "log.csv", log, names)
         _write_json(self.out / "summary.json", summary)
