@@ -80,6 +80,22 @@ def build_parser():
     p.add_argument("--seconds", type=float, default=0.0, help="stop after this long (default: until Ctrl-C)")
     p.set_defaults(run=cmd_hand_emulator)
 
+    p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
+    p.add_argument("--camera", required=True, help="camera source: image, folder, video, device:N, kinect:[DUMP], "
+                                                   "realsense:[FILE.bag] or rosbag:LOG")
+    p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?baud=9600&strain_limit=N]")
+    p.add_argument("--setup", help="a setup file (versioned JSON) instead of --point/--target/--roi")
+    p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
+    p.add_argument("--target", help="desired contour: JSON, mask, or dent:at=A/B/C,depth=D")
+    p.add_argument("--roi", type=_roi, metavar="X,Y,W,H", help="crop, image pixels")
+    p.add_argument("--duration", type=float, default=30.0, help="loop time limit, seconds (default 30)")
+    p.add_argument("--out", metavar="DIR", help="write figures, summary.json, log.csv and the rosbag2 log into DIR")
+    p.add_argument("--dry-run", action="store_true", help="drive the BH8-262 emulator instead of a hand")
+    p.add_argument("--yes", action="store_true", help="do not wait to confirm the hand's rotation")
+    p.add_argument("--emulator-time-scale", type=float, default=1.0, help=argparse.SUPPRESS)
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.set_defaults(run=cmd_run)
+
     p = sub.add_parser("replay", help="rebuild a run's figures and summary from its rosbag2 log")
     p.add_argument("log", help="the run's log folder (OUT/rosbag), closed or left by a crash")
     p.add_argument("--out", metavar="DIR", help="write the figures, summary.json and log.csv into DIR")
@@ -171,6 +187,28 @@ def cmd_hand_emulator(args):
                 time.sleep(0.1)
         except KeyboardInterrupt:
             pass
+    return EXIT_OK
+
+
+def cmd_run(args):
+    from .robot import run_at_robot
+    from .tasksetup import load_setup
+
+    if not args.dry_run and not args.hand:
+        raise InvalidInput("--hand is needed (e.g. bh262:/dev/ttyUSB0), or --dry-run for the emulator")
+    setup = load_setup(args.setup) if args.setup else None
+    say = (lambda text: print(text, file=sys.stderr)) if args.json else print
+    summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
+                           out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
+                           emulator_time_scale=args.emulator_time_scale, say=say)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s, "
+              f"{summary['frames']} frames")
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']} px^2")
+        if args.out:
+            print(f"outputs written to {args.out}")
     return EXIT_OK
 
 

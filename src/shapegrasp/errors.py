@@ -49,3 +49,11 @@ class SimulationUnstable(ShapeGraspError):
 
 class HandFault(ShapeGraspError):
     """A hand reported a fault or stopped answering; its fingers were stopped."""
+
+
+class EndOfStream(ShapeGraspError):
+    """A camera source has no more frames."""
+
+
+class CameraError(ShapeGraspError):
+    """A camera that cannot be opened or stopped delivering frames."""

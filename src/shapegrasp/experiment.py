@@ -229,7 +229,8 @@ def run_simulation(
         "initial_contour": region.contour.tolist(),
         "desired_contour": np.asarray(desired).tolist(),
     }
-    recorder = _Recorder(out, grasp, region.contour, desired, sim_config, video, setup) if out is not None else None
+    recorder = (_Recorder(out, grasp, region.contour, desired, (sim_config.width, sim_config.height),
+                          sim_config.frame_rate, video, setup) if out is not None else None)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -281,7 +282,8 @@ def summarize(setup, grasp, log, stop_reason, stop_message):
         "initial_global_mse": float(np.mean(grasp.difference**2)),
         "final_global_mse": float(last["global_mse"]) if n else None,
         "final_finger_errors": {k: float(e) for k, e in zip(names, last["error_px"])} if n else {},
-        "final_finger_errors_mm": {k: float(e) / px_per_mm for k, e in zip(names, last["error_px"])} if n else {},
+        "final_finger_errors_mm": ({k: float(e) / px_per_mm for k, e in zip(names, last["error_px"])}
+                                   if n and px_per_mm else {}),
         "final_drift_px": float(np.hypot(*last["drift_px"])) if n else None,
         "stop_reason": stop_reason,
         "stop_message": stop_message,
@@ -329,7 +331,7 @@ def replay(log_path, out=None):
         out.mkdir(parents=True, exist_ok=True)
         initial = np.asarray(setup["initial_contour"])
         desired = np.asarray(setup["desired_contour"])
-        rec = _Recorder(out, grasp, initial, desired, None, False, None)
+        rec = _Recorder(out, grasp, initial, desired, None, None, False, None)
         first = None
         for (t, jpeg), contour, row in zip(data.frames, data.contours, data.rows):
             frame = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
@@ -343,7 +345,7 @@ def replay(log_path, out=None):
 class _Recorder:
     """Writes the video as frames arrive, keeps snapshots, then the figures."""
 
-    def __init__(self, out, grasp, initial, desired, config, video, setup):
+    def __init__(self, out, grasp, initial, desired, frame_size, fps, video, setup):
         self.out, self.grasp, self.initial, self.desired = out, grasp, initial, desired
         self.snapshots = []
         self._next_snapshot = 0.0
@@ -365,7 +367,7 @@ class _Recorder:
                 raise MissingDependency("the video needs imageio-ffmpeg: pip install 'shapegrasp[sim]'") from None
             self._video_tmp = _atomic_path(out / "run.mp4")
             self._writer = imageio_ffmpeg.write_frames(
-                str(self._video_tmp), (config.width, config.height), fps=config.frame_rate, codec="libx264",
+                str(self._video_tmp), tuple(frame_size), fps=fps, codec="libx264",
                 pix_fmt_in="bgr24", quality=7, macro_block_size=16, ffmpeg_log_level="error",
             )
             self._writer.send(None)

@@ -18,8 +18,8 @@ when a finger stalls (``finger_stall``) or exceeds ``max_force``
 (``force_limit``), when the object cannot be segmented or no longer
 surrounds the centre (``object_lost``), when its centroid drifts more than
 ``max_drift_px`` (``off_centre``), on a simulation instability
-(``unstable``), on a hand fault (``hand_fault``) or on Ctrl-C
-(``interrupted``). Whatever the reason, the fingers are then held and every
+(``unstable``), on a hand fault (``hand_fault``), when the camera has no
+more frames (``camera_ended``) or on Ctrl-C or SIGTERM (``interrupted``). Whatever the reason, the fingers are then held and every
 frame's log is returned.
 
 The camera needs ``read() -> (t, bgr_frame)``. The hand needs
@@ -35,7 +35,7 @@ import numpy as np
 
 from .contours import contains, contour_area
 from .control import PID, PIDGains
-from .errors import HandFault, InvalidInput, SegmentationError, SimulationUnstable
+from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable
 from .polar import polar_profile
 from .segmentation import extract_object
 
@@ -43,7 +43,7 @@ __all__ = ["LoopConfig", "ShapingLog", "ShapingResult", "shape", "STOP_REASONS"]
 
 STOP_REASONS = (
     "converged", "time_limit", "finger_stall", "force_limit", "object_lost", "off_centre",
-    "unstable", "hand_fault", "interrupted",
+    "unstable", "hand_fault", "camera_ended", "interrupted",
 )
 
 
@@ -268,6 +268,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
         reason, message = "unstable", str(exc)
     except HandFault as exc:
         reason, message = "hand_fault", str(exc)
+    except EndOfStream as exc:
+        reason, message = "camera_ended", str(exc)
     except KeyboardInterrupt:
         reason, message = "interrupted", "interrupted by the user"
     finally:

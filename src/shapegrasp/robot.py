@@ -1,0 +1,138 @@
+"""The whole task at a real robot: camera, BH8-262, setup, selection, loop, logs.
+
+``run_at_robot()`` is what ``shapegrasp run`` runs:
+
+1. read the initial frame from the camera source;
+2. take the setup (a setup file, or a point and a target);
+3. segment the object and select the grasp;
+4. tell the user how far to turn the hand ("rotate the hand by X deg") and
+   wait for a confirmation, unless ``assume_yes`` or the hand has a wrist;
+5. set the spread, then close the loop (:func:`shapegrasp.shaping.shape`);
+6. write the same outputs as ``simulate`` (figures, ``summary.json``,
+   ``log.csv``, the rosbag2 log).
+
+Ctrl-C or SIGTERM at any point stops the hand (``T``) and keeps the log.
+``dry_run`` runs the same path against the BH8-262 emulator on a
+pseudo-terminal.
+"""
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .cameras import open_camera
+from .drivers import open_hand, stop_on_signals
+from .errors import InvalidInput
+from .segmentation import extract_object
+from .selection import select_grasp
+from .shaping import LoopConfig, shape
+
+__all__ = ["run_at_robot"]
+
+
+def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None, out=None, duration=30.0,
+                 dry_run=False, assume_yes=False, emulator_time_scale=1.0, loop=None, confirm=input,
+                 say=print):
+    """Run a shaping task at the robot; returns the summary dict.
+
+    Parameters
+    ----------
+    camera : str
+        A camera source spec (:func:`shapegrasp.cameras.open_camera`).
+    hand : str
+        A hand spec (:func:`shapegrasp.drivers.open_hand`); ignored when
+        `dry_run`.
+    setup : TaskSetup, optional
+        Takes the place of `point`, `target` and `roi`.
+    point, target, roi
+        The click on the object, the desired contour (file, mask or ``dent:``
+        spec) and the crop, in image pixels.
+    duration : float
+        Loop time limit (s).
+    dry_run : bool
+        Drive the BH8-262 emulator instead of `hand`.
+    assume_yes : bool
+        Do not wait for the user to confirm the hand's rotation.
+    confirm, say : callable
+        How to ask and tell the user (``input`` and ``print`` by default).
+    """
+    from .experiment import SETUP_VERSION, _Recorder, parse_target, summarize
+
+    wall0 = time.perf_counter()
+    loop = loop or LoopConfig(duration=duration)
+    out = Path(out) if out is not None else None
+    seg = dict(setup.segmentation) if setup is not None else {}
+    selection = {"step_deg": 1.0, "tolerance_deg": 2.0, "min_spread_deg": 90.0, "method": "paper",
+                 "hand": "barrett"} | (dict(setup.selection) if setup is not None else {})
+    if setup is not None:
+        point, roi = setup.point, setup.roi
+    if point is None:
+        raise InvalidInput("a point on the object is needed: --point X,Y or a --setup file")
+    if setup is None and target is None:
+        raise InvalidInput("a desired contour is needed: --target or a --setup file")
+
+    emulator = None
+    with open_camera(camera) as cam:
+        t0, first = cam.read()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            region = extract_object(first, point, roi=roi, **seg)
+        for w in caught:
+            say(f"warning: {w.message}")
+        desired = setup.desired if setup is not None else parse_target(target, region.contour, region.centroid)
+        grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
+        if dry_run:
+            from .drivers.bh262 import BH262
+            from .drivers.emulator import HandEmulator
+
+            emulator = HandEmulator(time_scale=emulator_time_scale).start()
+            driver = BH262(emulator.device)
+        else:
+            driver = open_hand(hand)
+        try:
+            with stop_on_signals(driver):
+                driver.initialize()
+                rotation = grasp.commands["rotation_deg"]
+                spread = np.deg2rad(grasp.commands["spread_deg"])
+                if driver.has_wrist:
+                    driver.set_yaw(-np.deg2rad(rotation))
+                else:
+                    say(f"Rotate the hand by {rotation:+.1f} deg (clockwise on the camera image) so that F3 points "
+                        f"along theta_c = {grasp.theta_c_deg:g} deg; the spread will be set to "
+                        f"{grasp.commands['spread_deg']:g} deg.")
+                    if not assume_yes:
+                        confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
+                driver.set_spread(spread)
+                record = {
+                    "version": SETUP_VERSION,
+                    "object": {"name": "real object"},
+                    "target": str(target) if setup is None else "setup file",
+                    "seed": None,
+                    "alignment": {"method": "paper", "rotation_deg": rotation, "spread_deg": grasp.commands["spread_deg"],
+                                  "manual": not driver.has_wrist},
+                    "px_per_mm": None,
+                    "settings": {"loop": loop.to_dict(), "camera": str(camera), "hand": "emulator" if dry_run else hand,
+                                 "frame_size": [first.shape[1], first.shape[0]]},
+                    "selection": selection | {"hand": grasp.hand, "method": grasp.method},
+                    "center": list(grasp.center),
+                    "initial_contour": region.contour.tolist(),
+                    "desired_contour": np.asarray(desired).tolist(),
+                }
+                recorder = None
+                if out is not None:
+                    out.mkdir(parents=True, exist_ok=True)
+                    recorder = _Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]), 30.0,
+                                         False, record)
+                result = shape(cam, driver, grasp, loop,
+                               on_frame=recorder.frame if recorder is not None else None)
+        finally:
+            driver.close()
+            if emulator is not None:
+                emulator.close()
+    summary = summarize(record, grasp, result.log.arrays(), result.stop_reason, result.message)
+    summary["wall_seconds"] = time.perf_counter() - wall0
+    if recorder is not None:
+        recorder.finish(summary, result.log.arrays(), first, [f.name for f in grasp.fingers])
+    return summary

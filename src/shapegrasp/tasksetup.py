@@ -1,0 +1,135 @@
+"""Task setup files: what a person chose for one shaping task, as versioned JSON.
+
+A setup holds the image or camera it was made on, the crop (ROI) and the
+click on the object, the segmentation parameters, the desired contour in
+image pixels and the selection parameters::
+
+    {
+      "version": 1,
+      "image": "frame.png",           # or null
+      "camera": null,                  # or a camera spec, e.g. "device:0"
+      "roi": [x, y, w, h],             # or null
+      "point": [x, y],
+      "segmentation": {"hue_tol": 10, "sat_tol": 80, "val_tol": 80},
+      "desired": [[x, y], ...],
+      "selection": {"step_deg": 1.0, "tolerance_deg": 2.0, "min_spread_deg": 90.0,
+                    "method": "paper", "hand": "barrett"}
+    }
+
+``select``, ``run`` and (for the selection part) ``simulate`` accept it
+through ``--setup``. A malformed or older file is a clear error naming the
+field.
+"""
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .contours import as_contour
+from .errors import InvalidInput
+
+__all__ = ["TaskSetup", "load_setup", "save_setup", "SETUP_FILE_VERSION"]
+
+SETUP_FILE_VERSION = 1
+SEGMENTATION_KEYS = {"hue_tol", "sat_tol", "val_tol", "neighbourhood", "close_px", "min_area"}
+SELECTION_KEYS = {"step_deg", "tolerance_deg", "min_spread_deg", "method", "hand"}
+
+
+@dataclass(frozen=True)
+class TaskSetup:
+    """A task setup; see the module docstring for the fields."""
+
+    point: tuple
+    desired: np.ndarray = field(repr=False)
+    roi: tuple = None
+    segmentation: dict = field(default_factory=dict)
+    selection: dict = field(default_factory=dict)
+    image: str = None
+    camera: str = None
+
+    def to_dict(self):
+        return {
+            "version": SETUP_FILE_VERSION,
+            "image": self.image,
+            "camera": self.camera,
+            "roi": list(self.roi) if self.roi is not None else None,
+            "point": list(self.point),
+            "segmentation": dict(self.segmentation),
+            "desired": np.asarray(self.desired).tolist(),
+            "selection": dict(self.selection),
+        }
+
+
+def _numbers(value, count, name, where):
+    if not (isinstance(value, (list, tuple)) and len(value) == count
+            and all(isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value)):
+        raise InvalidInput(f"{where}: field '{name}' must be {count} finite numbers, got {value!r}")
+    return tuple(float(v) for v in value)
+
+
+def from_dict(data, where="setup"):
+    """Validate a setup dict (as read from JSON) into a TaskSetup."""
+    if not isinstance(data, dict):
+        raise InvalidInput(f"{where}: must be a JSON object")
+    version = data.get("version")
+    if version is None:
+        raise InvalidInput(f"{where}: field 'version' is missing (this shapegrasp reads version {SETUP_FILE_VERSION})")
+    if version != SETUP_FILE_VERSION:
+        age = "older" if isinstance(version, int) and version < SETUP_FILE_VERSION else "not"
+        raise InvalidInput(f"{where}: field 'version' is {version!r}, {age} a version this shapegrasp reads "
+                           f"({SETUP_FILE_VERSION})")
+    unknown = set(data) - {"version", "image", "camera", "roi", "point", "segmentation", "desired", "selection"}
+    if unknown:
+        raise InvalidInput(f"{where}: unknown field '{sorted(unknown)[0]}'")
+    if "point" not in data:
+        raise InvalidInput(f"{where}: field 'point' is missing")
+    point = _numbers(data["point"], 2, "point", where)
+    roi = data.get("roi")
+    roi = None if roi is None else _numbers(roi, 4, "roi", where)
+    if "desired" not in data:
+        raise InvalidInput(f"{where}: field 'desired' is missing")
+    try:
+        desired = as_contour(data["desired"], "field 'desired'")
+    except InvalidInput as exc:
+        raise InvalidInput(f"{where}: {exc}") from None
+    out = {}
+    for name, allowed in (("segmentation", SEGMENTATION_KEYS), ("selection", SELECTION_KEYS)):
+        value = data.get(name) or {}
+        if not isinstance(value, dict):
+            raise InvalidInput(f"{where}: field '{name}' must be an object")
+        bad = set(value) - allowed
+        if bad:
+            raise InvalidInput(f"{where}: field '{name}.{sorted(bad)[0]}' is not known, must be one of "
+                               f"{', '.join(sorted(allowed))}")
+        out[name] = value
+    for key in ("image", "camera"):
+        if data.get(key) is not None and not isinstance(data[key], str):
+            raise InvalidInput(f"{where}: field '{key}' must be a string or null")
+    return TaskSetup(point=point, desired=desired, roi=roi, segmentation=out["segmentation"],
+                     selection=out["selection"], image=data.get("image"), camera=data.get("camera"))
+
+
+def load_setup(path):
+    """Read and validate a setup file."""
+    path = Path(path)
+    if not path.is_file():
+        raise InvalidInput(f"setup file '{path}' does not exist")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InvalidInput(f"setup file '{path}' is not valid JSON: {exc}") from None
+    return from_dict(data, f"setup file '{path}'")
+
+
+def save_setup(setup, path):
+    """Write a setup file atomically."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=".tmp-", suffix=".json")
+    with os.fdopen(fd, "w") as fh:
+        json.dump(setup.to_dict(), fh, indent=1)
+    os.replace(tmp, path)
+    return path

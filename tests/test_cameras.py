@@ -1,0 +1,113 @@
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from common import disk_image
+from shapegrasp.cameras import CameraError, EndOfStream, open_camera
+from shapegrasp.errors import InvalidInput, MissingDependency
+
+
+def _frames(n):
+    return [disk_image(center=(150 + 5 * i, 120)) for i in range(n)]
+
+
+def test_image_file_repeats_at_the_frame_rate(tmp_path):
+    cv2.imwrite(str(tmp_path / "a.png"), _frames(1)[0])
+    with open_camera(tmp_path / "a.png", repeat=3, fps=10) as cam:
+        got = list(cam)
+    assert [t for t, _ in got] == [0.0, 0.1, 0.2]
+    assert got[0][1].shape == (240, 320, 3)
+
+
+def test_folder_in_name_order(tmp_path):
+    for i, f in enumerate(_frames(3)):
+        cv2.imwrite(str(tmp_path / f"{i:03d}.png"), f)
+    (tmp_path / "notes.txt").write_text("not an image")
+    with open_camera(f"folder:{tmp_path}") as cam:
+        frames = [f for _, f in cam]
+    assert len(frames) == 3
+    xs = [np.nonzero((f[:, :, 2] > 200) & (f[:, :, 0] < 100))[1].mean() for f in frames]
+    assert xs == sorted(xs)
+    with pytest.raises(EndOfStream):
+        cam.read()
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(CameraError, match="holds no images"):
+        open_camera(tmp_path / "empty")
+
+
+def test_video_file(tmp_path):
+    path = tmp_path / "v.avi"
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), 15.0, (320, 240))
+    for f in _frames(5):
+        writer.write(f)
+    writer.release()
+    with open_camera(path) as cam:
+        got = list(cam)
+    assert len(got) == 5 and got[1][0] == pytest.approx(1 / 15)
+
+
+def test_missing_device_is_a_clear_error_not_a_hang():
+    t0 = time.monotonic()
+    with pytest.raises(CameraError, match="no camera at device index 9"):
+        open_camera("device:9")
+    assert time.monotonic() - t0 < 10
+    with pytest.raises(InvalidInput, match="must be an index"):
+        open_camera("device:front")
+
+
+def test_kinect_fakenect_dump(tmp_path):
+    # fakenect-record's layout: INDEX.txt naming r- (RGB PPM), d- (depth PGM) and a- files
+    names = []
+    for i, f in enumerate(_frames(3)):
+        t = 1700000000.25 + i / 30
+        rgb = f"r-{t:.6f}-{i}.ppm"
+        cv2.imwrite(str(tmp_path / rgb), f)
+        depth = f"d-{t + 0.001:.6f}-{i}.pgm"
+        cv2.imwrite(str(tmp_path / depth), np.full((240, 320), 800, np.uint16))
+        names += [depth, rgb, f"a-{t:.6f}-{i}.dump"]
+    (tmp_path / "INDEX.txt").write_text("\n".join(names) + "\n")
+    with open_camera(f"kinect:{tmp_path}") as cam:
+        got = list(cam)
+    assert len(got) == 3
+    assert got[2][0] == pytest.approx(2 / 30, abs=1e-5)
+    np.testing.assert_array_equal(got[0][1], _frames(1)[0])
+    with pytest.raises(CameraError, match="not a fakenect dump"):
+        open_camera(f"kinect:{tmp_path / 'nothing'}")
+
+
+def test_optional_sources_say_what_to_install():
+    try:
+        import freenect  # noqa: F401
+    except ImportError:
+        with pytest.raises(MissingDependency, match="freenect"):
+            open_camera("kinect:")
+    try:
+        import pyrealsense2  # noqa: F401
+    except ImportError:
+        with pytest.raises(MissingDependency, match="pyrealsense2"):
+            open_camera("realsense:")
+
+
+def test_rosbag_image_topic(tmp_path):
+    from shapegrasp.recording import RunLog
+
+    log = RunLog(tmp_path / "bag")
+    log.setup({"version": 1})
+    row = {"finger_rad": [0, 0, 0], "command_rad": [0, 0, 0], "force": [0, 0, 0], "phase": "approach",
+           "error_px": [1, 2, 3], "global_mse": 4.0, "drift_px": [0, 0], "centroid_px": [160, 120]}
+    for i, f in enumerate(_frames(4)):
+        log.frame(i / 30, f, None, row)
+    log.close()
+    with open_camera(f"rosbag:{tmp_path / 'bag'}") as cam:
+        got = list(cam)
+    assert len(got) == 4 and got[3][0] == pytest.approx(0.1)
+    assert np.abs(got[0][1].astype(int) - _frames(1)[0]).mean() < 3  # JPEG
+    with pytest.raises(CameraError, match="not a closed rosbag2 log"):
+        open_camera(f"rosbag:{tmp_path}")
+
+
+def test_unknown_spec():
+    with pytest.raises(InvalidInput, match="not a camera source"):
+        open_camera("webcam")

@@ -1,0 +1,71 @@
+"""`run --dry-run`: the real-hardware path end to end, against the emulator."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from common import disk_image, dented
+from shapegrasp.cli import main
+from shapegrasp.robot import run_at_robot
+from shapegrasp.tasksetup import TaskSetup, load_setup, save_setup
+
+
+@pytest.fixture
+def frames(tmp_path):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i in range(40):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), disk_image())
+    return folder
+
+
+def test_dry_run_end_to_end(frames, tmp_path):
+    asked = []
+    summary = run_at_robot(f"folder:{frames}", None, point=(160, 150), target="dent:at=30/150/270,depth=10,width=20",
+                           out=tmp_path / "out", duration=5.0, dry_run=True, emulator_time_scale=0.0,
+                           confirm=asked.append, say=lambda text: asked.append(text))
+    assert summary["stop_reason"] == "camera_ended" and summary["frames"] == 39  # the first one set the task up
+    assert any("Rotate the hand by" in a for a in asked) and any("Press Enter" in a for a in asked)
+    for name in ("summary.json", "log.csv", "fig6_errors.png", "fig5_sequence.png"):
+        assert (tmp_path / "out" / name).is_file()
+    assert (tmp_path / "out" / "rosbag" / "metadata.yaml").is_file()
+    log = np.loadtxt(tmp_path / "out" / "log.csv", delimiter=",", skiprows=1, usecols=[9, 10, 11])
+    assert (log[-1] > 0).all()  # the emulated fingers were commanded to close
+
+
+def test_run_cli_with_a_setup_file(frames, tmp_path, capsys):
+    setup = TaskSetup(point=(160.0, 150.0), desired=dented(60, [(30, 10), (150, 10), (270, 10)], center=(160.0, 120.0)),
+                      segmentation={"hue_tol": 10}, selection={"tolerance_deg": 3.0})
+    save_setup(setup, tmp_path / "setup.json")
+    assert load_setup(tmp_path / "setup.json").point == (160.0, 150.0)
+    code = main(["run", "--camera", str(frames), "--dry-run", "--setup", str(tmp_path / "setup.json"), "--yes",
+                 "--duration", "0.5", "--emulator-time-scale", "0", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    assert json.loads(out)["stop_reason"] == "time_limit" and "Rotate the hand" in err
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"point": [1, 2]}, "field 'version' is missing"),
+        ({"version": 0, "point": [1, 2]}, "older"),
+        ({"version": 1, "point": [1], "desired": [[0, 0], [1, 0], [0, 1]]}, "field 'point'"),
+        ({"version": 1, "point": [1, 2], "desired": [[0, 0]]}, "field 'desired'"),
+        ({"version": 1, "point": [1, 2], "desired": [[0, 0], [1, 0], [0, 1]], "selection": {"speed": 1}},
+         "selection.speed"),
+        ({"version": 1, "point": [1, 2], "desired": [[0, 0], [1, 0], [0, 1]], "colour": 1}, "unknown field 'colour'"),
+    ],
+)
+def test_bad_setup_files_name_the_field(tmp_path, capsys, data, message):
+    (tmp_path / "s.json").write_text(json.dumps(data))
+    assert main(["run", "--camera", "x.png", "--dry-run", "--setup", str(tmp_path / "s.json")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+
+
+def test_run_needs_a_hand_or_dry_run(capsys):
+    assert main(["run", "--camera", "x.png", "--point", "1,1", "--target", "t.json"]) == 2
+    assert "--hand is needed" in capsys.readouterr().err
