@@ -90,6 +90,46 @@ def test_optional_sources_say_what_to_install():
             open_camera("realsense:")
 
 
+def _record_realsense(path, frames):
+    """Write a RealSense recording with librealsense's own recorder, from a software device."""
+    rs = pytest.importorskip("pyrealsense2", reason="pyrealsense2 is not installable on this platform")
+    h, w = frames[0].shape[:2]
+    dev = rs.software_device()
+    sensor = dev.add_sensor("Color")
+    intr = rs.intrinsics()
+    intr.width, intr.height, intr.fx, intr.fy, intr.ppx, intr.ppy = w, h, 300.0, 300.0, w / 2, h / 2
+    intr.model, intr.coeffs = rs.distortion.none, [0.0] * 5
+    vs = rs.video_stream()
+    vs.type, vs.index, vs.uid, vs.width, vs.height, vs.fps, vs.bpp = rs.stream.color, 0, 0, w, h, 30, 3
+    vs.fmt, vs.intrinsics = rs.format.bgr8, intr
+    profile = sensor.add_video_stream(vs)
+    recorder = rs.recorder(str(path), dev)
+    sensor.open(profile)
+    queue = rs.frame_queue(10)
+    sensor.start(queue)
+    for i, img in enumerate(frames):
+        f = rs.software_video_frame()
+        f.pixels, f.bpp, f.stride, f.timestamp = np.ascontiguousarray(img), 3, w * 3, i * 1000 / 30
+        f.domain, f.frame_number, f.profile = rs.timestamp_domain.hardware_clock, i, profile.as_video_stream_profile()
+        sensor.on_video_frame(f)
+        time.sleep(0.03)
+    sensor.stop()
+    sensor.close()
+    del recorder  # closes the file
+
+
+def test_realsense_recording(tmp_path):
+    frames = _frames(4)
+    _record_realsense(tmp_path / "rec.db3", frames)
+    with open_camera(f"realsense:{tmp_path / 'rec.db3'}", timeout_ms=1000) as cam:
+        got = list(cam)
+    assert len(got) == 4
+    assert got[1][0] == pytest.approx(1 / 30, abs=1e-3)
+    np.testing.assert_array_equal(got[2][1], frames[2])
+    with pytest.raises(CameraError, match="does not exist"):
+        open_camera(f"realsense:{tmp_path / 'none.db3'}")
+
+
 def test_rosbag_image_topic(tmp_path):
     from shapegrasp.recording import RunLog
 

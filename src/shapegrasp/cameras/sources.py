@@ -207,20 +207,30 @@ class Kinect(Source):
 
 @register("realsense")
 class RealSense(Source):
-    """Intel RealSense colour frames through pyrealsense2: live, or a recorded ``.bag``."""
+    """Intel RealSense colour frames through pyrealsense2: live, or a recording.
+
+    A recording is what librealsense's recorder writes: a rosbag2 ``.db3``
+    file for librealsense 2.56 and later, a ROS 1 ``.bag`` before. For a
+    recording the stream is taken as recorded (bgr8 or rgb8); live, at
+    `width` x `height` and `fps`.
+    """
 
     def __init__(self, target="", width=640, height=480, fps=30, timeout_ms=2000):
         try:
             import pyrealsense2 as rs
-        except ImportError:
-            raise MissingDependency("a RealSense camera needs pyrealsense2: pip install 'shapegrasp[realsense]'") from None
+        except ImportError as exc:
+            raise MissingDependency(
+                f"a RealSense camera needs pyrealsense2 (and libusb-1.0): pip install 'shapegrasp[realsense]' ({exc})"
+            ) from None
         self.rs, self.timeout_ms = rs, int(timeout_ms)
         config = rs.config()
         if target:
             if not Path(target).is_file():
                 raise CameraError(f"RealSense recording '{target}' does not exist")
             rs.config.enable_device_from_file(config, str(target), repeat_playback=False)
-        config.enable_stream(rs.stream.color, int(width), int(height), rs.format.bgr8, int(fps))
+            config.enable_stream(rs.stream.color)
+        else:
+            config.enable_stream(rs.stream.color, int(width), int(height), rs.format.bgr8, int(fps))
         self.pipeline = rs.pipeline()
         try:
             self.pipeline.start(config)
@@ -233,7 +243,13 @@ class RealSense(Source):
         except RuntimeError:
             raise EndOfStream("the RealSense stream ended or timed out") from None
         color = frames.get_color_frame()
-        return color.get_timestamp() / 1e3, np.asanyarray(color.get_data()).copy()
+        data = np.asanyarray(color.get_data()).copy()
+        fmt = color.get_profile().format()
+        if fmt == self.rs.format.rgb8:
+            data = np.ascontiguousarray(data[:, :, ::-1])
+        elif fmt != self.rs.format.bgr8:
+            raise CameraError(f"RealSense colour format {fmt} is not supported (bgr8, rgb8)")
+        return color.get_timestamp() / 1e3, data
 
     def close(self):
         self.pipeline.stop()
