@@ -56,8 +56,10 @@ def build_parser():
 
     p = sub.add_parser("select", help="select a grasp from an image and a desired contour")
     p.add_argument("image", help="camera image (any format OpenCV reads)")
-    p.add_argument("--point", type=_point, required=True, metavar="X,Y", help="a point on the object, image pixels")
-    p.add_argument("--target", required=True, help="desired contour: JSON [[x, y], ...] or a mask image")
+    p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
+    p.add_argument("--target", help="desired contour: JSON [[x, y], ...], a mask image, or a shape spec "
+                                    "(circle:scale=0.8, star:lobes=5, dent:at=0/120/240,depth=10, ...)")
+    p.add_argument("--setup", help="a setup file (from 'shapegrasp setup') giving point, roi, target and settings")
     p.add_argument("--roi", type=_roi, metavar="X,Y,W,H", help="crop, image pixels")
     p.add_argument("--hue-tol", type=int, default=10, help="hue tolerance, OpenCV units 0-90 (default 10)")
     p.add_argument("--sat-tol", type=int, default=80, help="saturation tolerance 0-255 (default 80)")
@@ -248,25 +250,31 @@ def example_paths():
 
 
 def cmd_select(args):
-    from .contours import load_contour
     from .segmentation import extract_object, read_image
     from .selection import select_grasp
 
+    from .experiment import parse_target
+
     image = read_image(args.image)
-    region = extract_object(
-        image, args.point, roi=args.roi, hue_tol=args.hue_tol, sat_tol=args.sat_tol, val_tol=args.val_tol
-    )
-    desired = load_contour(args.target)
-    grasp = select_grasp(
-        region.contour,
-        desired,
-        center=region.centroid,
-        hand=args.hand,
-        step_deg=args.step_deg,
-        tolerance_deg=args.tolerance_deg,
-        min_spread_deg=args.min_spread_deg,
-        method=args.method,
-    )
+    seg = {"hue_tol": args.hue_tol, "sat_tol": args.sat_tol, "val_tol": args.val_tol}
+    selection = {"hand": args.hand, "step_deg": args.step_deg, "tolerance_deg": args.tolerance_deg,
+                 "min_spread_deg": args.min_spread_deg, "method": args.method}
+    setup = None
+    if args.setup:
+        from .tasksetup import load_setup
+
+        setup = load_setup(args.setup)
+        seg |= setup.segmentation
+        selection |= setup.selection
+    point = args.point or (setup.point if setup else None)
+    roi = args.roi or (setup.roi if setup else None)
+    if point is None:
+        raise InvalidInput("--point X,Y (or a --setup file) is needed")
+    if args.target is None and setup is None:
+        raise InvalidInput("--target (or a --setup file) is needed")
+    region = extract_object(image, point, roi=roi, **seg)
+    desired = parse_target(args.target, region.contour, region.centroid) if args.target else setup.desired
+    grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
     if args.out:
         from .plotting import write_selection_figures
 

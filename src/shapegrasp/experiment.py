@@ -26,13 +26,13 @@ import numpy as np
 
 from . import soft_objects
 from .errors import InvalidInput
-from .polar import polar_profile
 from .segmentation import extract_object
 from .selection import select_grasp
+from .shapes import dent_target  # noqa: F401  (re-exported)
 from .shaping import LoopConfig, shape
 from .simulation import SimCamera, SimConfig, SimHand, Simulation
 
-__all__ = ["run_simulation", "dent_target", "parse_target", "DEFAULT_TARGET"]
+__all__ = ["run_simulation", "replay", "summarize", "parse_target", "DEFAULT_TARGET"]
 
 DEFAULT_TARGET = "dent:at=30/150/270,depth=12,width=20"
 SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
@@ -40,50 +40,15 @@ ALIGN_SECONDS = 1.2  # (s) for the yaw and spread to reach their targets
 SNAPSHOT_EVERY = 0.5  # (s) of simulated time between Fig. 5 candidates
 
 
-def dent_target(contour, center, at_deg, depth_px, width_deg=10.0, step_deg=0.5):
-    """The contour pushed in by `depth_px` at each angle (Gaussian dents).
-
-    Returns
-    -------
-    (M, 2) float ndarray
-        Image pixels, sampled every `step_deg` around `center`.
-    """
-    profile = polar_profile(contour, center, step_deg)
-    theta = np.deg2rad(profile.theta_deg)
-    r = profile.r.copy()
-    for a in at_deg:
-        d = np.angle(np.exp(1j * (theta - np.deg2rad(a))))
-        r -= depth_px * np.exp(-0.5 * (d / np.deg2rad(width_deg)) ** 2)
-    if (r <= 1.0).any():
-        raise InvalidInput(f"dent depth {depth_px:g} px is deeper than the object at some angle")
-    return np.column_stack([center[0] + r * np.cos(theta), center[1] + r * np.sin(theta)])
-
-
 def parse_target(spec, contour, center):
-    """A desired contour from a spec (see the module docstring)."""
+    """A desired contour from a contour file, a mask image or a shape spec (:mod:`shapegrasp.shapes`)."""
     from .contours import load_contour
+    from .shapes import SHAPES, make_target
 
     text = str(spec)
-    if not text.startswith("dent:"):
+    if Path(text).is_file() or text.partition(":")[0] not in set(SHAPES) | {"dent"}:
         return load_contour(spec)
-    fields = {}
-    for part in text[len("dent:"):].split(","):
-        key, sep, value = part.partition("=")
-        if not sep:
-            raise InvalidInput(f"target spec '{text}': '{part}' is not key=value")
-        fields[key.strip()] = value.strip()
-    unknown = set(fields) - {"at", "depth", "width"}
-    if unknown or "at" not in fields or "depth" not in fields:
-        raise InvalidInput(f"target spec '{text}' must be dent:at=A/B/C,depth=D[,width=W]")
-    try:
-        at = [float(a) for a in fields["at"].split("/")]
-        depth = float(fields["depth"])
-        width = float(fields.get("width", 10.0))
-    except ValueError:
-        raise InvalidInput(f"target spec '{text}' has a value that is not a number") from None
-    if not at or depth <= 0 or width <= 0:
-        raise InvalidInput(f"target spec '{text}': needs at least one angle and positive depth and width")
-    return dent_target(contour, center, at, depth, width)
+    return make_target(text, contour, center)
 
 
 def _atomic_path(path):
