@@ -69,6 +69,12 @@ def build_parser():
     p.add_argument("--out", metavar="DIR", help="write Fig. 4 and Fig. 5 into DIR")
     p.set_defaults(run=cmd_select)
 
+    p = sub.add_parser("setup", help="set up a task interactively: crop, click the object, draw the target")
+    p.add_argument("image", nargs="?", help="the initial frame (or use --camera)")
+    p.add_argument("--camera", help="take the initial frame from a camera source instead")
+    p.add_argument("-o", "--output", default="setup.json", help="setup file to write with 's' (default setup.json)")
+    p.set_defaults(run=cmd_setup)
+
     p = sub.add_parser("simulate", help="shape a soft object with the simulated hand (MuJoCo)")
     _add_simulation_options(p)
     p.set_defaults(run=cmd_simulate)
@@ -167,6 +173,39 @@ def cmd_simulate(args):
               f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
         if args.out:
             print(f"outputs written to {args.out}")
+    return EXIT_OK
+
+
+def cmd_setup(args):
+    import os
+
+    from .segmentation import read_image
+    from .setup_gui import SetupSession, SetupWindow
+
+    if (args.image is None) == (args.camera is None):
+        raise InvalidInput("give an IMAGE or --camera SOURCE (one of them)")
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise InvalidInput("'shapegrasp setup' opens a window and there is no display: run it on a desktop, "
+                           "or under xvfb-run")
+    if args.image is not None:
+        image = read_image(args.image)
+    else:
+        from .cameras import open_camera
+
+        with open_camera(args.camera) as cam:
+            image = cam.read()[1]
+    import matplotlib
+
+    matplotlib.use("TkAgg")
+    import matplotlib.pyplot as plt
+
+    session = SetupSession(image, image_ref=args.image, camera=args.camera)
+    window = SetupWindow(session, args.output)
+    plt.show()
+    if window.saved:
+        print(f"setup written to {window.saved}")
+    else:
+        print("closed without saving (press s to save)", file=sys.stderr)
     return EXIT_OK
 
 
