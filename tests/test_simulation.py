@@ -225,3 +225,18 @@ def test_paper_result_2_stiff_ball_with_a_misaligned_finger():
     assert s["final_global_mse"] > s["initial_global_mse"]
     assert s["final_drift_px"] > 4.0
     assert s["stop_reason"] in {"force_limit", "off_centre", "finger_stall", "time_limit"}
+
+
+def test_simulate_with_a_setup_made_on_its_first_frame(tmp_path):
+    from shapegrasp.experiment import parse_target
+    from shapegrasp.segmentation import extract_object, read_image
+    from shapegrasp.tasksetup import TaskSetup, load_setup, save_setup
+
+    first = run_simulation(duration=0.2, out=tmp_path / "a", **FAST)
+    frame = read_image(tmp_path / "a" / "first_frame.png")
+    region = extract_object(frame, (320, 240))
+    desired = parse_target("dent:at=90/210/330,depth=12,width=20", region.contour, region.centroid)
+    save_setup(TaskSetup(point=(320.0, 240.0), desired=desired, selection={"tolerance_deg": 4.0}), tmp_path / "s.json")
+    s = run_simulation(duration=0.3, setup=load_setup(tmp_path / "s.json"), **FAST)
+    assert s["target"] == "setup file" and s["frames"] >= 5
+    assert first["grasp"] != s["grasp"]

@@ -131,6 +131,7 @@ def _add_simulation_options(p):
     p.add_argument("--target", default=DEFAULT_TARGET,
                    help=f"desired contour: JSON or mask in image pixels, or dent:at=A/B/C,depth=D[,width=W] "
                         f"(default {DEFAULT_TARGET})")
+    p.add_argument("--setup", help="a setup file made on OUT/first_frame.png: its target and settings are used")
     p.add_argument("--duration", type=float, default=10.0, help="loop time limit, simulated seconds (default 10)")
     p.add_argument("--seed", type=int, default=0, help="seeds placement jitter and camera noise (default 0)")
     p.add_argument("--out", metavar="DIR", help="write figures, run.mp4, summary.json and log.csv into DIR")
@@ -154,10 +155,15 @@ def cmd_simulate(args):
 
         raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
     material = {k: getattr(args, k) for k in ("young", "poisson", "friction") if getattr(args, k) is not None}
+    setup = None
+    if getattr(args, "setup", None):
+        from .tasksetup import load_setup
+
+        setup = load_setup(args.setup)
     summary = run_simulation(
         args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
         misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
-        progress=not (args.no_progress or args.json), video=not args.no_video,
+        progress=not (args.no_progress or args.json), video=not args.no_video, setup=setup,
     )
     if args.json:
         print(json.dumps(summary))

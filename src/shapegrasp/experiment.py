@@ -45,6 +45,8 @@ def parse_target(spec, contour, center):
     from .contours import load_contour
     from .shapes import SHAPES, make_target
 
+    if not isinstance(spec, (str, Path)):
+        return load_contour(spec)
     text = str(spec)
     if Path(text).is_file() or text.partition(":")[0] not in set(SHAPES) | {"dent"}:
         return load_contour(spec)
@@ -98,6 +100,7 @@ def run_simulation(
     video=True,
     material=None,
     wrap_camera=None,
+    setup=None,
 ):
     """Run a shaping task in simulation and write its outputs.
 
@@ -125,6 +128,10 @@ def run_simulation(
         Write ``run.mp4`` (needs ``out``).
     material : dict, optional
         Material overrides for the object (``young``, ``poisson``, ...).
+    setup : TaskSetup, optional
+        A setup made on this scene's first frame (``OUT/first_frame.png``):
+        its desired contour replaces `target`, and its segmentation and
+        selection settings are used.
     wrap_camera : callable, optional
         ``wrap_camera(camera, sim) -> camera`` wraps the simulated camera
         used by the loop: for fault injection and custom sensors.
@@ -158,6 +165,13 @@ def run_simulation(
     _, first = camera.peek()
     click = sim.world_to_pixel(sim.object_centroid()[None, :2])[0]
     seg = dict(loop.segmentation)
+    if setup is not None:
+        seg |= setup.segmentation
+        sel = setup.selection
+        step_deg = sel.get("step_deg", step_deg)
+        tolerance_deg = sel.get("tolerance_deg", tolerance_deg)
+        min_spread_deg = sel.get("min_spread_deg", min_spread_deg)
+        target = np.asarray(setup.desired)
     import warnings
 
     with warnings.catch_warnings():
@@ -179,7 +193,7 @@ def run_simulation(
         "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
                    "friction": soft.friction, "thickness_m": soft.thickness, "n_vertices": sim.layout["n_vertices"],
                    "n_tetrahedra": sim.layout["n_tetrahedra"]},
-        "target": str(target),
+        "target": str(target) if isinstance(target, (str, Path)) else "setup file",
         "seed": seed,
         "alignment": {"method": alignment, "yaw_deg": float(np.rad2deg(pose["yaw"])),
                       "phi_deg": float(np.rad2deg(pose["phi"])),
@@ -360,6 +374,9 @@ class _Recorder:
         if self._writer is not None:
             self._writer.close()
             os.replace(self._video_tmp, self.out / "run.mp4")
+        import cv2
+
+        cv2.imwrite(str(self.out / "first_frame.png"), first)  # what `shapegrasp setup` can be run on
         save_figure(plot_profiles(self.grasp), self.out / "fig4_profiles.png")
         save_figure(plot_sequence(self.grasp, first, self.initial, self.desired, self.snapshots),
                     self.out / "fig5_sequence.png")
