@@ -117,7 +117,7 @@ def test_demo_runs_the_simulation(capsys, tmp_path):
 @pytest.mark.parametrize(
     "argv, code, message",
     [
-        (["simulate", "--object", "banana", "--duration", "1"], 2, "not a known object"),
+        (["simulate", "--object", "banana", "--duration", "1"], 2, "not a valid object"),
         (["simulate", "--duration", "-1"], 2, "--duration"),
         (["simulate", "--target", "dent:at=x,depth=2"], 2, "not a number"),
         (["simulate", "--misalign", "1,2"], 2, "--misalign must be 3"),

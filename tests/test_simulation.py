@@ -50,11 +50,11 @@ def test_mask_silhouette_object(tmp_path):
 
 
 def test_unknown_object_and_bad_material():
-    with pytest.raises(InvalidInput, match="not a known object"):
+    with pytest.raises(InvalidInput, match="not a valid object"):
         soft_objects.load("banana")
     with pytest.raises(InvalidInput, match="poisson"):
         soft_objects.load("sponge-disk", poisson=0.7)
-    with pytest.raises(InvalidInput, match="not a known object"):
+    with pytest.raises(InvalidInput, match="not a valid object"):
         run_simulation("banana", duration=0.1)
 
 

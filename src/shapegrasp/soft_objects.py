@@ -22,10 +22,11 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InvalidInput
+from .registry import Registry
 
 __all__ = ["SoftObject", "register", "load", "names", "from_mask", "tetrahedralize"]
 
-_REGISTRY = {}
+_OBJECTS = Registry("object")
 
 
 @dataclass(frozen=True)
@@ -100,34 +101,20 @@ class SoftObject:
         return replace(self, **changes)
 
 
-def register(name):
-    """Decorator registering a function ``() -> SoftObject`` as `name`."""
-
-    def decorator(fn):
-        if name in _REGISTRY:
-            raise ValueError(f"an object named '{name}' is already registered")
-        _REGISTRY[name] = fn
-        return fn
-
-    return decorator
-
-
-def names():
-    """Registered object names, sorted."""
-    return sorted(_REGISTRY)
+register = _OBJECTS.register
+names = _OBJECTS.names
 
 
 def load(name, **material):
     """The object registered as `name`, or a mask image path, with material overrides."""
     if isinstance(name, SoftObject):
         obj = name
-    elif name in _REGISTRY:
-        obj = _REGISTRY[name]()
+    elif name in _OBJECTS:
+        obj = _OBJECTS.get(name)()
     elif isinstance(name, (str, Path)) and Path(name).suffix.lower() in {".png", ".jpg", ".jpeg", ".bmp", ".pgm"}:
         obj = from_mask(name)
     else:
-        allowed = ", ".join(f"'{n}'" for n in names())
-        raise InvalidInput(f"{str(name)!r} is not a known object, must be one of {allowed} or a mask image path")
+        _OBJECTS.get(str(name), hint=" or a mask image path")
     return obj.with_material(**material) if material else obj
 
 

@@ -20,33 +20,21 @@ A plain path picks a scheme from what it is (a folder, a video or an image).
 from pathlib import Path
 
 from ..errors import CameraError, EndOfStream, InvalidInput
+from ..registry import Registry
 
 __all__ = ["EndOfStream", "CameraError", "register", "open_camera", "names"]
 
-_REGISTRY = {}
+_SOURCES = Registry("camera source", attribute="scheme")
+register = _SOURCES.register
+names = _SOURCES.names
 VIDEO_SUFFIXES = {".mp4", ".avi", ".mkv", ".mov", ".webm"}
-
-
-def register(scheme):
-    def decorator(cls):
-        if scheme in _REGISTRY:
-            raise ValueError(f"a camera source named '{scheme}' is already registered")
-        _REGISTRY[scheme] = cls
-        cls.scheme = scheme
-        return cls
-
-    return decorator
-
-
-def names():
-    return sorted(_REGISTRY)
 
 
 def open_camera(spec, **options):
     """Open the camera source a spec names (see the module docstring)."""
     text = str(spec)
     scheme, sep, target = text.partition(":")
-    if not sep or scheme not in _REGISTRY or len(scheme) == 1:  # "C:\\..." is a path, not a scheme
+    if not sep or scheme not in _SOURCES or len(scheme) == 1:  # "C:\\..." is a path, not a scheme
         path = Path(text)
         if path.is_dir():
             scheme, target = "folder", text
@@ -58,7 +46,7 @@ def open_camera(spec, **options):
             allowed = ", ".join(f"'{n}:'" for n in names())
             raise InvalidInput(f"'{text}' is not a camera source, must be an image, folder or video path, or one "
                                f"of {allowed}")
-    return _REGISTRY[scheme](target, **options)
+    return _SOURCES.get(scheme)(target, **options)
 
 
 from . import sources  # noqa: E402,F401  (registers the built-in sources)

@@ -15,28 +15,14 @@ and prints its device path, so the real-hardware path can be tried with no
 hand.
 """
 
+from ..registry import Registry
 from .base import ERR_MEANINGS, Hand, HandError, HandState, stop_on_signals
 
 __all__ = ["Hand", "HandState", "HandError", "ERR_MEANINGS", "register", "open_hand", "names", "stop_on_signals"]
 
-_REGISTRY = {}
-
-
-def register(scheme):
-    """Class decorator registering a driver for ``scheme:target`` specs."""
-
-    def decorator(cls):
-        if scheme in _REGISTRY:
-            raise ValueError(f"a hand driver named '{scheme}' is already registered")
-        _REGISTRY[scheme] = cls
-        cls.scheme = scheme
-        return cls
-
-    return decorator
-
-
-def names():
-    return sorted(_REGISTRY)
+_DRIVERS = Registry("hand driver", attribute="scheme")
+register = _DRIVERS.register
+names = _DRIVERS.names
 
 
 def open_hand(spec, **options):
@@ -45,7 +31,7 @@ def open_hand(spec, **options):
 
     text = str(spec)
     scheme, sep, target = text.partition(":")
-    if not sep or scheme not in _REGISTRY:
+    if not sep or scheme not in _DRIVERS:
         allowed = ", ".join(f"'{n}:...'" for n in names())
         raise InvalidInput(f"'{text}' is not a valid hand, must be one of {allowed}")
     target, _, query = target.partition("?")
@@ -54,7 +40,7 @@ def open_hand(spec, **options):
         if not eq:
             raise InvalidInput(f"hand option '{item}' in '{text}' must be key=value")
         options.setdefault(key, value)
-    return _REGISTRY[scheme].from_spec(target, **options)
+    return _DRIVERS.get(scheme).from_spec(target, **options)
 
 
 from . import bh262  # noqa: E402,F401  (registers the built-in drivers)

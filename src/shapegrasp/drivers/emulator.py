@@ -67,15 +67,9 @@ class HandEmulator:
         return self
 
     def close(self):
-        self._running = False
-        if self._thread is not None:
+        self.hang_up()
+        if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
-        for fd in (self._master, self._slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
-        self._master = self._slave = -1
 
     def __enter__(self):
         return self.start()

@@ -15,30 +15,14 @@ New hands subclass :class:`HandModel` and register with
 :func:`register`, which refuses duplicate names.
 """
 
-from ..errors import InvalidInput
+from ..registry import Registry
 from .base import GraspSet, HandModel
 
 __all__ = ["GraspSet", "HandModel", "register", "load", "names"]
 
-_REGISTRY = {}
-
-
-def register(name):
-    """Class decorator registering a :class:`HandModel` subclass as `name`."""
-
-    def decorator(cls):
-        if name in _REGISTRY:
-            raise ValueError(f"a hand named '{name}' is already registered")
-        cls.name = name
-        _REGISTRY[name] = cls
-        return cls
-
-    return decorator
-
-
-def names():
-    """Registered hand names, sorted."""
-    return sorted(_REGISTRY)
+_HANDS = Registry("hand", attribute="name")
+register = _HANDS.register
+names = _HANDS.names
 
 
 def load(name, **params):
@@ -53,12 +37,7 @@ def load(name, **params):
     """
     if isinstance(name, HandModel):
         return name
-    try:
-        cls = _REGISTRY[name]
-    except (KeyError, TypeError):
-        allowed = ", ".join(f"'{n}'" for n in names())
-        raise InvalidInput(f"{name!r} is not a valid hand, must be one of {allowed}") from None
-    return cls(**params)
+    return _HANDS.get(name)(**params)
 
 
 from . import barrett  # noqa: E402,F401  (registers the built-in hands)
