@@ -151,3 +151,12 @@ def test_hand_emulator_command_prints_a_usable_device():
             proc.send_signal(signal.SIGINT)
             proc.wait(timeout=10)
     assert proc.returncode == 0
+
+
+def test_baud_rate_change_and_velocity_setting(emu):
+    h = BH262(emu.device, timeout=0.3, velocity=60)
+    h.initialize()
+    assert "GFSET MCV 60 MOV 60" in emu.received and emu.props["MCV"] == 60
+    h.set_baud(38400)
+    assert emu.baud == 38400 and h._port.baudrate == 38400
+    h.close()

@@ -14,7 +14,7 @@ from shapegrasp.experiment import replay, run_simulation
 from shapegrasp.recording import MSG_DEFS, read_log, repair
 
 COARSE = {"mesh_size": 0.01}
-LIVE_ONLY = {"wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s"}
+LIVE_ONLY = {"wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings"}
 
 
 @pytest.fixture(scope="module")

@@ -97,7 +97,7 @@ def test_same_seed_same_result():
     a = run_simulation(duration=0.6, seed=7, **FAST)
     b = run_simulation(duration=0.6, seed=7, **FAST)
     for s in (a, b):
-        for key in ("wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s"):
+        for key in ("wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings"):
             s.pop(key)
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 

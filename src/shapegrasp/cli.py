@@ -101,6 +101,7 @@ def build_parser():
     p.add_argument("--dry-run", action="store_true", help="drive the BH8-262 emulator instead of a hand")
     p.add_argument("--yes", action="store_true", help="do not wait to confirm the hand's rotation")
     p.add_argument("--emulator-time-scale", type=float, default=1.0, help=argparse.SUPPRESS)
+    _add_loop_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(run=cmd_run)
 
@@ -123,6 +124,30 @@ def _three(text):
     return _pair(text, "--misalign", 3)
 
 
+def _gains(text):
+    return _pair(text, "--gains", 3)
+
+
+def _add_loop_options(p):
+    from .control import PIDGains
+
+    g = PIDGains()
+    p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
+                   help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
+    p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
+
+
+def _loop_config(args):
+    from dataclasses import replace
+
+    from .control import PIDGains
+    from .shaping import LoopConfig
+
+    gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
+                                                          kd=args.gains[2])
+    return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px)
+
+
 def _add_simulation_options(p):
     from .experiment import DEFAULT_TARGET
 
@@ -143,6 +168,7 @@ def _add_simulation_options(p):
     p.add_argument("--young", type=float, help="override the object's Young's modulus (Pa)")
     p.add_argument("--poisson", type=float, help="override the object's Poisson ratio")
     p.add_argument("--friction", type=float, help="override the object's friction")
+    _add_loop_options(p)
     p.add_argument("--no-video", action="store_true", help="skip run.mp4")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -164,6 +190,7 @@ def cmd_simulate(args):
         args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
         misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
         progress=not (args.no_progress or args.json), video=not args.no_video, setup=setup,
+        loop=_loop_config(args),
     )
     if args.json:
         print(json.dumps(summary))
@@ -177,6 +204,8 @@ def cmd_simulate(args):
               f"final errors {errs} px")
         print(f"real-time factor {summary['real_time_factor']:.2f} "
               f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
+        if summary["mujoco_warnings"]:
+            print(f"MuJoCo reported {len(summary['mujoco_warnings'])} solver warnings (listed in summary.json)")
         if args.out:
             print(f"outputs written to {args.out}")
     return EXIT_OK
@@ -247,7 +276,7 @@ def cmd_run(args):
     say = (lambda text: print(text, file=sys.stderr)) if args.json else print
     summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
                            out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
-                           emulator_time_scale=args.emulator_time_scale, say=say)
+                           emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args))
     if args.json:
         print(json.dumps(summary))
     else:
@@ -343,6 +372,10 @@ def cmd_select(args):
 
 
 def main(argv=None):
+    import logging
+
+    # MuJoCo's solver notes go to the summary ("mujoco_warnings"), not the terminal
+    logging.getLogger("shapegrasp.mujoco").setLevel(logging.ERROR)
     parser = build_parser()
     args = parser.parse_args(argv)
     message = None

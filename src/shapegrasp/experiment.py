@@ -156,6 +156,9 @@ def run_simulation(
         except OSError as exc:
             raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
 
+    from .simulation import MUJOCO_WARNINGS
+
+    warnings_before = len(MUJOCO_WARNINGS)
     sim = Simulation(soft, sim_config, rng=seed)
     hand, camera = SimHand(sim), SimCamera(sim)
     hand.initialize()
@@ -240,6 +243,7 @@ def run_simulation(
         "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
         "timings_s": {"physics": sim.timers["physics"], "render": sim.timers["render"],
                       "perception": result.timings["perception"], "control": result.timings["control"]},
+        "mujoco_warnings": MUJOCO_WARNINGS[warnings_before:],
     })
     if recorder is not None:
         recorder.finish(summary, result.log.arrays(), first, [f.name for f in grasp.fingers])

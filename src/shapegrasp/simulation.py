@@ -21,14 +21,17 @@ along world x and image y along world -y, so an image angle
 (:mod:`shapegrasp.contours`) is minus the world angle.
 """
 
+import logging
 import os
 import time
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from .cameras.sources import Source
+from .drivers.base import Hand, HandState
 from .errors import InvalidInput, MissingDependency, SimulationUnstable
 from .hands.barrett import BarrettHand
 
@@ -180,12 +183,35 @@ def _volumes(vertices, tets):
     return np.einsum("ij,ij->i", np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0]), v[:, 3] - v[:, 0]) / 6.0
 
 
+def _gl_backend():
+    """EGL (Mesa, no display needed) when its library is there, else OSMesa."""
+    import ctypes.util
+
+    if ctypes.util.find_library("EGL"):
+        return "egl"
+    if ctypes.util.find_library("OSMesa"):
+        return "osmesa"
+    return "egl"  # let MuJoCo say what is missing
+
+
+_LOG = logging.getLogger("shapegrasp.mujoco")
+MUJOCO_WARNINGS = []  # MuJoCo's own warning texts, routed here from its C library
+
+
+def _on_mujoco_warning(text):
+    MUJOCO_WARNINGS.append(text.strip())
+    _LOG.warning("%s", text.strip())
+
+
 def _mujoco():
-    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("MUJOCO_GL", _gl_backend())
     try:
         import mujoco
     except ImportError:
         raise MissingDependency("the simulation needs MuJoCo: pip install 'shapegrasp[sim]'") from None
+    # MuJoCo prints its warnings to stderr; route them to logging (and count them) instead.
+    if mujoco.get_mju_user_warning() is not _on_mujoco_warning:
+        mujoco.set_mju_user_warning(_on_mujoco_warning)
     return mujoco
 
 
@@ -344,27 +370,14 @@ class Simulation:
             raise SimulationUnstable("the object was ejected from the hand")
 
 
-@dataclass
-class HandState:
-    """One reading of a hand (radians, newtons)."""
-
-    finger_rad: np.ndarray
-    spread_rad: float
-    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
-
-
-class SimHand:
-    """The simulated BH-262 behind the hand interface the loop uses.
+class SimHand(Hand):
+    """The simulated BH-262: one implementation of :class:`shapegrasp.drivers.Hand`.
 
     Positions are radians: finger proximal joints 0-140 deg, spread 0-180 deg
     (Barrett's convention: ``phi = pi - spread``), yaw the wrist rotation
     about the palm normal in the image convention.
     """
 
-    finger_names = FINGERS
-    FINGER_RANGE = (0.0, np.deg2rad(140.0))
-    SPREAD_RANGE = (0.0, np.pi)
     has_wrist = True
 
     def __init__(self, sim):
@@ -414,8 +427,11 @@ class SimHand:
         self.stop()
 
 
-class SimCamera:
-    """Frames from the overhead camera; each read advances one frame period."""
+class SimCamera(Source):
+    """Frames from the overhead camera; each read advances one frame period.
+
+    One implementation of the camera sources (:mod:`shapegrasp.cameras`).
+    """
 
     def __init__(self, sim):
         self.sim = sim
