@@ -69,3 +69,17 @@ def test_bad_setup_files_name_the_field(tmp_path, capsys, data, message):
 def test_run_needs_a_hand_or_dry_run(capsys):
     assert main(["run", "--camera", "x.png", "--point", "1,1", "--target", "t.json"]) == 2
     assert "--hand is needed" in capsys.readouterr().err
+
+
+def test_ctrl_c_at_the_alignment_prompt_stops_the_hand_and_keeps_the_log(frames, tmp_path):
+    def interrupt(prompt):
+        raise KeyboardInterrupt
+
+    summary = run_at_robot(f"folder:{frames}", None, point=(160, 150), target="dent:at=30/150/270,depth=10,width=20",
+                           out=tmp_path / "out", duration=5.0, dry_run=True, emulator_time_scale=0.0,
+                           confirm=interrupt, say=lambda text: None)
+    assert summary["stop_reason"] == "interrupted" and summary["frames"] == 0
+    from shapegrasp.recording import read_log
+
+    data = read_log(tmp_path / "out" / "rosbag")
+    assert data.setup["center"] == pytest.approx(summary["grasp"]["center"]) and data.stop["stop_reason"] == "interrupted"

@@ -168,6 +168,7 @@ def _add_simulation_options(p):
     p.add_argument("--young", type=float, help="override the object's Young's modulus (Pa)")
     p.add_argument("--poisson", type=float, help="override the object's Poisson ratio")
     p.add_argument("--friction", type=float, help="override the object's friction")
+    p.add_argument("--damping", type=float, help="override the object's elastic damping (s)")
     _add_loop_options(p)
     p.add_argument("--no-video", action="store_true", help="skip run.mp4")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -180,7 +181,8 @@ def cmd_simulate(args):
         from .errors import InvalidInput
 
         raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
-    material = {k: getattr(args, k) for k in ("young", "poisson", "friction") if getattr(args, k) is not None}
+    material = {k: getattr(args, k) for k in ("young", "poisson", "friction", "damping")
+                if getattr(args, k) is not None}
     setup = None
     if getattr(args, "setup", None):
         from .tasksetup import load_setup

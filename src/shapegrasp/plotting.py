@@ -301,7 +301,7 @@ def plot_errors(log, finger_names, summary=None):
     plt = _pyplot()
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, layout="constrained")
     t = np.asarray(log["t"])
-    e = np.asarray(log["error_px"]).reshape(len(t), -1)
+    e = np.asarray(log["error_px"], float).reshape(len(t), len(finger_names))
     phase = np.asarray(log["phase"])
     shaping = np.flatnonzero(phase == "shape")
     for ax in (ax1, ax2):

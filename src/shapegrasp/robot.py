@@ -27,7 +27,7 @@ from .drivers import open_hand, stop_on_signals
 from .errors import InvalidInput
 from .segmentation import extract_object
 from .selection import select_grasp
-from .shaping import LoopConfig, shape
+from .shaping import LoopConfig, ShapingLog, ShapingResult, shape
 
 __all__ = ["run_at_robot"]
 
@@ -95,25 +95,16 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             with stop_on_signals(driver):
                 driver.initialize()
                 rotation = grasp.commands["rotation_deg"]
-                spread = np.deg2rad(grasp.commands["spread_deg"])
-                if driver.has_wrist:
-                    driver.set_yaw(-np.deg2rad(rotation))
-                else:
-                    say(f"Rotate the hand by {rotation:+.1f} deg (clockwise on the camera image) so that F3 points "
-                        f"along theta_c = {grasp.theta_c_deg:g} deg; the spread will be set to "
-                        f"{grasp.commands['spread_deg']:g} deg.")
-                    if not assume_yes:
-                        confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
-                driver.set_spread(spread)
                 record = {
                     "version": SETUP_VERSION,
                     "object": {"name": "real object"},
                     "target": str(target) if setup is None else "setup file",
                     "seed": None,
-                    "alignment": {"method": "paper", "rotation_deg": rotation, "spread_deg": grasp.commands["spread_deg"],
-                                  "manual": not driver.has_wrist},
+                    "alignment": {"method": "paper", "rotation_deg": rotation,
+                                  "spread_deg": grasp.commands["spread_deg"], "manual": not driver.has_wrist},
                     "px_per_mm": None,
-                    "settings": {"loop": loop.to_dict(), "camera": str(camera), "hand": "emulator" if dry_run else hand,
+                    "settings": {"loop": loop.to_dict(), "camera": str(camera),
+                                 "hand": "emulator" if dry_run else hand,
                                  "frame_size": [first.shape[1], first.shape[0]]},
                     "selection": selection | {"hand": grasp.hand, "method": grasp.method},
                     "center": list(grasp.center),
@@ -121,12 +112,25 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     "desired_contour": np.asarray(desired).tolist(),
                 }
                 recorder = None
-                if out is not None:
+                if out is not None:  # the log holds the setup from here on, whatever happens next
                     out.mkdir(parents=True, exist_ok=True)
-                    recorder = _Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]), 30.0,
-                                         False, record)
-                result = shape(cam, driver, grasp, loop,
-                               on_frame=recorder.frame if recorder is not None else None)
+                    recorder = _Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]),
+                                         30.0, False, record)
+                try:
+                    if driver.has_wrist:
+                        driver.set_yaw(-np.deg2rad(rotation))
+                    else:
+                        say(f"Rotate the hand by {rotation:+.1f} deg (clockwise on the camera image) so that F3 "
+                            f"points along theta_c = {grasp.theta_c_deg:g} deg; the spread will be set to "
+                            f"{grasp.commands['spread_deg']:g} deg.")
+                        if not assume_yes:
+                            confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
+                    driver.set_spread(np.deg2rad(grasp.commands["spread_deg"]))
+                except KeyboardInterrupt:
+                    result = ShapingResult("interrupted", "interrupted by the user before the loop", ShapingLog())
+                else:
+                    result = shape(cam, driver, grasp, loop,
+                                   on_frame=recorder.frame if recorder is not None else None)
         finally:
             driver.close()
             if emulator is not None:

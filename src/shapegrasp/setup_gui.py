@@ -147,7 +147,10 @@ class SetupSession:
         self._push()
         self.vertices.append((float(x), float(y)))
         self.shape = None
-        self.message = f"{len(self.vertices)} vertices; Enter or right-click closes the polygon"
+        if len(self.vertices) >= 3:  # live: select as if the polygon were closed now
+            self._select(np.array(self.vertices))
+        self.message = f"{len(self.vertices)} vertices; Enter or right-click closes the polygon" + (
+            f" ({self.message})" if len(self.vertices) >= 3 else "")
 
     def close_polygon(self):
         if len(self.vertices) < 3:
@@ -211,12 +214,13 @@ class SetupSession:
         except InvalidInput as exc:
             self.message = str(exc)
 
-    def _select(self):
+    def _select(self, desired=None):
         self.grasp = None
-        if self.region is None or self.desired is None:
+        desired = self.desired if desired is None else desired
+        if self.region is None or desired is None:
             return
         try:
-            self.grasp = select_grasp(self.region.contour, self.desired, center=self.region.centroid, **self.selection)
+            self.grasp = select_grasp(self.region.contour, desired, center=self.region.centroid, **self.selection)
             self.message = (f"graspable: theta_c {self.grasp.theta_c_deg:g} deg, phi {self.grasp.phi_deg:g} deg, "
                             f"{self.grasp.valid_grasps} valid grasps")
         except NoValidGrasp as exc:
