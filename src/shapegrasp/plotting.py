@@ -228,12 +228,17 @@ def annotate_frame(frame, grasp, initial, desired, current, t=None, row=None):
         colour = _bgr(FINGER_COLOURS.get(f.name, "#ff7f0e"))
         cv2.line(out, (int(round(x0)), int(round(y0))), end, colour, 2, cv2.LINE_AA)
         cv2.circle(out, tuple(int(round(v)) for v in f.target), 3, colour, -1, cv2.LINE_AA)
-        cv2.putText(out, f.name, (end[0] - 8, end[1] + 5), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, 1, cv2.LINE_AA)
+        (w, h), _ = cv2.getTextSize(f.name, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
+        cv2.rectangle(out, (end[0] - w // 2 - 3, end[1] - h // 2 - 4), (end[0] + w // 2 + 3, end[1] + h // 2 + 4),
+                      colour, -1)
+        cv2.putText(out, f.name, (end[0] - w // 2, end[1] + h // 2), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (255, 255, 255), 1,
+                    cv2.LINE_AA)
     cv2.drawMarker(out, (int(round(x0)), int(round(y0))), (255, 0, 255), cv2.MARKER_CROSS, 12, 1)
     if t is not None:
         text = f"t = {t:5.2f} s"
         if row is not None:
-            text += "   E = " + " ".join(f"{e:+5.1f}" for e in row["error_px"]) + f" px   Eg = {row['global_mse']:.1f}"
+            text += "   E " + "  ".join(f"{f.name} {e:+5.1f}" for f, e in zip(grasp.fingers, row["error_px"]))
+            text += f" px   Eg {row['global_mse']:.1f} px^2"
         cv2.putText(out, text, (10, 22), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 1, cv2.LINE_AA)
     return out
 
