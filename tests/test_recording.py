@@ -70,9 +70,10 @@ def test_log_survives_kill_9(tmp_path):
     assert data.recovered and data.stop is None
     n = len(data.frames)
     assert n >= 10
-    # every frame is whole and in order: frames are 1/30 s apart with none missing
+    # every frame is whole and in order: frames are 1/30 s apart (one 5 ms step of jitter), none missing
     t = np.array([r["t"] for r in data.rows])
-    np.testing.assert_allclose(np.diff(t), 1 / 30, atol=2e-3)
+    np.testing.assert_allclose(np.diff(t), 1 / 30, atol=0.0051)
+    assert t[-1] == pytest.approx((n - 1) / 30, abs=0.003)
     summary = replay(out / "rosbag", tmp_path / "replay")
     assert summary["stop_reason"] == "crashed" and summary["frames"] == n
     fixed = repair(out / "rosbag")

@@ -240,3 +240,12 @@ def test_simulate_with_a_setup_made_on_its_first_frame(tmp_path):
     s = run_simulation(duration=0.3, setup=load_setup(tmp_path / "s.json"), **FAST)
     assert s["target"] == "setup file" and s["frames"] >= 5
     assert first["grasp"] != s["grasp"]
+
+
+def test_camera_frames_come_at_the_frame_rate():
+    sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
+    sim.step(37)  # whatever happened before the first frame
+    camera = SimCamera(sim)
+    times = [camera.read()[0] for _ in range(31)]
+    assert times[-1] - times[0] == pytest.approx(1.0, abs=1e-9)
+    assert max(np.diff(times)) - min(np.diff(times)) <= 0.0051  # 6 or 7 steps of 5 ms

@@ -435,10 +435,23 @@ class SimCamera(Source):
 
     def __init__(self, sim):
         self.sim = sim
+        self._start_step = None  # the step of the first read: frames are timed from there
+        self._frames = 0
 
     def read(self):
-        """Step the physics by one frame period and render: ``(t, frame)``."""
-        self.sim.step(self.sim.config.steps_per_frame)
+        """Step the physics to the next frame time and render: ``(t, frame)``.
+
+        Frames come at ``frame_rate`` on average: the number of physics
+        steps per frame alternates (6 or 7 at 5 ms and 30 Hz) so that frame
+        ``k`` is the step nearest to ``k / frame_rate``.
+        """
+        cfg = self.sim.config
+        now = int(round(self.sim.time / cfg.timestep))
+        if self._start_step is None:
+            self._start_step = now
+        self._frames += 1
+        target = self._start_step + int(round(self._frames / (cfg.frame_rate * cfg.timestep)))
+        self.sim.step(max(target - now, 1))
         return self.sim.time, self.sim.render()
 
     def peek(self):
