@@ -77,6 +77,45 @@ def test_kinect_fakenect_dump(tmp_path):
         open_camera(f"kinect:{tmp_path / 'nothing'}")
 
 
+FAKENECT = "/usr/lib/x86_64-linux-gnu/fakenect/libfreenect.so.0.5"
+REAL_FREENECT = "/lib/x86_64-linux-gnu/libfreenect.so.0.5"
+KINECT_READER = """
+from shapegrasp.cameras import open_camera
+cam = open_camera("kinect:")
+for _ in range(2):
+    t, frame = cam.read()
+    print(frame.shape[0], frame.shape[1], int(frame[0, 0, 0]), int(frame[0, 0, 2]), int(frame[150, 150, 1]))
+"""
+
+
+def test_kinect_through_libfreenect_on_a_fakenect_dump(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    if not (os.path.exists(FAKENECT) and os.path.exists(REAL_FREENECT)):
+        pytest.skip("libfreenect and its fakenect library are not installed (scripts/system-deps.sh installs them)")
+    pytest.importorskip("freenect", reason="libfreenect's Python binding is not installed: pip install freenect")
+    names = []
+    for i in range(3):  # written as fakenect-record writes it: one-line headers, raw RGB
+        t = 1000.0 + i / 30
+        rgb = np.zeros((480, 640, 3), np.uint8)
+        rgb[:, :, 0] = 50 * (i + 1)
+        rgb[100:200, 100:300, 1] = 200
+        (tmp_path / f"r-{t:f}-{1000 + i}.ppm").write_bytes(b"P6 640 480 255\n" + rgb.tobytes())
+        depth = np.full((480, 640), 800, np.uint16)
+        (tmp_path / f"d-{t + 0.001:f}-{2000 + i}.pgm").write_bytes(b"P5 640 480 65535\n" + depth.tobytes())
+        names += [f"d-{t + 0.001:f}-{2000 + i}.pgm", f"r-{t:f}-{1000 + i}.ppm"]
+    (tmp_path / "INDEX.txt").write_text("\n".join(names) + "\n")
+    # fakenect lacks a few symbols libfreenect_sync needs: the real library, preloaded second, supplies them
+    env = dict(os.environ, FAKENECT_PATH=str(tmp_path), LD_PRELOAD=f"{FAKENECT} {REAL_FREENECT}")
+    proc = subprocess.run([sys.executable, "-c", KINECT_READER], env=env, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    rows = [list(map(int, line.split())) for line in proc.stdout.split("\n") if line.strip()]
+    # BGR out of libfreenect's RGB: red 50, 100 lands in the third channel
+    assert rows == [[480, 640, 0, 50, 200], [480, 640, 0, 100, 200]]
+
+
 def test_optional_sources_say_what_to_install():
     try:
         import freenect  # noqa: F401

@@ -101,10 +101,11 @@ def _next(a):
 def _densify(contour, densify_px):
     """Subdivide the closed polygon's edges to at most `densify_px` long."""
     nxt = _next(contour)
-    lengths = np.hypot(*(nxt - contour).T)
-    counts = np.maximum(np.ceil(lengths / densify_px).astype(np.intp), 1)
-    if counts.max() == 1:
+    step = nxt - contour
+    sq = np.einsum("ij,ij->i", step, step)
+    if sq.max() <= densify_px * densify_px:
         return contour
+    counts = np.maximum(np.ceil(np.sqrt(sq) / densify_px).astype(np.intp), 1)
     start = np.repeat(contour, counts, axis=0)
     delta = np.repeat(nxt - contour, counts, axis=0)
     offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
@@ -112,14 +113,14 @@ def _densify(contour, densify_px):
     return start + delta * frac[:, None]
 
 
-def _crossings(dx, dy, n):
+def _crossings(ang, n):
     """How many contour edges each grid ray crosses.
 
-    Each edge spans an angular interval (the short way round, as the centre
-    is not on it); a ray at ``theta_k`` crosses the edges whose half-open
-    interval ``[lo, hi)`` contains it. Counted with a difference array.
+    `ang` holds the contour's vertex angles in bins. Each edge spans an
+    angular interval (the short way round, as the centre is not on it); a
+    ray at ``theta_k`` crosses the edges whose half-open interval
+    ``[lo, hi)`` contains it. Counted with a difference array.
     """
-    ang = np.arctan2(dy, dx) * (n / (2.0 * np.pi))  # in bins
     span = _next(ang) - ang
     span = (span + n / 2.0) % n - n / 2.0
     lo = np.minimum(ang, ang + span)
@@ -164,14 +165,17 @@ def polar_profile(contour, center, step_deg=1.0, *, densify_px=1.0):
     dx = dense[:, 0] - x0
     dy = dense[:, 1] - y0
     r = np.hypot(dx, dy)
-    k = np.floor(np.arctan2(dy, dx) * (n / (2.0 * np.pi)) + 0.5).astype(np.intp) % n
+    ang = np.arctan2(dy, dx) * (n / (2.0 * np.pi))  # in bins
+    k = np.floor(ang + 0.5).astype(np.intp) % n
     binned = np.full(n, -1.0)
     np.maximum.at(binned, k, r)
     filled = binned >= 0.0
     if not filled.all():
         idx = np.flatnonzero(filled)
         binned = np.interp(np.arange(n), idx, binned[idx], period=n)
-    crossings = _crossings(pts[:, 0] - x0, pts[:, 1] - y0, n)
+    if dense is not pts:
+        ang = np.arctan2(pts[:, 1] - y0, pts[:, 0] - x0) * (n / (2.0 * np.pi))
+    crossings = _crossings(ang, n)
     theta = np.arange(n) * (360.0 / n)
     binned.flags.writeable = False
     theta.flags.writeable = False

@@ -156,10 +156,18 @@ _FAKENECT_NAME = re.compile(r"^(?P<kind>[rda])-(?P<t>[0-9.]+)-(?P<n>\d+)\.(?P<ex
 class Kinect(Source):
     """Kinect v1 colour frames: live through libfreenect, or a fakenect dump.
 
+    ``kinect:`` reads the device through libfreenect's sync API (the
+    ``freenect`` binding). libfreenect's own ``fakenect`` library replays a
+    recorded dump through that same path (``fakenect DUMP app``, or
+    ``FAKENECT_PATH=DUMP`` with the fakenect library preloaded), which is how
+    the tests run it. ``kinect:DUMP`` reads a dump directly, without
+    libfreenect.
+
     A dump (``fakenect-record``'s format, documented with libfreenect) is a
     folder with ``INDEX.txt`` listing files named ``KIND-TIME-N.EXT``:
-    ``r`` RGB frames as binary PPM, ``d`` depth as 16-bit PGM, ``a``
-    accelerometer dumps; TIME is seconds. Only ``r`` frames are read.
+    ``r`` RGB frames as binary PPM (``P6 640 480 255``), ``d`` depth as
+    16-bit PGM, ``a`` accelerometer dumps; TIME is seconds. Only ``r``
+    frames are read.
     """
 
     def __init__(self, target="", index=0):
@@ -180,10 +188,10 @@ class Kinect(Source):
         else:
             try:
                 import freenect
-            except ImportError:
+            except ImportError as exc:
                 raise MissingDependency(
                     "a live Kinect needs libfreenect's Python binding: apt-get install libfreenect-dev, then "
-                    "pip install freenect"
+                    f"pip install 'shapegrasp[kinect]' ({exc})"
                 ) from None
             self._freenect, self.index, self._start = freenect, int(index), time.monotonic()
 
