@@ -73,7 +73,7 @@ def test_log_survives_kill_9(tmp_path):
     # every frame is whole and in order: frames are 1/30 s apart (one 5 ms step of jitter), none missing
     t = np.array([r["t"] for r in data.rows])
     np.testing.assert_allclose(np.diff(t), 1 / 30, atol=0.0051)
-    assert t[-1] == pytest.approx((n - 1) / 30, abs=0.003)
+    assert t[-1] == pytest.approx((n - 1) / 30, abs=0.0051)  # frame times sit on the 5 ms step grid
     summary = replay(out / "rosbag", tmp_path / "replay")
     assert summary["stop_reason"] == "crashed" and summary["frames"] == n
     fixed = repair(out / "rosbag")
