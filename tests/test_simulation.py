@@ -10,7 +10,7 @@ from shapegrasp.errors import InvalidInput, NoValidGrasp, SimulationUnstable
 from shapegrasp.experiment import run_simulation
 from shapegrasp.hands.barrett import BarrettHand
 from shapegrasp.shaping import LoopConfig, shape
-from shapegrasp.simulation import SimCamera, SimConfig, SimHand, Simulation
+from shapegrasp.simulation import SimCamera, SimHand, Simulation
 
 COARSE = {"mesh_size": 0.01}  # about 130 vertices: fast, still stable
 FAST = {"material": COARSE, "video": False}
@@ -40,7 +40,6 @@ def test_every_object_compiles_with_positive_tetrahedra(name):
 
 
 def test_mask_silhouette_object(tmp_path):
-    import cv2
 
     from common import SHAPES
 
@@ -181,11 +180,8 @@ def test_injected_faults_stop_and_save(tmp_path, fault, reason):
 def test_inverted_elements_are_detected():
     sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
     sim.check()
-    v = sim.model.flex_vert0.copy()
-    # squash one vertex through the slab: its tetrahedra invert
-    tets = sim._tets
-    k = tets[0, 3]
-    sim.data.qpos[:] = sim.data.qpos  # no-op; positions below are set directly on the vertex bodies
+    # push one vertex of a tetrahedron 5 cm down, through the slab: its tetrahedra invert
+    k = sim._tets[0, 3]
     body = sim.model.flex_vertbodyid[k]
     adr = sim.model.jnt_qposadr[sim.model.body_jntadr[body]]
     sim.data.qpos[adr : adr + 3] -= [0.0, 0.0, 0.05]
@@ -193,15 +189,11 @@ def test_inverted_elements_are_detected():
     sim.mujoco.mj_flex(sim.model, sim.data)
     with pytest.raises(SimulationUnstable, match="inverted"):
         sim.check()
-    assert v is not None
 
 
 def test_shaping_loop_holds_fingers_after_a_stop():
     sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0)
     hand, camera = SimHand(sim), SimCamera(sim)
-
-    class Grasp:  # the loop needs only these
-        pass
 
     from shapegrasp.experiment import parse_target
     from shapegrasp.segmentation import extract_object

@@ -21,7 +21,6 @@ error. ``dent`` is not fitted: it is the object's contour itself, pushed in
 at image angles, and so always reachable by pushing.
 """
 
-from pathlib import Path
 
 import cv2
 import numpy as np
