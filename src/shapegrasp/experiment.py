@@ -236,7 +236,8 @@ def run_simulation(
             bar.close()
     wall = time.perf_counter() - wall0
     loop_wall = sum(result.timings.values())
-    summary = summarize(setup, grasp, result.log.arrays(), result.stop_reason, result.message)
+    log = result.log.arrays()
+    summary = summarize(setup, grasp, log, result.stop_reason, result.message)
     summary.update({
         "wall_seconds": wall,
         "loop_wall_seconds": loop_wall,
@@ -246,7 +247,7 @@ def run_simulation(
         "mujoco_warnings": MUJOCO_WARNINGS[warnings_before:],
     })
     if recorder is not None:
-        recorder.finish(summary, result.log.arrays(), first, [f.name for f in grasp.fingers])
+        recorder.finish(summary, log, first, [f.name for f in grasp.fingers])
     return summary
 
 

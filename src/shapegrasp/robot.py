@@ -135,8 +135,9 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             driver.close()
             if emulator is not None:
                 emulator.close()
-    summary = summarize(record, grasp, result.log.arrays(), result.stop_reason, result.message)
+    log = result.log.arrays()
+    summary = summarize(record, grasp, log, result.stop_reason, result.message)
     summary["wall_seconds"] = time.perf_counter() - wall0
     if recorder is not None:
-        recorder.finish(summary, result.log.arrays(), first, [f.name for f in grasp.fingers])
+        recorder.finish(summary, log, first, [f.name for f in grasp.fingers])
     return summary

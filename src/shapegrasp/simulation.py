@@ -97,10 +97,6 @@ class SimConfig:
         if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
             raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
 
-    @property
-    def steps_per_frame(self):
-        return max(int(round(1.0 / (self.frame_rate * self.timestep))), 1)
-
 
 def _fmt(values):
     return " ".join(f"{v:.6g}" for v in np.ravel(values))
