@@ -98,6 +98,16 @@ def _ranges(starts, counts):
     return np.repeat(starts, counts) + offsets
 
 
+def _no_grasps():
+    return GraspSet(
+        finger_bins=np.zeros((0, 3), np.intp),
+        peak_index=np.zeros((0, 3), np.intp),
+        params={"theta_c_deg": np.zeros(0), "phi_deg": np.zeros(0)},
+        total_delta_r=np.zeros(0),
+        count=0,
+    )
+
+
 @register("barrett")
 class BarrettHand(HandModel):
     """Barrett BH-262: F3 fixed, F1/F2 at ``theta_c +- phi``."""
@@ -155,15 +165,8 @@ class BarrettHand(HandModel):
         dmax = int(np.ceil(tol / step - 1e-9)) - 1  # largest |phi_a - phi_b| in bins
         o_max = (n - 1) // 2  # phi < 180
         o_min = max(int(np.ceil(min_spread / step - 1e-9)), 1)
-        empty = GraspSet(
-            finger_bins=np.zeros((0, 3), np.intp),
-            peak_index=np.zeros((0, 3), np.intp),
-            params={"theta_c_deg": np.zeros(0), "phi_deg": np.zeros(0)},
-            total_delta_r=np.zeros(0),
-            count=0,
-        )
         if npk < 3 or o_min > o_max:
-            return empty
+            return _no_grasps()
 
         # (centre, F1) pairs with F1 at offset o in [o_min, o_max] on the + side.
         p2 = np.concatenate([p, p + n])
@@ -187,7 +190,7 @@ class BarrettHand(HandModel):
         n_f2 = np.where(e >= s, cum[np.maximum(e + 1, s)] - cum[s], 0)
         count = int(n_f2.sum())
         if count == 0:
-            return empty
+            return _no_grasps()
         keep = n_f2 > 0
         centre, f1, o, s, e = centre[keep], f1[keep], o[keep], s[keep], e[keep]
 
@@ -204,7 +207,7 @@ class BarrettHand(HandModel):
         length = e - s + 1
         level = np.floor(np.log2(length)).astype(np.intp)
         best_f2 = np.empty(len(s))
-        for lev in np.unique(level):
+        for lev in range(len(table)):
             sel = level == lev
             tab = table[lev]
             best_f2[sel] = np.maximum(tab[s[sel]], tab[e[sel] - (1 << lev) + 1])
