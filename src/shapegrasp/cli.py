@@ -90,11 +90,12 @@ def build_parser():
 
     p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
     p.add_argument("--camera", required=True, help="camera source: image, folder, video, device:N, kinect:[DUMP], "
-                                                   "realsense:[FILE.bag] or rosbag:LOG")
+                                                   "realsense:[RECORDING] or rosbag:LOG")
     p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?baud=9600&strain_limit=N]")
     p.add_argument("--setup", help="a setup file (versioned JSON) instead of --point/--target/--roi")
     p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
-    p.add_argument("--target", help="desired contour: JSON, mask, or dent:at=A/B/C,depth=D")
+    p.add_argument("--target", help="desired contour: JSON, mask, or a shape spec (dent:at=A/B/C,depth=D, "
+                                    "circle:scale=0.8, ...)")
     p.add_argument("--roi", type=_roi, metavar="X,Y,W,H", help="crop, image pixels")
     p.add_argument("--duration", type=float, default=30.0, help="loop time limit, seconds (default 30)")
     p.add_argument("--out", metavar="DIR", help="write figures, summary.json, log.csv and the rosbag2 log into DIR")

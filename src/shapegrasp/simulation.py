@@ -196,7 +196,7 @@ MUJOCO_WARNINGS = []  # MuJoCo's own warning texts, routed here from its C libra
 
 def _on_mujoco_warning(text):
     MUJOCO_WARNINGS.append(text.strip())
-    _LOG.warning("%s", text.strip())
+    _LOG.info("%s", text.strip())  # kept in the summary; instabilities raise SimulationUnstable
 
 
 def _mujoco():

@@ -1,0 +1,28 @@
+"""Select a grasp on a real photo: pinch one red candy of smarties.png at three places.
+
+Run from the repository root (it reads ../shared/data, as the tests do):
+
+    .venv/bin/python examples/select_on_a_photo.py
+"""
+
+from pathlib import Path
+
+import shapegrasp
+from shapegrasp.plotting import write_selection_figures
+from shapegrasp.shapes import make_target
+
+PHOTO = Path(__file__).resolve().parents[2] / "shared" / "data" / "opencv-samples" / "photos" / "smarties.png"
+
+image = shapegrasp.read_image(PHOTO)
+region = shapegrasp.extract_object(image, (290, 210))  # a click on the red candy right of the orange one
+print(f"candy: {region.area:.0f} px, centroid ({region.centroid[0]:.1f}, {region.centroid[1]:.1f})")
+
+# The desired shape: the candy's own outline pushed in by 6 px at three angles a Barrett hand can reach.
+desired = make_target("dent:at=30/150/270,depth=6,width=12", region.contour, region.centroid)
+grasp = shapegrasp.select_grasp(region.contour, desired, center=region.centroid, tolerance_deg=3.0)
+for f in grasp.fingers:
+    print(f"{f.name}: theta {f.theta_deg:5.1f} deg, push {f.delta_r:4.1f} px")
+print(f"spread the hand to {grasp.commands['spread_deg']:g} deg and turn it by {grasp.commands['rotation_deg']:g} deg")
+
+for path in write_selection_figures("out/example-photo", grasp, image, region.contour, desired):
+    print("wrote", path)
