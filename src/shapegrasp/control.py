@@ -10,7 +10,8 @@ loop into a position command. The controller has
 * anti-windup: the integral is frozen while the output saturates in the
   direction of the error (conditional integration) and clamped to
   ``integral_limit``,
-* derivative on the measurement, filtered, so a target step gives no kick.
+* a derivative term on the error, low-pass filtered (the desired contour is
+  fixed during a run, so this is the derivative of the measured contour).
 """
 
 from dataclasses import asdict, dataclass
