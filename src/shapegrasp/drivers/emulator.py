@@ -2,7 +2,8 @@
 
 It speaks the supervisory protocol the driver speaks (echo, reply, ``=> ``
 prompt, ``ERR n``), keeps the hand's limits, takes the time a real motion
-takes (scaled by ``time_scale``), and can be told to fail: ``fault`` set to
+and the serial line at its baud rate take (scaled by ``time_scale``), and
+can be told to fail: ``fault`` set to
 ``"silence"`` (never answers), ``"garbage"`` (answers noise), ``"err"``
 (answers ``ERR 32`` once), ``"disconnect"`` (hangs up now) or
 ``"disconnect_mid_move"`` (hangs up halfway through the next motion).
@@ -137,6 +138,8 @@ class HandEmulator:
 
     def _reply(self, line, out):
         text = line + "\r\n" + "".join(o + "\r\n" for o in out) + "=> "
+        if self.time_scale:  # the serial line's own time: 10 bits a byte, both ways
+            time.sleep((len(line) + 1 + len(text)) * 10.0 / self.baud * self.time_scale)
         self._write(text.encode("ascii"))
 
     # -- the hand -----------------------------------------------------------
