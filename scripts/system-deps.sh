@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # Install the Debian packages shapegrasp needs beyond Python wheels:
 # Mesa's EGL and OSMesa for MuJoCo's offscreen rendering (no GPU needed),
-# libusb for pyrealsense2, Xvfb for the setup window's GUI smoke test, and
+# libusb for pyrealsense2, Xvfb and xdotool for the setup window's GUI test, and
 # libfreenect (headers to build its Python binding; fakenect to test it).
 # Does nothing when they are present; needs root (or sudo) otherwise.
 set -euo pipefail
-packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 libosmesa6 libusb-1.0-0 xvfb libfreenect-dev libfreenect-bin)
+packages=(libegl1 libegl-mesa0 libgl1-mesa-dri libgbm1 libosmesa6 libusb-1.0-0 xvfb xdotool libfreenect-dev libfreenect-bin)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -124,33 +124,60 @@ sys.path.insert(0, sys.argv[2])
 from common import disk_image
 from shapegrasp.setup_gui import SetupSession, SetupWindow
 win = SetupWindow(SetupSession(disk_image()), sys.argv[1] + "/setup.json")
-win.session.click_object(160, 150)
-win.session.choose_shape("flower")
-win.redraw()
-timer = win.fig.canvas.new_timer(interval=800)
-timer.add_callback(lambda: (win.fig.savefig(sys.argv[1] + "/screen.png"), plt.close(win.fig)))
+
+def ready():
+    x, y = win.screen_position(160, 150)
+    print("click", x, y, flush=True)
+
+timer = win.fig.canvas.new_timer(interval=700)
+timer.single_shot = True
+timer.add_callback(ready)
 timer.start()
-plt.show()
-print(matplotlib.get_backend())
+plt.show()  # until the test presses q
+print("closed", win.saved, matplotlib.get_backend(), flush=True)
 """
 
 
-def test_smoke_under_xvfb_with_a_real_gui_backend(tmp_path):
-    xvfb = shutil.which("Xvfb")
-    if xvfb is None:
-        pytest.skip("Xvfb is not installed (scripts/system-deps.sh installs it): no display server to test on")
+def test_real_tk_window_under_xvfb_with_real_key_and_mouse_events(tmp_path):
+    # A real display server, the real Tk backend, and X events from xdotool: the keys reach our
+    # handlers and not matplotlib's own (s would open a save dialog, l would set a log scale).
+    xvfb, xdotool = shutil.which("Xvfb"), shutil.which("xdotool")
+    if xvfb is None or xdotool is None:
+        pytest.skip("Xvfb or xdotool is not installed (scripts/system-deps.sh installs both): no display to test on")
     display = f":{90 + os.getpid() % 50}"
     server = subprocess.Popen([xvfb, display, "-screen", "0", "1400x900x24", "-nolisten", "tcp"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = dict(os.environ, DISPLAY=display)
+
+    def x(*args):
+        subprocess.run([xdotool, *args], env=env, check=True, timeout=20)
+        time.sleep(0.4)
+
     try:
         time.sleep(1.0)
-        env = dict(os.environ, DISPLAY=display)
         tests_dir = os.path.dirname(__file__)
-        proc = subprocess.run([sys.executable, "-c", SMOKE, str(tmp_path), tests_dir], env=env, capture_output=True,
-                              text=True, timeout=60)
-        assert proc.returncode == 0, proc.stderr
-        assert proc.stdout.strip().lower() == "tkagg"
-        assert (tmp_path / "screen.png").stat().st_size > 10_000
+        gui = subprocess.Popen([sys.executable, "-c", SMOKE, str(tmp_path), tests_dir], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        try:
+            line = gui.stdout.readline().split()
+            assert line[:1] == ["click"], gui.stderr.read()
+            cx, cy = line[1], line[2]
+            x("mousemove", cx, cy)
+            x("key", "o")
+            x("click", "1")
+            x("key", "l")
+            x("key", "s")
+            x("key", "q")
+            out, err = gui.communicate(timeout=20)  # q must have closed the window
+        finally:
+            if gui.poll() is None:
+                gui.kill()
+                gui.communicate()
+        assert gui.returncode == 0, err
+        assert out.split()[-1].lower() == "tkagg"
+        saved = load_setup(tmp_path / "setup.json")
+        assert saved.point == pytest.approx((160, 150), abs=2.0)
+        assert len(saved.desired) > 100  # the library circle, fitted to the disk
     finally:
         server.terminate()
         server.wait(timeout=10)

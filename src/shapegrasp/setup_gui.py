@@ -286,6 +286,10 @@ class SetupWindow:
         self.radio.on_clicked(lambda name: (self._set_mode("shape"), self._act(self.session.choose_shape, name)))
         self._overlay = []
         canvas = self.fig.canvas
+        # matplotlib's own keys (s save, l log scale, o zoom, arrows back/forward, ...) would fight ours
+        manager = getattr(canvas, "manager", None)
+        if manager is not None and getattr(manager, "key_press_handler_id", None) is not None:
+            canvas.mpl_disconnect(manager.key_press_handler_id)
         canvas.mpl_connect("button_press_event", self._on_press)
         canvas.mpl_connect("motion_notify_event", self._on_motion)
         canvas.mpl_connect("button_release_event", self._on_release)
@@ -307,6 +311,15 @@ class SetupWindow:
     def _on_rect(self, press, release):
         if self.mode == "crop":
             self._act(self.session.set_roi, press.xdata, press.ydata, release.xdata, release.ydata)
+
+    def screen_position(self, x, y):
+        """Where image pixel ``(x, y)`` is on the screen (Tk backends only), for GUI tests."""
+        widget = self.fig.canvas.get_tk_widget()
+        widget.update_idletasks()
+        scale = widget.winfo_width() / self.fig.bbox.width
+        dx, dy = self.ax_img.transData.transform((x, y))
+        return (int(round(widget.winfo_rootx() + dx * scale)),
+                int(round(widget.winfo_rooty() + (self.fig.bbox.height - dy) * scale)))
 
     def _on_press(self, event):
         if event.inaxes is not self.ax_img or event.xdata is None:
