@@ -83,3 +83,24 @@ def test_ctrl_c_at_the_alignment_prompt_stops_the_hand_and_keeps_the_log(frames,
 
     data = read_log(tmp_path / "out" / "rosbag")
     assert data.setup["center"] == pytest.approx(summary["grasp"]["center"]) and data.stop["stop_reason"] == "interrupted"
+
+
+def test_alignment_on_the_real_finger_lines_with_a_scale(frames, tmp_path):
+    said = []
+    kwargs = dict(point=(160, 150), target="dent:at=30/150/270,depth=10,width=20", duration=0.3, dry_run=True,
+                  emulator_time_scale=0.0, assume_yes=True, say=said.append)
+    paper = run_at_robot(f"folder:{frames}", None, **kwargs)
+    lines = run_at_robot(f"folder:{frames}", None, px_per_mm=1.6, **kwargs)  # a 37 mm disk
+    assert paper["alignment"]["method"] == "paper" and lines["alignment"]["method"] == "lines"
+    assert max(lines["alignment"]["miss_mm"].values()) < 0.5
+    # F3's line passes through the centre either way; F1/F2 need a different spread on their own pivots
+    assert lines["alignment"]["rotation_deg"] == pytest.approx(paper["alignment"]["rotation_deg"], abs=1.0)
+    assert abs(lines["alignment"]["spread_deg"] - paper["alignment"]["spread_deg"]) > 5.0
+
+
+def test_an_object_too_small_for_the_real_finger_lines_is_a_clear_error(frames, capsys):
+    code = main(["run", "--camera", str(frames), "--dry-run", "--point", "160,150", "--yes", "--px-per-mm", "3",
+                 "--target", "dent:at=30/150/270,depth=10,width=20", "--duration", "0.3",
+                 "--emulator-time-scale", "0"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot reach these contacts" in err and len(err.strip().splitlines()) == 1

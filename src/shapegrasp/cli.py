@@ -101,6 +101,8 @@ def build_parser():
     p.add_argument("--out", metavar="DIR", help="write figures, summary.json, log.csv and the rosbag2 log into DIR")
     p.add_argument("--dry-run", action="store_true", help="drive the BH8-262 emulator instead of a hand")
     p.add_argument("--yes", action="store_true", help="do not wait to confirm the hand's rotation")
+    p.add_argument("--px-per-mm", type=float, help="the camera's scale at the object: align the hand on its real "
+                                                   "finger lines (default: the paper's lines through the centre)")
     p.add_argument("--emulator-time-scale", type=float, default=1.0, help=argparse.SUPPRESS)
     _add_loop_options(p)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -279,7 +281,8 @@ def cmd_run(args):
     say = (lambda text: print(text, file=sys.stderr)) if args.json else print
     summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
                            out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
-                           emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args))
+                           emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args),
+                           px_per_mm=args.px_per_mm)
     if args.json:
         print(json.dumps(summary))
     else:

@@ -32,9 +32,31 @@ from .shaping import LoopConfig, ShapingLog, ShapingResult, shape
 __all__ = ["run_at_robot"]
 
 
+def _alignment(grasp, px_per_mm):
+    """Rotation (deg, image convention) and spread (deg) for the hand, and the lines' misses (mm).
+
+    Without a scale, the paper's alignment (fingers on lines through the
+    centre). With `px_per_mm`, the real finger lines (BarrettHand.align),
+    the palm centre taken under the object's centroid.
+    """
+    if px_per_mm is None:
+        return grasp.commands["rotation_deg"], grasp.commands["spread_deg"], "paper", None
+    from .hands.barrett import BarrettHand
+
+    if not (np.isfinite(px_per_mm) and px_per_mm > 0):
+        raise InvalidInput(f"px_per_mm must be a positive number, got {px_per_mm!r}")
+    x0, y0 = grasp.center
+    # image (x right, y down) to the hand's top view (x right, y up), in metres
+    contacts = {f.name: np.array([f.contact[0] - x0, -(f.contact[1] - y0)]) / px_per_mm / 1e3 for f in grasp.fingers}
+    pose = BarrettHand().align(contacts, method="lines")
+    rotation = -np.rad2deg(pose["yaw"])
+    rotation = 180.0 - (180.0 - rotation) % 360.0
+    return float(rotation), float(np.rad2deg(pose["spread"])), "lines", {k: 1e3 * v for k, v in pose["miss"].items()}
+
+
 def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None, out=None, duration=30.0,
                  dry_run=False, assume_yes=False, emulator_time_scale=1.0, loop=None, confirm=input,
-                 say=print):
+                 say=print, px_per_mm=None):
     """Run a shaping task at the robot; returns the summary dict.
 
     Parameters
@@ -51,6 +73,10 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
         spec) and the crop, in image pixels.
     duration : float
         Loop time limit (s).
+    px_per_mm : float, optional
+        The camera's scale at the object: with it the hand is aligned on its
+        real finger lines (F1 and F2 turn about pivots off the palm centre);
+        without it, on the paper's lines through the centre.
     dry_run : bool
         Drive the BH8-262 emulator instead of `hand`.
     assume_yes : bool
@@ -94,15 +120,15 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
         try:
             with stop_on_signals(driver):
                 driver.initialize()
-                rotation = grasp.commands["rotation_deg"]
+                rotation, spread_deg, method, miss = _alignment(grasp, px_per_mm)
                 record = {
                     "version": SETUP_VERSION,
                     "object": {"name": "real object"},
                     "target": str(target) if setup is None else "setup file",
                     "seed": None,
-                    "alignment": {"method": "paper", "rotation_deg": rotation,
-                                  "spread_deg": grasp.commands["spread_deg"], "manual": not driver.has_wrist},
-                    "px_per_mm": None,
+                    "alignment": {"method": method, "rotation_deg": rotation, "spread_deg": spread_deg,
+                                  "miss_mm": miss, "manual": not driver.has_wrist},
+                    "px_per_mm": px_per_mm,
                     "settings": {"loop": loop.to_dict(), "camera": str(camera),
                                  "hand": "emulator" if dry_run else hand,
                                  "frame_size": [first.shape[1], first.shape[0]]},
@@ -122,10 +148,10 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     else:
                         say(f"Rotate the hand by {rotation:+.1f} deg (clockwise on the camera image) so that F3 "
                             f"points along theta_c = {grasp.theta_c_deg:g} deg; the spread will be set to "
-                            f"{grasp.commands['spread_deg']:g} deg.")
+                            f"{spread_deg:.1f} deg.")
                         if not assume_yes:
                             confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
-                    driver.set_spread(np.deg2rad(grasp.commands["spread_deg"]))
+                    driver.set_spread(np.deg2rad(spread_deg))
                 except KeyboardInterrupt:
                     result = ShapingResult("interrupted", "interrupted by the user before the loop", ShapingLog())
                 else:
