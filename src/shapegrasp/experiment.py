@@ -17,7 +17,6 @@ Target specs
 
 import json
 import os
-import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -25,10 +24,10 @@ from pathlib import Path
 import numpy as np
 
 from . import soft_objects
+from ._files import atomic_path
 from .errors import InvalidInput
 from .segmentation import extract_object
 from .selection import select_grasp
-from .shapes import dent_target  # noqa: F401  (re-exported)
 from .shaping import LoopConfig, shape
 from .simulation import SimCamera, SimConfig, SimHand, Simulation
 
@@ -53,16 +52,9 @@ def parse_target(spec, contour, center):
     return make_target(text, contour, center)
 
 
-def _atomic_path(path):
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=path.suffix)
-    os.close(fd)
-    return Path(tmp)
-
-
 def _write_json(path, data):
-    tmp = _atomic_path(path)
-    tmp.write_text(json.dumps(data, indent=2))
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(data, indent=2))
 
 
 def _write_csv(path, arrays, finger_names):
@@ -70,8 +62,7 @@ def _write_csv(path, arrays, finger_names):
     cols += [f"E_{f}_px" for f in finger_names] + ["global_mse_px2"]
     cols += [f"q_{f}_rad" for f in finger_names] + [f"cmd_{f}_rad" for f in finger_names]
     cols += [f"force_{f}_N" for f in finger_names] + ["drift_x_px", "drift_y_px"]
-    tmp = _atomic_path(path)
-    with open(tmp, "w") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w") as fh:
         fh.write(",".join(cols) + "\n")
         for i in range(len(arrays["t"])):
             row = [f"{arrays['t'][i]:.4f}", str(arrays["phase"][i])]
@@ -79,7 +70,6 @@ def _write_csv(path, arrays, finger_names):
             row += [f"{v:.5f}" for v in arrays["finger_rad"][i]] + [f"{v:.5f}" for v in arrays["command_rad"][i]]
             row += [f"{v:.4f}" for v in arrays["force"][i]] + [f"{v:.3f}" for v in arrays["drift_px"][i]]
             fh.write(",".join(row) + "\n")
-    os.replace(tmp, path)
 
 
 def run_simulation(
@@ -349,7 +339,7 @@ class _Recorder:
                 from .errors import MissingDependency
 
                 raise MissingDependency("the video needs imageio-ffmpeg: pip install 'shapegrasp[sim]'") from None
-            self._video_tmp = _atomic_path(out / "run.mp4")
+            self._video_tmp = out / ".tmp-run.mp4"  # renamed to run.mp4 when the run ends
             self._writer = imageio_ffmpeg.write_frames(
                 str(self._video_tmp), tuple(frame_size), fps=fps, codec="libx264",
                 pix_fmt_in="bgr24", quality=7, macro_block_size=16, ffmpeg_log_level="error",
@@ -381,7 +371,8 @@ class _Recorder:
             os.replace(self._video_tmp, self.out / "run.mp4")
         import cv2
 
-        cv2.imwrite(str(self.out / "first_frame.png"), first)  # what `shapegrasp setup` can be run on
+        with atomic_path(self.out / "first_frame.png") as tmp:  # what `shapegrasp setup` can be run on
+            cv2.imwrite(str(tmp), first)
         save_figure(plot_profiles(self.grasp), self.out / "fig4_profiles.png")
         save_figure(plot_sequence(self.grasp, first, self.initial, self.desired, self.snapshots),
                     self.out / "fig5_sequence.png")

@@ -6,12 +6,11 @@ Finger lines are drawn thick and labelled so they stay apart from the
 contours of the same colour.
 """
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_path
 from .errors import InvalidInput, MissingDependency
 
 __all__ = ["FINGER_COLOURS", "CONTOUR_COLOURS", "plot_profiles", "plot_selection", "save_figure"]
@@ -34,14 +33,9 @@ def _pyplot():
 def save_figure(fig, path, dpi=120):
     """Save `fig` to `path` atomically (a temporary file, then a rename)."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent, prefix=".tmp-")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi)
     finally:
         _pyplot().close(fig)
     return path

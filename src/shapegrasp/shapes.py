@@ -219,7 +219,6 @@ def make_target(spec, object_contour, center=None):
     obj_center, axis = principal_pose(obj)
     center = obj_center if center is None else np.asarray(center, float)
     name, params = parse_spec(spec)
-    defaults, builder = SHAPES.get(name, ({}, None)) if name != "dent" else ({}, None)
     if name == "dent":
         unknown = set(params) - {"at", "depth", "width"}
         if unknown or "at" not in params or "depth" not in params:
@@ -228,6 +227,7 @@ def make_target(spec, object_contour, center=None):
             raise InvalidInput(f"target spec '{spec}': depth and width must be positive")
         out = dent_target(obj, center, params["at"], params["depth"], params.get("width", 10.0))
     else:
+        defaults, builder = SHAPES[name]
         unknown = set(params) - set(defaults) - POSE_KEYS
         if unknown:
             allowed = ", ".join(sorted(set(defaults) | POSE_KEYS))

@@ -22,13 +22,12 @@ field.
 """
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ._files import atomic_path
 from .contours import as_contour
 from .errors import InvalidInput
 
@@ -128,8 +127,6 @@ def load_setup(path):
 def save_setup(setup, path):
     """Write a setup file atomically."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=".tmp-", suffix=".json")
-    with os.fdopen(fd, "w") as fh:
-        json.dump(setup.to_dict(), fh, indent=1)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(setup.to_dict(), indent=1))
     return path
