@@ -119,20 +119,3 @@ def test_fine_grid_tolerance_is_exclusive():
         bins = np.array(sorted([f3, f1, (n - 1000 - off) % n]))
         found = hand.find_grasps(bins, np.ones(3), n, tolerance_deg=2.0, min_spread_deg=90.0)
         assert found.count == ok
-
-
-@pytest.mark.parametrize("phi_deg", [60.0, 90.0, 120.0, 175.0])
-@pytest.mark.parametrize("yaw_deg", [-170.0, -30.0, 0.0, 85.0, 179.0])
-def test_align_puts_the_real_finger_lines_through_their_contacts(phi_deg, yaw_deg):
-    hand = BarrettHand()
-    yaw, phi = np.deg2rad(yaw_deg), np.deg2rad(phi_deg)
-    lines = hand.finger_lines(yaw, phi)
-    # contacts 5 mm inside each finger's knuckle, on its real line
-    contacts = {f: p + (hand.PALM_OFFSET - 0.005 if f != "F3" else 0.045) * d for f, (p, d) in lines.items()}
-    pose = hand.align(contacts, method="lines")
-    assert np.rad2deg(pose["phi"]) == pytest.approx(phi_deg, abs=1e-6)
-    assert np.rad2deg((pose["yaw"] - yaw + np.pi) % (2 * np.pi) - np.pi) == pytest.approx(0.0, abs=1e-6)
-    assert max(pose["miss"].values()) < 1e-9
-    # the paper's approximation misses F1/F2 by about the pivot offset |cos phi|
-    paper = hand.align(contacts, method="paper")
-    assert paper["miss"]["F3"] < 1e-9

@@ -5,12 +5,16 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from functools import partial
+
 from common import bump, dented, pixel_disk, radial_contour, rotate
-from shapegrasp import NoValidGrasp, select_grasp
+from shapegrasp import NoValidGrasp
+from shapegrasp import select_grasp as _select_grasp
 from shapegrasp.errors import InvalidInput
 from shapegrasp.selection import find_peaks
 
 C = (100.0, 100.0)
+select_grasp = partial(_select_grasp, method="paper")  # this file tests the paper's method; test_reach.py the other
 
 
 def test_find_peaks_two_passes():

@@ -91,8 +91,7 @@ def test_shape_samples_as_targets(number):
     region = extract_object(img, (200, 150))
     target = make_target(f"mask:path={SHAPES / f'{number}.png'},scale=0.7", region.contour, region.centroid)
     assert contour_area(target) == pytest.approx(0.7 * contour_area(region.contour), rel=0.03)
-    try:
-        g = select_grasp(region.contour, target, center=region.centroid, tolerance_deg=4.0)
-        assert g.valid_grasps >= 1
-    except NoValidGrasp as exc:  # a clear, reasoned refusal is a correct answer too
-        assert exc.reason in {"too_few_peaks", "no_triplet", "spread_too_small"}
+    # every target inside the object somewhere gets a reachable grasp that reduces the error
+    g = select_grasp(region.contour, target, center=region.centroid, px_per_mm=2.5)
+    assert g.predicted_reduction > 0
+    assert all(f.push_px > 0 for f in g.fingers if f.delta_r > 2.0)

@@ -8,7 +8,7 @@ import pytest
 from shapegrasp import soft_objects
 from shapegrasp.errors import InvalidInput, NoValidGrasp, SimulationUnstable
 from shapegrasp.experiment import run_simulation
-from shapegrasp.hands.barrett import BarrettHand
+from shapegrasp.kinematics import bh8
 from shapegrasp.shaping import LoopConfig, shape
 from shapegrasp.simulation import SimCamera, SimHand, Simulation
 
@@ -76,7 +76,7 @@ def test_fingers_move_along_their_lines():
     hand.set_yaw(yaw)
     hand.set_spread(np.pi - phi)
     sim.step(300)
-    lines = BarrettHand().finger_lines(yaw, phi)
+    lines = bh8.finger_lines(yaw, phi)
     hand.move_fingers([0.12, 0.12, 0.02])
     misses = {f: [] for f in ("F1", "F2", "F3")}
     for _ in range(40):
@@ -203,7 +203,7 @@ def test_shaping_loop_holds_fingers_after_a_stop():
     _, frame = camera.peek()
     region = extract_object(frame, (320, 240))
     grasp = select_grasp(region.contour, parse_target("dent:at=30/150/270,depth=12,width=20", region.contour,
-                                                      region.centroid), center=region.centroid)
+                                                      region.centroid), center=region.centroid, method="paper")
     result = shape(camera, hand, grasp, LoopConfig(duration=0.3))
     assert result.stop_reason == "time_limit"
     np.testing.assert_allclose(hand.target, np.clip(sim.finger_angles(), 0, None), atol=1e-9)

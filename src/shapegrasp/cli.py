@@ -12,6 +12,7 @@ import warnings
 from . import __version__, hands
 from .errors import InvalidInput, NoValidGrasp, ShapeGraspError
 from .selection import METHODS
+from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP = 0, 2, 3
 
@@ -41,12 +42,24 @@ def _roi(text):
     return _pair(text, "--roi", 4)
 
 
-def _add_selection_options(p):
-    p.add_argument("--step-deg", type=float, default=1.0, help="angular grid step, dividing 360 (default 1)")
-    p.add_argument("--tolerance-deg", type=float, default=2.0, help="Algorithm 1 tolerance (default 2)")
+def _add_selection_options(p, scale=True):
+    p.add_argument("--method", choices=METHODS, default="reach",
+                   help="grasp selection: 'reach' searches the hand's configurations on its real finger paths "
+                        "(default); 'paper' is the paper's Algorithm 1")
+    p.add_argument("--step-deg", type=float, default=None,
+                   help="angular grid step, dividing 360 (default 0.5 for reach, 1 for paper)")
+    p.add_argument("--tolerance-deg", type=float, default=2.0, help="paper: Algorithm 1 tolerance (default 2)")
     p.add_argument("--min-spread-deg", type=float, default=90.0, help="smallest phi kept (default 90)")
-    p.add_argument("--method", choices=METHODS, default="paper")
     p.add_argument("--hand", choices=hands.names(), default="barrett")
+    if scale:
+        p.add_argument("--px-per-mm", type=float, help="reach: the camera's scale at the object; without it the "
+                                                       "fingers are modelled on rays through the palm centre")
+        p.add_argument("--palm", type=_palm, metavar="X,Y",
+                       help="reach: the palm centre in the image (default: the object's centroid)")
+
+
+def _palm(text):
+    return _pair(text, "--palm", 2)
 
 
 def build_parser():
@@ -166,8 +179,17 @@ def _add_simulation_options(p):
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--misalign", type=_three, default=[0.0, 0.0, 0.0], metavar="F1,F2,F3",
                    help="deliberate finger misalignment, degrees (default 0,0,0)")
+    p.add_argument("--method", choices=METHODS, default="reach",
+                   help="grasp selection: reach (default, the hand's real configurations) or paper")
+    p.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                   help="loop controller: pid (the paper's, per finger; default) or jacobian (model-based)")
+    p.add_argument("--max-regrasps", type=int, default=0, help="regrasps allowed when the fingers settle but the "
+                                                               "shape is still far (default 0)")
+    p.add_argument("--backend", choices=("mujoco", "fake"), default="mujoco",
+                   help="physics: MuJoCo (default) or the fast numpy model")
     p.add_argument("--alignment", choices=("lines", "paper"), default="lines",
-                   help="hand alignment: real finger lines (default) or the paper's lines through the centre")
+                   help="--method paper only: align its contacts on the real finger lines (default) or the "
+                        "paper's lines through the centre")
     p.add_argument("--young", type=float, help="override the object's Young's modulus (Pa)")
     p.add_argument("--poisson", type=float, help="override the object's Poisson ratio")
     p.add_argument("--friction", type=float, help="override the object's friction")
@@ -195,18 +217,22 @@ def cmd_simulate(args):
         args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
         misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
         progress=not (args.no_progress or args.json), video=not args.no_video, setup=setup,
-        loop=_loop_config(args),
+        loop=_loop_config(args), method=args.method, controller=args.controller,
+        max_regrasps=args.max_regrasps, backend=args.backend,
     )
     if args.json:
         print(json.dumps(summary))
     else:
-        g = summary["grasp"]["grasp"]
-        print(f"grasp: theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg; hand turned "
-              f"{summary['alignment']['yaw_deg']:.1f} deg, phi set to {summary['alignment']['phi_deg']:.1f} deg")
+        cfg = summary["config"]
+        print(f"grasp ({summary['method']}): hand yaw {cfg['yaw_deg']:.1f} deg, spread {cfg['spread_deg']:.1f} deg"
+              + (f"; the finger paths miss the paper's contacts by "
+                 + ", ".join(f"{k} {v:.1f}" for k, v in summary['alignment']['miss_mm'].items()) + " mm"
+                 if "miss_mm" in summary["alignment"] else ""))
         print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s")
         errs = ", ".join(f"{k} {v:+.2f}" for k, v in summary["final_finger_errors"].items())
-        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2; "
-              f"final errors {errs} px")
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2 "
+              f"(best {summary['best_global_mse']:.1f}), IoU {summary['final_iou']:.3f}; final errors {errs} px; "
+              f"object moved {summary['final_drift_px']:.1f} px, turned {summary['final_rotation_deg']:+.1f} deg")
         print(f"real-time factor {summary['real_time_factor']:.2f} "
               f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
         if summary["mujoco_warnings"]:
@@ -339,6 +365,8 @@ def cmd_select(args):
     seg = {"hue_tol": args.hue_tol, "sat_tol": args.sat_tol, "val_tol": args.val_tol}
     selection = {"hand": args.hand, "step_deg": args.step_deg, "tolerance_deg": args.tolerance_deg,
                  "min_spread_deg": args.min_spread_deg, "method": args.method}
+    if args.method == "reach":
+        selection |= {"px_per_mm": args.px_per_mm, "palm_center": args.palm}
     setup = None
     if args.setup:
         from .tasksetup import load_setup
@@ -366,10 +394,16 @@ def cmd_select(args):
     else:
         print(f"centre ({grasp.center[0]:.1f}, {grasp.center[1]:.1f}) px, {len(grasp.candidate_theta_deg)} candidates, "
               f"{grasp.valid_grasps} valid grasps")
-        print(f"grasp: theta_c {grasp.theta_c_deg:g} deg, phi {grasp.phi_deg:g} deg, "
-              f"total delta-r {grasp.total_delta_r:.1f} px")
+        if grasp.method == "reach":
+            cfg = ", ".join(f"{k} {v:.1f}" for k, v in grasp.config.items())
+            print(f"grasp ({grasp.method}): {cfg}; predicted global error reduction {grasp.predicted_reduction:.1f} "
+                  f"px^2 (of {float((grasp.difference ** 2).mean()):.1f}), imbalance {grasp.balance['imbalance']:.2f}")
+        else:
+            print(f"grasp ({grasp.method}): theta_c {grasp.theta_c_deg:g} deg, phi {grasp.phi_deg:g} deg, "
+                  f"total delta-r {grasp.total_delta_r:.1f} px")
         for f in grasp.fingers:
-            print(f"  {f.name}: theta {f.theta_deg:g} deg, push {f.delta_r:.1f} px from "
+            push = f.push_px if f.push_px is not None else f.delta_r
+            print(f"  {f.name}: theta {f.theta_deg:.1f} deg, push {push:.1f} px from "
                   f"({f.contact[0]:.0f}, {f.contact[1]:.0f}) to ({f.target[0]:.0f}, {f.target[1]:.0f})")
         print("hand: " + ", ".join(f"{k} {v:g}" for k, v in grasp.commands.items()))
         if args.out:

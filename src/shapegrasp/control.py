@@ -20,7 +20,7 @@ import numpy as np
 
 from .errors import InvalidInput
 
-__all__ = ["PIDGains", "PID"]
+__all__ = ["PIDGains", "PID", "JacobianGains", "JacobianController"]
 
 
 @dataclass(frozen=True)
@@ -102,3 +102,82 @@ class PID:
         step = g.rate_limit * dt
         self.output = float(np.clip(target, self.output - step, self.output + step))
         return self.output
+
+
+@dataclass(frozen=True)
+class JacobianGains:
+    """Settings of the model-based controller (:class:`JacobianController`).
+
+    Attributes
+    ----------
+    gain : float
+        Fraction of the Gauss-Newton step taken per second (1/s).
+    damping : float
+        Levenberg-Marquardt damping of the step (px/rad).
+    output_limit, open_fraction : float
+        Closing and opening speed limits, as for the PID (rad/s).
+    min_step : float
+        Smallest command change that updates the Jacobian (rad).
+    """
+
+    gain: float = 1.5
+    damping: float = 20.0
+    output_limit: float = 0.12
+    open_fraction: float = 0.5
+    min_step: float = 1e-4
+
+    def __post_init__(self):
+        for name, value in asdict(self).items():
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise InvalidInput(f"Jacobian setting {name} must be a positive number, got {value!r}")
+        if self.open_fraction > 1:
+            raise InvalidInput(f"open_fraction must be in (0, 1], got {self.open_fraction!r}")
+
+    def to_dict(self):
+        return asdict(self)
+
+
+class JacobianController:
+    """Shape servoing with an online-estimated deformation Jacobian.
+
+    The error vector ``y`` (the fingers' errors and the global contour error
+    sampled around the object, px) is modelled as linear in the finger
+    commands ``q`` (rad): ``dy = J dq``. ``J`` starts from a model (each
+    finger moves the contour where it touches) and is corrected every frame
+    by Broyden's rank-one update ``J += (dy - J dq) dq^T / (dq^T dq)``, as in
+    visual servoing of deformable objects. The command moves along the
+    damped Gauss-Newton step ``-(J^T J + damping^2 I)^-1 J^T y``, a fraction
+    ``gain`` of it per second, within the speed limits.
+
+    Parameters
+    ----------
+    jacobian : (M, F) float array
+        Initial ``dy/dq`` (px/rad).
+    gains : JacobianGains
+    """
+
+    def __init__(self, jacobian, gains=JacobianGains()):
+        self.gains = gains
+        self.jacobian = np.array(jacobian, float)
+        self._last = None
+        self.updates = 0
+
+    def reset(self):
+        self._last = None
+
+    def speeds(self, y, q, dt):
+        """Finger speeds (rad/s) for error `y` at commands `q`."""
+        g = self.gains
+        y = np.asarray(y, float)
+        q = np.asarray(q, float)
+        if self._last is not None:
+            dq = q - self._last[1]
+            if float(dq @ dq) > g.min_step**2:
+                dy = y - self._last[0]
+                j = self.jacobian
+                self.jacobian = j + np.outer(dy - j @ dq, dq) / float(dq @ dq)
+                self.updates += 1
+        self._last = (y, q)
+        j = self.jacobian
+        step = -np.linalg.solve(j.T @ j + g.damping**2 * np.eye(j.shape[1]), j.T @ y)
+        return np.clip(g.gain * step, -g.open_fraction * g.output_limit, g.output_limit)

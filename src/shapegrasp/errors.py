@@ -24,7 +24,10 @@ class NoValidGrasp(ShapeGraspError):
     Attributes
     ----------
     reason : str
-        One of ``"too_few_peaks"``, ``"no_triplet"`` or ``"spread_too_small"``.
+        ``method="paper"``: ``"too_few_peaks"``, ``"no_triplet"`` or
+        ``"spread_too_small"``; ``method="reach"``: ``"unreachable"`` (no
+        configuration touches the object with every finger) or
+        ``"no_reduction"`` (none reduces the error).
     """
 
     def __init__(self, message, reason):
@@ -57,3 +60,11 @@ class EndOfStream(ShapeGraspError):
 
 class CameraError(ShapeGraspError):
     """A camera that cannot be opened or stopped delivering frames."""
+
+
+class ScaleUnknown(UserWarning):
+    """The image scale is unknown, so the hand's real finger paths are too.
+
+    Selection then falls back to the paper's radial model (every finger on
+    a ray through the palm centre); give ``px_per_mm`` to use the real paths.
+    """

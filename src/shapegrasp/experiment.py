@@ -18,20 +18,21 @@ Target specs
 import json
 import os
 import time
+import warnings
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from . import soft_objects
+from . import hands, soft_objects
 from ._files import atomic_path
-from .errors import InvalidInput
+from .errors import InvalidInput, NoValidGrasp
 from .segmentation import extract_object
 from .selection import select_grasp
 from .shaping import LoopConfig, shape
-from .simulation import SimCamera, SimConfig, SimHand, Simulation
 
-__all__ = ["run_simulation", "replay", "summarize", "parse_target", "DEFAULT_TARGET"]
+__all__ = ["run_simulation", "replay", "summarize", "parse_target", "finger_paths", "make_scene", "Recorder",
+           "DEFAULT_TARGET", "SETUP_VERSION"]
 
 DEFAULT_TARGET = "dent:at=30/150/270,depth=12,width=20"
 SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
@@ -54,28 +55,116 @@ def parse_target(spec, contour, center):
 
 def _write_json(path, data):
     with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(data, indent=2))
+        tmp.write_text(json.dumps(data, indent=2, default=str))
+
+
+def _csv_cell(value):
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return ";".join(f"{float(v):.5g}" for v in np.ravel(value))
+    if isinstance(value, (float, np.floating)):
+        return f"{float(value):.6g}"
+    return str(value)
 
 
 def _write_csv(path, arrays, finger_names):
-    cols = ["t", "phase"]
-    cols += [f"E_{f}_px" for f in finger_names] + ["global_mse_px2"]
-    cols += [f"q_{f}_rad" for f in finger_names] + [f"cmd_{f}_rad" for f in finger_names]
-    cols += [f"force_{f}_N" for f in finger_names] + ["drift_x_px", "drift_y_px"]
+    """``log.csv``: one row a frame, one column per :class:`LogRow` field; per-finger lists as
+    ``name_F1, name_F2, ...`` and the drift as ``drift_px_x, drift_px_y``."""
+    from .shaping import LOG_FIELDS
+
+    n = len(arrays["t"])
+    cols, getters = [], []
+    for name in LOG_FIELDS:
+        col = np.asarray(arrays[name])
+        if col.ndim == 2 and col.shape[1] == len(finger_names) and name != "drift_px" and name != "centroid_px":
+            for i, f in enumerate(finger_names):
+                cols.append(f"{name}_{f}")
+                getters.append((name, i))
+        elif col.ndim == 2:
+            for i, axis in enumerate("xy"[: col.shape[1]]):
+                cols.append(f"{name}_{axis}")
+                getters.append((name, i))
+        else:
+            cols.append(name)
+            getters.append((name, None))
     with atomic_path(path) as tmp, open(tmp, "w") as fh:
         fh.write(",".join(cols) + "\n")
-        for i in range(len(arrays["t"])):
-            row = [f"{arrays['t'][i]:.4f}", str(arrays["phase"][i])]
-            row += [f"{v:.4f}" for v in arrays["error_px"][i]] + [f"{arrays['global_mse'][i]:.4f}"]
-            row += [f"{v:.5f}" for v in arrays["finger_rad"][i]] + [f"{v:.5f}" for v in arrays["command_rad"][i]]
-            row += [f"{v:.4f}" for v in arrays["force"][i]] + [f"{v:.3f}" for v in arrays["drift_px"][i]]
-            fh.write(",".join(row) + "\n")
+        for r in range(n):
+            fh.write(",".join(_csv_cell(arrays[k][r] if i is None else arrays[k][r][i]) for k, i in getters) + "\n")
+
+
+BACKENDS = ("mujoco", "fake")
+
+
+def make_scene(backend, soft, sim_config, seed, hand_pose=None):
+    """A simulated task scene: ``"mujoco"`` (:class:`shapegrasp.simulation.MujocoScene`) or ``"fake"``
+    (:mod:`shapegrasp.fakesim`, a fast numpy model)."""
+    if backend == "mujoco":
+        from .simulation import MujocoScene
+
+        return MujocoScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
+    if backend == "fake":
+        from .fakesim import FakeScene
+
+        return FakeScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
+    raise InvalidInput(f"{backend!r} is not a valid backend, must be one of " + ", ".join(f"'{b}'" for b in BACKENDS))
+
+
+def finger_paths(model, config, palm_px, px_per_mm):
+    """The real paths (:class:`shapegrasp.shaping.FingerPath`) of a hand configuration, in the image."""
+    from .shaping import FingerPath
+
+    values = np.array([[config[name] for name in model.config_names]], float)
+    rays = model.rays(values, palm_px, px_per_mm)
+    out = []
+    for f, name in enumerate(model.finger_names):
+        anchor = rays.anchors[rays.anchor_id[0, f]]
+        t = np.deg2rad(rays.direction_deg[0, f])
+        out.append(FingerPath(name, (float(anchor[0]), float(anchor[1])), (float(np.cos(t)), float(np.sin(t)))))
+    return out
+
+
+def _choose(method, config, alignment, region, desired, scene, hand, selection):
+    """The grasp and the hand configuration it needs, as the method chooses them."""
+    from .kinematics import bh8
+    from .selection import grasp_at
+
+    common = {"center": region.centroid, "hand": hand, "px_per_mm": scene.px_per_mm,
+              "palm_center": scene.palm_center_px}
+    if config is not None:
+        grasp = grasp_at(region.contour, desired, config=config, **common)
+        return grasp, dict(grasp.config), {"method": "given"}
+    if method == "reach":
+        grasp = select_grasp(region.contour, desired, method="reach", **common, step_deg=selection["step_deg"],
+                             min_spread_deg=selection["min_spread_deg"])
+        return grasp, dict(grasp.config), {"method": "reach"}
+    grasp = select_grasp(region.contour, desired, center=region.centroid, hand=hand, method="paper",
+                         step_deg=selection["step_deg"], tolerance_deg=selection["tolerance_deg"],
+                         min_spread_deg=selection["min_spread_deg"])
+    # the paper's grasp, aligned onto the real hand (image px -> the hand's top view, mm)
+    k, (px, py) = scene.px_per_mm, scene.palm_center_px
+    contacts = {f.name: np.array([f.contact[0] - px, -(f.contact[1] - py)]) / k / 1e3 for f in grasp.fingers}
+    try:
+        pose = bh8.align(contacts, method=alignment)
+    except InvalidInput as exc:
+        raise NoValidGrasp(f"no valid grasp: the paper's grasp cannot be aligned on the real hand: {exc}",
+                           "unreachable") from None
+    cfg = {"yaw_deg": float(-np.rad2deg(pose["yaw"])), "spread_deg": float(np.rad2deg(pose["spread"]))}
+    return grasp, cfg, {"method": alignment, "miss_mm": {n: 1e3 * v for n, v in pose["miss"].items()}}
+
+
+def _world_pose(config):
+    """(yaw, spread) in the simulated hand's world frame (rad) from an image-frame configuration."""
+    return -np.deg2rad(config["yaw_deg"]), np.deg2rad(config["spread_deg"])
 
 
 def run_simulation(
     obj="sponge-disk",
     target=DEFAULT_TARGET,
     *,
+    method="reach",
+    config=None,
+    backend="mujoco",
+    controller="pid",
     duration=15.0,
     seed=0,
     out=None,
@@ -83,9 +172,10 @@ def run_simulation(
     alignment="lines",
     loop=None,
     sim_config=None,
-    step_deg=1.0,
+    step_deg=None,
     tolerance_deg=2.0,
     min_spread_deg=90.0,
+    max_regrasps=0,
     progress=False,
     video=True,
     material=None,
@@ -94,24 +184,41 @@ def run_simulation(
 ):
     """Run a shaping task in simulation and write its outputs.
 
+    The hand is turned and spread before the object is put in (fingers
+    open), so no finger sweeps through it; a finger already touching the
+    object when the approach starts is reported (``early_contact``).
+
     Parameters
     ----------
     obj : str or SoftObject
         A name from :func:`shapegrasp.soft_objects.names` or a mask image.
-    target : str
-        A target spec (see the module docstring).
+    target : str or (N, 2) array
+        A target spec (see the module docstring), a contour file, or a contour.
+    method : {"reach", "paper"}
+        How to select the grasp (:func:`shapegrasp.select_grasp`).
+    config : dict, optional
+        Force a hand configuration (``{"yaw_deg": ..., "spread_deg": ...}``).
+    backend : {"mujoco", "fake"}
+        The MuJoCo scene, or the fast numpy model (:mod:`shapegrasp.fakesim`).
+    controller : {"pid", "jacobian"}
+        The loop's controller (overrides `loop`'s).
     duration : float
-        Loop time limit (simulated seconds).
+        Loop time limit (simulated seconds; overrides `loop`'s).
     seed : int
         Seeds placement jitter and camera noise: same seed, same result.
     out : str or Path, optional
         Output folder for figures, video, ``summary.json`` and ``log.csv``.
     misalign_deg : tuple of 3 float
-        Deliberate misalignment of F1, F2, F3 (deg).
+        Deliberate misalignment of F1, F2, F3 (deg; overrides `sim_config`'s).
     alignment : {"lines", "paper"}
-        How to turn and spread the hand; see :meth:`BarrettHand.align`.
+        ``method="paper"`` only: how to turn and spread the hand onto the
+        paper's contacts (:func:`shapegrasp.kinematics.bh8.align`).
     loop : LoopConfig, optional
     sim_config : SimConfig, optional
+    step_deg, tolerance_deg, min_spread_deg : float
+        Selection settings.
+    max_regrasps : int
+        Regrasps allowed (overrides `loop`'s when > 0).
     progress : bool
         Show a progress bar on stderr.
     video : bool
@@ -123,21 +230,22 @@ def run_simulation(
         its desired contour replaces `target`, and its segmentation and
         selection settings are used.
     wrap_camera : callable, optional
-        ``wrap_camera(camera, sim) -> camera`` wraps the simulated camera
-        used by the loop: for fault injection and custom sensors.
+        ``wrap_camera(camera, scene) -> camera`` wraps the camera used by the
+        loop: for fault injection and custom sensors.
 
     Returns
     -------
     dict
         The summary (also written to ``summary.json``).
     """
-    from .hands.barrett import BarrettHand
+    from .simulation import SimConfig
 
     wall0 = time.perf_counter()
-    loop = loop or LoopConfig(duration=duration)
-    if loop.duration != duration:
-        loop = replace(loop, duration=duration)
+    loop = replace(loop or LoopConfig(), duration=duration, controller=controller,
+                   max_regrasps=max_regrasps or (loop.max_regrasps if loop else 0))
     sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
+    if method not in ("reach", "paper"):
+        raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
     soft = soft_objects.load(obj, **(material or {}))
     out = Path(out) if out is not None else None
     if out is not None:
@@ -145,64 +253,69 @@ def run_simulation(
             out.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
-
     from .simulation import MUJOCO_WARNINGS
 
     warnings_before = len(MUJOCO_WARNINGS)
-    sim = Simulation(soft, sim_config, rng=seed)
-    hand, camera = SimHand(sim), SimCamera(sim)
-    hand.initialize()
-    sim.step(int(SETTLE_SECONDS / sim_config.timestep))
-
-    # Setup, as a user would: click the object in the first frame.
-    _, first = camera.peek()
-    click = sim.world_to_pixel(sim.object_centroid()[None, :2])[0]
+    selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
     seg = dict(loop.segmentation)
     if setup is not None:
         seg |= setup.segmentation
-        sel = setup.selection
-        step_deg = sel.get("step_deg", step_deg)
-        tolerance_deg = sel.get("tolerance_deg", tolerance_deg)
-        min_spread_deg = sel.get("min_spread_deg", min_spread_deg)
+        selection |= {k: v for k, v in setup.selection.items() if k in selection}
         target = np.asarray(setup.desired)
-    import warnings
+    if selection["step_deg"] is None and method == "paper":
+        selection["step_deg"] = 1.0
 
+    # Setup, as a user would: click the object in the first frame, then select.
+    scene = make_scene(backend, soft, sim_config, seed)
+    scene.settle(SETTLE_SECONDS)
+    _, first = scene.camera.peek()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        region = extract_object(first, click, **seg)
+        region = extract_object(first, scene.object_click_px(), **seg)
     desired = parse_target(target, region.contour, region.centroid)
-    grasp = select_grasp(region.contour, desired, center=region.centroid, step_deg=step_deg,
-                         tolerance_deg=tolerance_deg, min_spread_deg=min_spread_deg)
+    t_sel = time.perf_counter()
+    grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, "barrett",
+                                                 selection)
+    selection_ms = 1e3 * (time.perf_counter() - t_sel)
 
-    # Align: contacts in the hand frame (world metres, palm centre at the origin).
-    contacts = {f.name: sim.pixel_to_world([f.contact])[0] for f in grasp.fingers}
-    pose = BarrettHand().align(contacts, method=alignment)
-    hand.set_yaw(pose["yaw"])
-    hand.set_spread(pose["spread"])
-    sim.step(int(ALIGN_SECONDS / sim_config.timestep))
+    # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
+    scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config))
+    scene.settle(SETTLE_SECONDS)
+    hand = scene.hand
+    early = [n for n, f in zip(hand.finger_names, hand.read().force) if f > getattr(hand, "contact_threshold", 0.02)]
+    model = hands.load("barrett")
+    paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
+    if scene.px_per_mm and loop.px_per_rad == 0:
+        loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
 
-    setup = {
+    def regrasp(contour, carried):
+        return _regrasp_in_scene(scene, model, contour, carried, selection)
+
+    record = {
         "version": SETUP_VERSION,
         "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
-                   "friction": soft.friction, "thickness_m": soft.thickness, "n_vertices": sim.layout["n_vertices"],
-                   "n_tetrahedra": sim.layout["n_tetrahedra"]},
-        "target": str(target) if isinstance(target, (str, Path)) else "setup file",
+                   "friction": soft.friction, "thickness_m": soft.thickness},
+        "target": str(target) if isinstance(target, (str, Path)) else "contour",
         "seed": seed,
-        "alignment": {"method": alignment, "yaw_deg": float(np.rad2deg(pose["yaw"])),
-                      "phi_deg": float(np.rad2deg(pose["phi"])),
-                      "miss_mm": {k: 1e3 * v for k, v in pose["miss"].items()},
-                      "misalign_deg": list(sim_config.misalign_deg)},
-        "px_per_mm": sim.px_per_m / 1e3,
+        "backend": backend,
+        "method": method,
+        "controller": controller,
+        "config": hand_config,
+        "alignment": alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
+        "px_per_mm": scene.px_per_mm,
+        "palm_center_px": list(scene.palm_center_px),
         "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
-                     "frame_size": [sim_config.width, sim_config.height]},
-        "selection": {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg,
-                      "hand": grasp.hand, "method": grasp.method},
+                     "frame_size": list(scene.frame_size)},
+        "selection": {"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
+                      "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
+                      "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),
+                      "config": None if config is None else dict(config)},
         "center": list(grasp.center),
         "initial_contour": region.contour.tolist(),
         "desired_contour": np.asarray(desired).tolist(),
     }
-    recorder = (_Recorder(out, grasp, region.contour, desired, (sim_config.width, sim_config.height),
-                          sim_config.frame_rate, video, setup) if out is not None else None)
+    recorder = (Recorder(out, grasp, region.contour, desired, scene.frame_size, scene.frame_rate, video, record)
+                if out is not None else None)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -216,23 +329,25 @@ def run_simulation(
         if bar is not None:
             bar.update(round(t, 1) - bar.n)
 
-    if wrap_camera is not None:
-        camera = wrap_camera(camera, sim)
-    sim.reset_timers()
+    camera = scene.camera if wrap_camera is None else wrap_camera(scene.camera, scene)
+    scene.reset_timers()
     try:
-        result = shape(camera, hand, grasp, loop, on_frame=on_frame, health_check=sim.check)
+        result = shape(camera, hand, grasp, loop, paths=paths, initial_contour=region.contour,
+                       desired_contour=desired, regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
     finally:
         if bar is not None:
             bar.close()
     wall = time.perf_counter() - wall0
     loop_wall = sum(result.timings.values())
     log = result.log.arrays()
-    summary = summarize(setup, grasp, log, result.stop_reason, result.message)
+    summary = summarize(record, grasp, log, str(result.stop_reason), result.message, result)
     summary.update({
+        "selection_ms": selection_ms,
+        "early_contact": early,
         "wall_seconds": wall,
         "loop_wall_seconds": loop_wall,
         "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
-        "timings_s": {"physics": sim.timers["physics"], "render": sim.timers["render"],
+        "timings_s": {"physics": scene.timers.get("physics", 0.0), "render": scene.timers.get("render", 0.0),
                       "perception": result.timings["perception"], "control": result.timings["control"]},
         "mujoco_warnings": MUJOCO_WARNINGS[warnings_before:],
     })
@@ -241,30 +356,76 @@ def run_simulation(
     return summary
 
 
-SETUP_VERSION = 1
+PX_PER_RAD_MM = 140.0  # (mm/rad) fingertip travel along its path per radian near contact (BH8 links, small angles)
+REGRASP_OPEN_SECONDS = 0.8  # (s) for the fingers to open before the hand turns
 
 
-def summarize(setup, grasp, log, stop_reason, stop_message):
-    """The summary of a run from its setup and per-frame log (live or replayed)."""
+def _regrasp_in_scene(scene, model, contour, carried, selection):
+    """Open (done by the loop), select on the current contour, turn and spread the hand."""
+    from .kinematics import bh8
+
+    center = np.mean(contour, axis=0)
+    reach_px = np.hypot(*(np.asarray(contour) - scene.palm_center_px).T).max()
+    clear_px = 1e3 * bh8.TRAVEL[1] * scene.px_per_mm
+    if reach_px >= clear_px:
+        raise NoValidGrasp("the object reaches past the open fingers: turning the hand would sweep them through it",
+                           "unreachable")
+    grasp = select_grasp(contour, carried, center=center, method="reach", px_per_mm=scene.px_per_mm,
+                         palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
+                         min_spread_deg=selection["min_spread_deg"])
+    scene.settle(REGRASP_OPEN_SECONDS)
+    yaw, spread = _world_pose(grasp.config)
+    scene.hand.set_yaw(yaw)
+    scene.hand.set_spread(spread)
+    scene.settle(ALIGN_SECONDS)
+    return grasp, finger_paths(model, grasp.config, scene.palm_center_px, scene.px_per_mm)
+
+
+SETUP_VERSION = 2
+
+
+def summarize(record, grasp, log, stop_reason, stop_message, result=None):
+    """The summary of a run from its record and per-frame log (live or replayed)."""
     names = [f.name for f in grasp.fingers]
     n = len(log["t"])
-    px_per_mm = setup["px_per_mm"]
-    last = {k: (log[k][-1] if n else None) for k in ("error_px", "global_mse", "drift_px")}
+    k = record["px_per_mm"]
+    last = {key: (log[key][-1] if n else None) for key in ("error_px", "global_mse", "drift_px", "rotation_deg",
+                                                           "iou", "chamfer_px", "global_mse_fixed")}
+    initial = float(np.mean(grasp.difference**2))
+    final = float(last["global_mse"]) if n else None
+    phase = np.asarray(log["phase"]) if n else np.zeros(0)
+    converge_time = float(log["t"][-1]) if stop_reason == "converged" and n else None
     return {
         "grasp": grasp.to_dict(),
-        **{k: setup[k] for k in ("object", "target", "seed", "alignment", "px_per_mm")},
-        "initial_global_mse": float(np.mean(grasp.difference**2)),
-        "final_global_mse": float(last["global_mse"]) if n else None,
-        "final_finger_errors": {k: float(e) for k, e in zip(names, last["error_px"])} if n else {},
-        "final_finger_errors_mm": ({k: float(e) / px_per_mm for k, e in zip(names, last["error_px"])}
-                                   if n and px_per_mm else {}),
+        **{key: record.get(key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "method",
+                                            "controller", "config")},
+        "initial_global_mse": initial,
+        "final_global_mse": final,
+        "best_global_mse": float(np.min(log["global_mse"][phase != "approach"])) if (phase != "approach").any()
+        else final,
+        "final_global_mse_fixed": float(last["global_mse_fixed"]) if n else None,
+        "success": bool(final is not None and final <= SUCCESS_FRACTION * initial),
+        "final_iou": float(last["iou"]) if n else None,
+        "final_chamfer_px": float(last["chamfer_px"]) if n else None,
+        "final_chamfer_mm": float(last["chamfer_px"]) / k if n and k else None,
+        "final_finger_errors": {f: float(e) for f, e in zip(names, last["error_px"])} if n else {},
+        "final_finger_errors_mm": ({f: float(e) / k for f, e in zip(names, last["error_px"])} if n and k else {}),
         "final_drift_px": float(np.hypot(*last["drift_px"])) if n else None,
+        "final_rotation_deg": float(last["rotation_deg"]) if n else None,
+        "max_drift_px": float(np.hypot(*np.asarray(log["drift_px"], float).T).max()) if n else None,
+        "max_rotation_deg": float(np.abs(log["rotation_deg"]).max()) if n else None,
+        "converge_time_s": converge_time,
+        "grasps": [g.to_dict()["grasp"] for g in result.grasps] if result is not None else None,
+        "thresholds": result.thresholds if result is not None else None,
         "stop_reason": stop_reason,
         "stop_message": stop_message,
         "frames": n,
         "sim_seconds": round(float(log["t"][-1]), 6) if n else 0.0,  # logs keep ns
-        "settings": setup["settings"],
+        "settings": record["settings"],
     }
+
+
+SUCCESS_FRACTION = 0.5  # a run succeeds when its final global error is at most half its start
 
 
 def replay(log_path, out=None):
@@ -287,12 +448,10 @@ def replay(log_path, out=None):
     if setup.get("version") != SETUP_VERSION:
         raise InvalidInput(f"run log '{log_path}' has setup version {setup.get('version')!r}, "
                            f"this shapegrasp reads version {SETUP_VERSION}")
-    sel = setup["selection"]
-    grasp = select_grasp(setup["initial_contour"], setup["desired_contour"], center=setup["center"],
-                         hand=sel["hand"], step_deg=sel["step_deg"], tolerance_deg=sel["tolerance_deg"],
-                         min_spread_deg=sel["min_spread_deg"], method=sel["method"])
-    log = {k: np.array([row[k] for row in data.rows]) for k in
-           ("t", "phase", "error_px", "global_mse", "finger_rad", "command_rad", "force", "drift_px", "centroid_px")}
+    grasp = _logged_grasp(setup)
+    from .shaping import LOG_FIELDS
+
+    log = {k: np.array([row.get(k, np.nan) for row in data.rows]) for k in LOG_FIELDS}
     if not data.rows:
         log = {k: np.zeros(0) for k in log}
     stop = data.stop or {"stop_reason": "crashed", "stop_message": "the log ends without a stop: the run was killed"}
@@ -305,7 +464,7 @@ def replay(log_path, out=None):
         out.mkdir(parents=True, exist_ok=True)
         initial = np.asarray(setup["initial_contour"])
         desired = np.asarray(setup["desired_contour"])
-        rec = _Recorder(out, grasp, initial, desired, None, None, False, None)
+        rec = Recorder(out, grasp, initial, desired, None, None, False, None)
         first = None
         for (t, jpeg), contour, row in zip(data.frames, data.contours, data.rows):
             frame = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
@@ -316,7 +475,23 @@ def replay(log_path, out=None):
     return summary
 
 
-class _Recorder:
+def _logged_grasp(record):
+    """The run's first grasp again, from its record (selection is deterministic)."""
+    from .selection import grasp_at
+
+    sel = record["selection"]
+    if sel["method"] == "reach":
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return grasp_at(record["initial_contour"], record["desired_contour"], center=record["center"],
+                            config=record["config"], hand=sel["hand"], px_per_mm=sel.get("px_per_mm"),
+                            palm_center=sel.get("palm_center"))
+    return select_grasp(record["initial_contour"], record["desired_contour"], center=record["center"],
+                        hand=sel["hand"], step_deg=sel["step_deg"], tolerance_deg=sel["tolerance_deg"],
+                        min_spread_deg=sel["min_spread_deg"], method="paper")
+
+
+class Recorder:
     """Writes the video as frames arrive, keeps snapshots, then the figures."""
 
     def __init__(self, out, grasp, initial, desired, frame_size, fps, video, setup):

@@ -25,7 +25,7 @@ import numpy as np
 
 from .errors import InvalidInput
 
-__all__ = ["PolarProfile", "polar_profile", "angle_grid", "wrap_deg"]
+__all__ = ["PolarProfile", "polar_profile", "angle_grid", "wrap_deg", "densify"]
 
 
 @dataclass(frozen=True)
@@ -98,7 +98,7 @@ def _next(a):
     return np.concatenate((a[1:], a[:1]))
 
 
-def _densify(contour, densify_px):
+def densify(contour, densify_px):
     """Subdivide the closed polygon's edges to at most `densify_px` long."""
     nxt = _next(contour)
     step = nxt - contour
@@ -161,7 +161,7 @@ def polar_profile(contour, center, step_deg=1.0, *, densify_px=1.0):
     n = n_bins(step_deg)
     x0, y0 = float(center[0]), float(center[1])
     pts = np.asarray(contour, dtype=np.float64)
-    dense = _densify(pts, densify_px) if densify_px else pts
+    dense = densify(pts, densify_px) if densify_px else pts
     dx = dense[:, 0] - x0
     dy = dense[:, 1] - y0
     r = np.hypot(dx, dy)

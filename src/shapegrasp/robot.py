@@ -27,28 +27,34 @@ from .drivers import open_hand, stop_on_signals
 from .errors import InvalidInput
 from .segmentation import extract_object
 from .selection import select_grasp
-from .shaping import LoopConfig, ShapingLog, ShapingResult, shape
+from .shaping import LoopConfig, ShapingLog, ShapingResult, StopReason, shape
 
 __all__ = ["run_at_robot"]
 
 
 def _alignment(grasp, px_per_mm):
-    """Rotation (deg, image convention) and spread (deg) for the hand, and the lines' misses (mm).
+    """The hand configuration for a grasp: rotation and spread (deg, image convention), how, and misses (mm).
 
-    Without a scale, the paper's alignment (fingers on lines through the
-    centre). With `px_per_mm`, the real finger lines (BarrettHand.align),
+    A ``reach`` grasp carries its configuration. A ``paper`` grasp is aligned:
+    without a scale on the paper's lines through the centre (its commands),
+    with `px_per_mm` on the real finger lines (:func:`shapegrasp.kinematics.bh8.align`),
     the palm centre taken under the object's centroid.
     """
+    from .errors import NoValidGrasp
+    from .kinematics import bh8
+
+    if grasp.method == "reach":
+        return grasp.config["yaw_deg"], grasp.config["spread_deg"], "reach", None
     if px_per_mm is None:
         return grasp.commands["rotation_deg"], grasp.commands["spread_deg"], "paper", None
-    from .hands.barrett import BarrettHand
-
-    if not (np.isfinite(px_per_mm) and px_per_mm > 0):
-        raise InvalidInput(f"px_per_mm must be a positive number, got {px_per_mm!r}")
     x0, y0 = grasp.center
     # image (x right, y down) to the hand's top view (x right, y up), in metres
     contacts = {f.name: np.array([f.contact[0] - x0, -(f.contact[1] - y0)]) / px_per_mm / 1e3 for f in grasp.fingers}
-    pose = BarrettHand().align(contacts, method="lines")
+    try:
+        pose = bh8.align(contacts, method="lines")
+    except InvalidInput as exc:
+        raise NoValidGrasp(f"no valid grasp: the paper's grasp cannot be aligned on the real hand: {exc}",
+                           "unreachable") from None
     rotation = -np.rad2deg(pose["yaw"])
     rotation = 180.0 - (180.0 - rotation) % 360.0
     return float(rotation), float(np.rad2deg(pose["spread"])), "lines", {k: 1e3 * v for k, v in pose["miss"].items()}
@@ -84,14 +90,18 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     confirm, say : callable
         How to ask and tell the user (``input`` and ``print`` by default).
     """
-    from .experiment import SETUP_VERSION, _Recorder, parse_target, summarize
+    from .experiment import SETUP_VERSION, Recorder, finger_paths, parse_target, summarize
+    from .hands import load as load_hand
 
     wall0 = time.perf_counter()
     loop = loop or LoopConfig(duration=duration)
     out = Path(out) if out is not None else None
     seg = dict(setup.segmentation) if setup is not None else {}
-    selection = {"step_deg": 1.0, "tolerance_deg": 2.0, "min_spread_deg": 90.0, "method": "paper",
+    selection = {"step_deg": None, "tolerance_deg": 2.0, "min_spread_deg": 90.0, "method": "reach",
                  "hand": "barrett"} | (dict(setup.selection) if setup is not None else {})
+    if px_per_mm is None and setup is not None:
+        px_per_mm = setup.selection.get("px_per_mm")
+    selection.pop("px_per_mm", None)
     if setup is not None:
         point, roi = setup.point, setup.roi
     if point is None:
@@ -108,7 +118,16 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
         for w in caught:
             say(f"warning: {w.message}")
         desired = setup.desired if setup is not None else parse_target(target, region.contour, region.centroid)
-        grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            if selection["method"] == "reach":
+                grasp = select_grasp(region.contour, desired, center=region.centroid, px_per_mm=px_per_mm,
+                                     **selection)
+            else:
+                grasp = select_grasp(region.contour, desired, center=region.centroid,
+                                     **(selection | {"step_deg": selection["step_deg"] or 1.0}))
+        for w in caught:
+            say(f"warning: {w.message}")
         if dry_run:
             from .drivers.bh262 import BH262
             from .drivers.emulator import HandEmulator
@@ -128,11 +147,16 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     "seed": None,
                     "alignment": {"method": method, "rotation_deg": rotation, "spread_deg": spread_deg,
                                   "miss_mm": miss, "manual": not driver.has_wrist},
+                    "backend": "emulator" if dry_run else "robot",
+                    "method": grasp.method,
+                    "controller": loop.controller,
+                    "config": {"yaw_deg": rotation, "spread_deg": spread_deg},
                     "px_per_mm": px_per_mm,
                     "settings": {"loop": loop.to_dict(), "camera": str(camera),
                                  "hand": "emulator" if dry_run else hand,
                                  "frame_size": [first.shape[1], first.shape[0]]},
-                    "selection": selection | {"hand": grasp.hand, "method": grasp.method},
+                    "selection": selection | {"hand": grasp.hand, "method": grasp.method,
+                                              "px_per_mm": px_per_mm, "palm_center": list(grasp.center)},
                     "center": list(grasp.center),
                     "initial_contour": region.contour.tolist(),
                     "desired_contour": np.asarray(desired).tolist(),
@@ -140,7 +164,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                 recorder = None
                 if out is not None:  # the log holds the setup from here on, whatever happens next
                     out.mkdir(parents=True, exist_ok=True)
-                    recorder = _Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]),
+                    recorder = Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]),
                                          30.0, False, record)
                 try:
                     if driver.has_wrist:
@@ -153,16 +177,22 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                             confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
                     driver.set_spread(np.deg2rad(spread_deg))
                 except KeyboardInterrupt:
-                    result = ShapingResult("interrupted", "interrupted by the user before the loop", ShapingLog())
+                    result = ShapingResult(StopReason.INTERRUPTED, "interrupted by the user before the loop",
+                                           ShapingLog(), grasps=[grasp])
                 else:
-                    result = shape(cam, driver, grasp, loop,
+                    paths = None
+                    if px_per_mm is not None:
+                        paths = finger_paths(load_hand(grasp.hand), {"yaw_deg": rotation, "spread_deg": spread_deg},
+                                             grasp.center, px_per_mm)
+                    result = shape(cam, driver, grasp, loop, paths=paths, initial_contour=region.contour,
+                                   desired_contour=desired,
                                    on_frame=recorder.frame if recorder is not None else None)
         finally:
             driver.close()
             if emulator is not None:
                 emulator.close()
     log = result.log.arrays()
-    summary = summarize(record, grasp, log, result.stop_reason, result.message)
+    summary = summarize(record, grasp, log, str(result.stop_reason), result.message, result)
     summary["wall_seconds"] = time.perf_counter() - wall0
     if recorder is not None:
         recorder.finish(summary, log, first, [f.name for f in grasp.fingers])

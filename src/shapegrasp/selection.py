@@ -1,6 +1,19 @@
-"""Grasp selection (section III-B of the paper).
+"""Grasp selection (section III-B of the paper, and beyond it).
 
-``select_grasp(initial, desired, center=...)`` runs, for ``method="paper"``:
+``select_grasp(initial, desired, center=...)`` has two methods.
+
+``method="reach"`` (the default) searches the hand's own configuration
+space (yaw and spread for the Barrett hand) with each finger on its real
+path, and scores configurations by the predicted reduction of the global
+error, discounted for unbalanced pushes; see :mod:`shapegrasp.reach`. Every
+grasp it returns is one the hand can take, so its ``config`` is used
+directly to turn and spread the hand. It needs the image scale
+(``px_per_mm``) to know the hand's paths; without it the paper's radial
+model is used and a :class:`~shapegrasp.errors.ScaleUnknown` warning says
+so. The palm centre is ``palm_center`` (by default the object's centroid:
+the object is put on the middle of the palm).
+
+``method="paper"`` is the paper's algorithm, literally. It runs:
 
 1. polar profiles ``Ci`` and ``Cd`` of both contours around `center`
    (:func:`shapegrasp.polar.polar_profile`, which documents the binning);
@@ -29,18 +42,20 @@ Settled ambiguities
   ``total_delta_r``, the ranking score, sums the matched peaks' ``delta_r``.
 """
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import hands
 from .contours import validate_contour
-from .errors import InvalidInput, NoValidGrasp
+from .errors import InvalidInput, NoValidGrasp, ScaleUnknown
 from .polar import PolarProfile, polar_profile
+from .reach import ReachSettings, evaluate_config, search
 
-__all__ = ["Finger", "GraspOption", "Grasp", "select_grasp", "find_peaks", "METHODS"]
+__all__ = ["Finger", "GraspOption", "Grasp", "select_grasp", "grasp_at", "find_peaks", "METHODS", "ReachSettings"]
 
-METHODS = ("paper",)
+METHODS = ("reach", "paper")
 
 
 @dataclass(frozen=True)
@@ -58,6 +73,14 @@ class Finger:
         ``(x, y)`` where it meets the desired contour ``Cd``.
     delta_r : float
         ``D(theta_deg)``: how far the finger should push, in pixels.
+    path : tuple of 2 (x, y) tuples, optional
+        The finger's path in the image, from its open to its closed end
+        (``reach`` only).
+    push_px, push_mm : float, optional
+        Contact to target along the path (``push_mm`` when the scale is
+        known).
+    incidence_deg : float, optional
+        Angle between the path and the contour's normal at the contact.
     """
 
     name: str
@@ -65,6 +88,10 @@ class Finger:
     contact: tuple
     target: tuple
     delta_r: float
+    path: tuple = None
+    push_px: float = None
+    push_mm: float = None
+    incidence_deg: float = None
 
     def to_dict(self):
         return {
@@ -73,6 +100,10 @@ class Finger:
             "contact": list(self.contact),
             "target": list(self.target),
             "delta_r": self.delta_r,
+            "path": [list(p) for p in self.path] if self.path is not None else None,
+            "push_px": self.push_px,
+            "push_mm": self.push_mm,
+            "incidence_deg": self.incidence_deg,
         }
 
 
@@ -84,6 +115,8 @@ class GraspOption:
     phi_deg: float
     finger_theta_deg: tuple
     total_delta_r: float
+    config: dict = None
+    score: float = None
 
     def to_dict(self):
         return {
@@ -91,6 +124,8 @@ class GraspOption:
             "phi_deg": self.phi_deg,
             "finger_theta_deg": list(self.finger_theta_deg),
             "total_delta_r": self.total_delta_r,
+            "config": dict(self.config) if self.config is not None else None,
+            "score": self.score,
         }
 
 
@@ -122,7 +157,18 @@ class Grasp:
         ``Ci`` and ``Cd``.
     method : str
     settings : dict
-        ``step_deg``, ``tolerance_deg`` and ``min_spread_deg``.
+        ``step_deg``, ``tolerance_deg`` and ``min_spread_deg`` (``paper``),
+        or the :class:`ReachSettings` (``reach``); ``px_per_mm`` and
+        ``palm_center``.
+    config : dict
+        The hand configuration (Barrett: ``yaw_deg``, the image angle of
+        F3's path from the palm centre, and ``spread_deg``). For ``paper``
+        it is what the commands give (the radial model), which the real
+        hand may not reach.
+    predicted_reduction : float, optional
+        Predicted reduction of the global MSE, px^2 (``reach``).
+    balance : dict, optional
+        ``net_force_px``, ``net_torque_px2`` and ``imbalance`` (``reach``).
     """
 
     hand: str
@@ -140,6 +186,9 @@ class Grasp:
     desired: PolarProfile = field(repr=False)
     method: str = "paper"
     settings: dict = field(default_factory=dict, repr=False)
+    config: dict = field(default_factory=dict)
+    predicted_reduction: float = None
+    balance: dict = None
 
     @property
     def difference(self):
@@ -156,6 +205,12 @@ class Grasp:
         if not 0 <= rank < len(self.ranked):
             raise InvalidInput(f"rank must be in [0, {len(self.ranked)}), got {rank!r}")
         opt = self.ranked[rank]
+        if self.method == "reach":
+            st = self.settings
+            grasp = grasp_at(self.initial.points(), self.desired.points(), center=self.center, config=opt.config,
+                             hand=self.hand, px_per_mm=st["px_per_mm"], palm_center=st["palm_center"],
+                             settings=ReachSettings(**st["reach"]), _profiles=(self.initial, self.desired))
+            return _replace_ranking(grasp, self.ranked[rank:] + self.ranked[:rank], self.valid_grasps)
         hand = hands.load(self.hand)
         fingers = _fingers(hand, opt.finger_theta_deg, self.initial, self.desired)
         params = {"theta_c_deg": opt.theta_c_deg, "phi_deg": opt.phi_deg}
@@ -175,6 +230,7 @@ class Grasp:
             desired=self.desired,
             method=self.method,
             settings=self.settings,
+            config=_paper_config(hand, opt.theta_c_deg, opt.phi_deg),
         )
 
     def to_dict(self):
@@ -188,6 +244,9 @@ class Grasp:
                 "total_delta_r": self.total_delta_r,
                 "fingers": [f.to_dict() for f in self.fingers],
                 "commands": dict(self.commands),
+                "config": dict(self.config),
+                "predicted_reduction": self.predicted_reduction,
+                "balance": dict(self.balance) if self.balance is not None else None,
             },
             "candidates": [
                 {"theta_deg": float(t), "delta_r": float(d)}
@@ -272,11 +331,14 @@ def select_grasp(
     *,
     center,
     hand="barrett",
-    step_deg=1.0,
+    method="reach",
+    step_deg=None,
     tolerance_deg=2.0,
     min_spread_deg=90.0,
-    method="paper",
-    max_grasps=100,
+    max_grasps=None,
+    px_per_mm=None,
+    palm_center=None,
+    settings=None,
 ):
     """Choose where the fingers should touch the object.
 
@@ -291,18 +353,29 @@ def select_grasp(
         must lie inside both contours.
     hand : str or HandModel
         A name from :func:`shapegrasp.hands.names`.
-    step_deg : float
-        Angular grid step; must divide 360.
+    method : {"reach", "paper"}
+        ``"reach"``: the hand's configuration space, real finger paths
+        (:mod:`shapegrasp.reach`). ``"paper"``: the paper's algorithm as
+        settled in this module's docstring.
+    step_deg : float, optional
+        Angular grid step, dividing 360 (default 1 for ``paper``, 0.5 for
+        ``reach``).
     tolerance_deg : float
-        Largest mismatch between the two side angles of a grasp
+        ``paper``: largest mismatch between the two side angles of a grasp
         (Algorithm 1's ``t``), exclusive.
     min_spread_deg : float
         Smallest allowed ``phi`` (the paper's 90 deg stability rule).
-    method : {"paper"}
-        Selection method; ``"paper"`` is the paper's algorithm as settled
-        in this module's docstring.
-    max_grasps : int
-        How many of the best valid grasps to keep in ``Grasp.ranked``.
+    max_grasps : int, optional
+        How many of the best valid grasps to keep in ``Grasp.ranked``
+        (default 100 for ``paper``, 20 for ``reach``).
+    px_per_mm : float, optional
+        Image scale at the object (``reach``); without it, the radial model
+        and a :class:`~shapegrasp.errors.ScaleUnknown` warning.
+    palm_center : (2,) array_like, optional
+        The palm centre in the image (``reach``; default `center`).
+    settings : ReachSettings, optional
+        The reach model's parameters; `step_deg`, `min_spread_deg` and
+        `max_grasps` override its fields when given.
 
     Returns
     -------
@@ -313,9 +386,7 @@ def select_grasp(
     InvalidInput
         A malformed contour, a centre outside a contour, or a bad option.
     NoValidGrasp
-        Fewer than 3 positive peaks, no triplet the hand can reach, or
-        every valid grasp's spread is under `min_spread_deg`; ``reason``
-        says which.
+        ``reason`` says why: see :class:`shapegrasp.errors.NoValidGrasp`.
 
     Examples
     --------
@@ -328,15 +399,211 @@ def select_grasp(
     >>> u = np.deg2rad(np.arange(360.0))
     >>> r = 50 - sum(10 * ((1 + np.cos(u - np.deg2rad(a))) / 2) ** 200 for a in (20, 140, 260))
     >>> dented = np.column_stack([100 + r * np.cos(u), 100 + r * np.sin(u)])
-    >>> g = select_grasp(disk, dented, center=(100, 100))
+    >>> g = select_grasp(disk, dented, center=(100, 100), method="paper")
     >>> [(f.name, f.theta_deg, round(f.delta_r, 1)) for f in g.fingers]
     [('F1', 140.0, 9.7), ('F2', 260.0, 9.8), ('F3', 20.0, 10.0)]
     >>> g.commands
     {'spread_deg': 60.0, 'rotation_deg': 20.0}
+
+    With the image scale (here 1 px/mm: a 50 mm disk) the reach method puts
+    the fingers on the dents along their real paths:
+
+    >>> g = select_grasp(disk, dented, center=(100, 100), px_per_mm=1.0)
+    >>> [(f.name, round(f.theta_deg / 10) * 10) for f in g.fingers]
+    [('F1', 140), ('F2', 260), ('F3', 20)]
     """
     if method not in METHODS:
         allowed = ", ".join(f"'{m}'" for m in METHODS)
         raise InvalidInput(f"{method!r} is not a valid method, must be one of {allowed}")
+    if method == "paper":
+        return _select_paper(initial, desired, center=center, hand=hand, step_deg=1.0 if step_deg is None else step_deg,
+                             tolerance_deg=tolerance_deg, min_spread_deg=min_spread_deg,
+                             max_grasps=100 if max_grasps is None else max_grasps)
+    st = _reach_settings(settings, step_deg, min_spread_deg, max_grasps)
+    model, center, initial, desired, palm, px_per_mm = _reach_inputs(hand, initial, desired, center, palm_center,
+                                                                    px_per_mm)
+    configs, ev, problem = search(model, initial, desired, center, palm, px_per_mm, st)
+    grasp = _reach_grasp(model, ev, 0, problem)
+    return _replace_ranking(grasp, _options(model, ev, problem), len(configs))
+
+
+def grasp_at(initial, desired, *, center, config, hand="barrett", px_per_mm=None, palm_center=None, settings=None,
+             _profiles=None):
+    """The grasp a given hand configuration makes (the reach model at one point).
+
+    Parameters
+    ----------
+    config : dict
+        The hand's configuration, e.g. ``{"yaw_deg": 30, "spread_deg": 60}``
+        for the Barrett hand (:attr:`HandModel.config_names`).
+    Others
+        As :func:`select_grasp` with ``method="reach"``.
+
+    Raises
+    ------
+    NoValidGrasp
+        ``unreachable``: a finger cannot touch the object in this
+        configuration.
+    """
+    st = settings or ReachSettings()
+    model, center, initial, desired, palm, px_per_mm = _reach_inputs(hand, initial, desired, center, palm_center,
+                                                                    px_per_mm)
+    if not isinstance(config, dict) or set(config) != set(model.config_names):
+        raise InvalidInput(f"config must be a dict with keys {', '.join(model.config_names)}, got {config!r}")
+    values = []
+    bounds = model.config_bounds(0.0)
+    for name in model.config_names:
+        try:
+            v = float(config[name])
+        except (TypeError, ValueError):
+            v = float("nan")
+        lo, hi = bounds[name]
+        if not np.isfinite(v) or (name not in model.periodic and not lo - 1e-9 <= v <= hi + 1e-9):
+            raise InvalidInput(f"config {name} must be a number in [{lo:g}, {hi:g}], got {config[name]!r}")
+        values.append(v)
+    ev, problem = evaluate_config(model, initial, desired, center, palm, px_per_mm, values, st)
+    if not np.isfinite(ev.score[0]):
+        missing = [n for n, ok in zip(model.finger_names, ev.reachable[0]) if not ok]
+        raise NoValidGrasp(f"no valid grasp: in this configuration {', '.join(missing)} cannot reach the object "
+                           "(no contact within the finger's travel, or a grazing path)", "unreachable")
+    grasp = _reach_grasp(model, ev, 0, problem)
+    return _replace_ranking(grasp, _options(model, ev, problem), 1)
+
+
+def _reach_settings(settings, step_deg, min_spread_deg, max_grasps):
+    st = settings or ReachSettings()
+    if not isinstance(st, ReachSettings):
+        raise InvalidInput(f"settings must be a ReachSettings, got {type(st).__name__}")
+    changes = {}
+    if step_deg is not None:
+        try:
+            changes["step_deg"] = float(step_deg)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"step_deg must be a number, got {step_deg!r}") from None
+    if settings is None or min_spread_deg != 90.0:
+        changes["min_spread_deg"] = float(min_spread_deg)
+    if max_grasps is not None:
+        changes["max_grasps"] = max_grasps
+    if changes:
+        from dataclasses import replace
+
+        st = replace(st, **changes)
+    if st.coarse_step_deg < st.step_deg:
+        from dataclasses import replace
+
+        st = replace(st, coarse_step_deg=st.step_deg)
+    return st
+
+
+def _reach_inputs(hand, initial, desired, center, palm_center, px_per_mm):
+    model = hands.load(hand)
+    if not model.config_names:
+        raise InvalidInput(f"the {model.name} hand has no configuration space: use method='paper'")
+    center = _check_center(center)
+    initial = validate_contour(initial, center, "initial contour")
+    desired = validate_contour(desired, center, "desired contour")
+    palm = center if palm_center is None else _check_center(palm_center)
+    if px_per_mm is not None:
+        try:
+            px_per_mm = float(px_per_mm)
+        except (TypeError, ValueError):
+            px_per_mm = float("nan")
+        if not (np.isfinite(px_per_mm) and px_per_mm > 0):
+            raise InvalidInput(f"px_per_mm must be a positive number, got {px_per_mm!r}")
+    else:
+        warnings.warn("the image scale (px_per_mm) is unknown: the fingers are modelled on rays through the palm "
+                      "centre (the paper's radial model), not on the hand's real paths", ScaleUnknown, stacklevel=3)
+    return model, center, initial, desired, palm, px_per_mm
+
+
+def _reach_grasp(model, ev, i, problem):
+    """The Grasp record of configuration `i` of an evaluation."""
+    config = _config_dict(model, ev.configs[i])
+    contact, target = ev.contact()[i], ev.target()[i]
+    travel = model.rays(ev.configs[i:i + 1], problem.palm, problem.px_per_mm).travel_px
+    cx, cy = problem.center
+    theta = np.rad2deg(np.arctan2(contact[:, 1] - cy, contact[:, 0] - cx)) % 360.0
+    d = problem.prof_i.r - problem.prof_d.r
+    delta_r = np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
+    k = problem.px_per_mm
+    fingers = []
+    for f, name in enumerate(model.finger_names):
+        a, u = ev.anchor[i, f], ev.direction[i, f]
+        lo, hi = travel[f]
+        if not np.isfinite(hi):  # radial model: draw the path from outside the object to the anchor
+            hi = ev.s_contact[i, f] * 1.3 + 10.0
+        path = (tuple(map(float, a + hi * u)), tuple(map(float, a + lo * u)))
+        push = float(ev.push_px[i, f])
+        fingers.append(Finger(
+            name=name, theta_deg=float(theta[f]), contact=tuple(map(float, contact[f])),
+            target=tuple(map(float, target[f])), delta_r=float(delta_r[f]), path=path, push_px=push,
+            push_mm=push / k if k else None, incidence_deg=float(ev.incidence_deg[i, f]),
+        ))
+    commands = model.config_commands(config)
+    yaw = config.get("yaw_deg", 0.0)
+    phi = 180.0 - config["spread_deg"] if "spread_deg" in config else 0.0
+    peaks = find_peaks(d)
+    peaks = peaks[d[peaks] > 0.0]
+    cand_t = peaks * problem.prof_i.step_deg
+    cand_d = d[peaks]
+    cand_t.flags.writeable = False
+    cand_d.flags.writeable = False
+    st = problem.settings
+    return Grasp(
+        hand=model.name, theta_c_deg=float(yaw % 360.0), phi_deg=float(phi), total_delta_r=float(delta_r.sum()),
+        fingers=tuple(fingers), commands=commands, center=tuple(map(float, problem.center)),
+        candidate_theta_deg=cand_t, candidate_delta_r=cand_d, ranked=(), valid_grasps=0,
+        initial=problem.prof_i, desired=problem.prof_d, method="reach",
+        settings={"step_deg": st.step_deg, "min_spread_deg": st.min_spread_deg, "px_per_mm": k,
+                  "palm_center": list(map(float, problem.palm)), "reach": st.to_dict(),
+                  "bump_half_width_deg": problem.bump_half_deg},
+        config=config, predicted_reduction=float(ev.reduction[i]),
+        balance={"net_force_px": [float(v) for v in ev.net_force[i]], "net_torque_px2": float(ev.net_torque[i]),
+                 "imbalance": float(ev.imbalance[i])},
+    )
+
+
+def _options(model, ev, problem):
+    """The ranking of an evaluation, without building each grasp."""
+    contact = ev.contact()
+    cx, cy = problem.center
+    theta = np.rad2deg(np.arctan2(contact[..., 1] - cy, contact[..., 0] - cx)) % 360.0
+    d = problem.prof_i.r - problem.prof_d.r
+    delta_r = np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
+    out = []
+    for i, values in enumerate(ev.configs):
+        config = _config_dict(model, values)
+        yaw = config.get("yaw_deg", 0.0) % 360.0
+        phi = 180.0 - config["spread_deg"] if "spread_deg" in config else 0.0
+        out.append(GraspOption(float(yaw), float(phi), tuple(float(t) for t in theta[i]), float(delta_r[i].sum()),
+                               config=config, score=float(ev.score[i])))
+    return tuple(out)
+
+
+def _config_dict(model, values):
+    config = {name: float(v) for name, v in zip(model.config_names, values)}
+    if "yaw_deg" in config:
+        config["yaw_deg"] = 180.0 - (180.0 - config["yaw_deg"]) % 360.0  # in (-180, 180]
+    return config
+
+
+def _replace_ranking(grasp, ranked, count):
+    from dataclasses import replace
+
+    return replace(grasp, ranked=tuple(ranked), valid_grasps=int(count))
+
+
+def _paper_config(model, theta_c_deg, phi_deg):
+    """The configuration the paper's radial model implies (its commands)."""
+    if model.config_names != ("yaw_deg", "spread_deg"):
+        return {}
+    cmd = model.commands({"theta_c_deg": theta_c_deg, "phi_deg": phi_deg})
+    return {"yaw_deg": cmd["rotation_deg"], "spread_deg": cmd["spread_deg"]}
+
+
+def _select_paper(initial, desired, *, center, hand, step_deg, tolerance_deg, min_spread_deg, max_grasps):
+    """``method="paper"``: see the module docstring."""
+    method = "paper"
     if not isinstance(max_grasps, (int, np.integer)) or max_grasps < 1:
         raise InvalidInput(f"max_grasps must be a positive integer, got {max_grasps!r}")
     model = hands.load(hand)
@@ -402,4 +669,5 @@ def select_grasp(
         desired=prof_d,
         method=method,
         settings=settings,
+        config=_paper_config(model, best.theta_c_deg, best.phi_deg),
     )

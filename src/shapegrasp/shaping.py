@@ -1,50 +1,115 @@
-"""The closed shaping loop (section III-C), for any hand and camera.
+"""The closed shaping loop (section III-C of the paper, and what it lacked).
 
-``shape(camera, hand, grasp, ...)`` runs, after the hand has been aligned
-and its spread set:
+``shape(camera, hand, grasp, paths, ...)`` runs, after the hand has been
+turned and spread with its fingers open:
 
 1. **approach**: every finger closes at ``approach_speed`` until it touches
-   the object (contact force above ``contact_force``, or a stall: the
-   finger lags its command by ``stall_rad``), then holds;
-2. **shaping**: each frame, segment the object, sample the current contour
-   ``CT`` around the fixed initial centre, compute the errors
-   ``E(theta_k) = CT(theta_k) - Cd(theta_k)`` at the three grasp angles and
-   the global error ``E_g`` (equation (4)), and let one PID per finger set
-   its closing speed.
+   the object (contact force above the hand's contact threshold, or a
+   stall: the finger lags its command by ``stall_rad``), then holds;
+2. **shaping**: each frame, segment the object, find its **pose** (the
+   rigid motion from its initial contour, :mod:`shapegrasp.tracking`),
+   carry the desired contour ``Cd`` with it, and measure
 
-It stops when every ``|E|`` stays under ``tolerance_px`` for
-``settle_frames`` frames (``converged``), at ``duration`` (``time_limit``),
-when a finger stalls (``finger_stall``) or exceeds ``max_force``
-(``force_limit``), when the object cannot be segmented or no longer
-surrounds the centre (``object_lost``), when its centroid drifts more than
-``max_drift_px`` (``off_centre``), on a simulation instability
-(``unstable``), on a hand fault (``hand_fault``), when the camera has no
-more frames (``camera_ended``) or on Ctrl-C or SIGTERM (``interrupted``). Whatever the reason, the fingers are then held and every
-frame's log is returned.
+   * each finger's error ``E`` *along its real path*: how far the current
+     contour, where the path first meets it, lies outside the carried
+     ``Cd`` on the same path (px; positive: close further);
+   * the global error ``E_g``: the paper's MSE over all angles, in the
+     object's frame (the current contour brought back by the pose, around
+     the initial centroid), and the same in the fixed image frame;
+   * IoU and the symmetric Chamfer distance to the carried ``Cd``;
 
-The camera needs ``read() -> (t, bgr_frame)``. The hand needs
-``move_fingers(targets_rad)``, ``read() -> state`` (``finger_rad``,
-``force``), ``stop()`` and ``finger_names``.
+   then the controller sets each finger's closing speed: one PID per finger
+   on ``E`` (the paper's, ``controller="pid"``), or the model-based
+   :class:`~shapegrasp.control.JacobianController` (``"jacobian"``).
+   ``hold_gain`` adds the object's drift and rotation to each finger's
+   error, so the fingers push the object back where it came from.
+
+Stop reasons (:class:`StopReason`) tell the truth:
+
+* ``converged``: every ``|E|`` under ``tolerance_px`` for ``settle_frames``
+  frames **and** ``E_g`` below its start and within ``converge_margin`` of
+  its best;
+* ``shape_not_reached``: the fingers are on their targets but the global
+  error did not improve enough (and no regrasp is left);
+* ``diverging``: ``E_g`` stayed more than ``diverge_fraction`` above its
+  best for ``diverge_frames`` frames; the fingers go back to the commands
+  of the best frame first;
+* ``rotated``: the object turned more than ``max_rotation_deg``;
+* ``off_centre``, ``object_lost``, ``finger_stall``, ``force_limit``,
+  ``limit`` (a finger at the end of its travel), ``time_limit``,
+  ``unstable``, ``hand_fault``, ``camera_ended``, ``interrupted``.
+
+**Regrasp** (``max_regrasps > 0``): when the fingers have settled but
+``E_g`` is still above ``regrasp_above`` of its start, the fingers open,
+``regrasp(contour, desired)`` (given by the caller) selects a new grasp on
+the current contour, and the loop closes again. Every grasp is logged.
+
+Whatever the reason, the fingers are then held and every frame's log is
+returned.
+
+The camera needs ``read() -> (t, bgr_frame)``; the hand the
+:class:`shapegrasp.drivers.base.Hand` interface.
 """
 
 import time
 import warnings
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
+from enum import Enum
 
 import numpy as np
 
 from .contours import contains, contour_area
-from .control import PID, PIDGains
+from .control import PID, JacobianController, JacobianGains, PIDGains
 from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable
+from .metrics import chamfer, iou
 from .polar import polar_profile
+from .reach import edges, ray_hits
 from .segmentation import extract_object
+from .tracking import Tracker
 
-__all__ = ["LoopConfig", "ShapingLog", "ShapingResult", "shape", "STOP_REASONS"]
+__all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", "StopReason", "shape",
+           "CONTROLLERS"]
 
-STOP_REASONS = (
-    "converged", "time_limit", "finger_stall", "force_limit", "object_lost", "off_centre",
-    "unstable", "hand_fault", "camera_ended", "interrupted",
-)
+CONTROLLERS = ("pid", "jacobian")
+
+
+class StopReason(str, Enum):
+    """Why the loop stopped (the value is what summaries and logs hold)."""
+
+    CONVERGED = "converged"
+    SHAPE_NOT_REACHED = "shape_not_reached"
+    DIVERGING = "diverging"
+    ROTATED = "rotated"
+    OFF_CENTRE = "off_centre"
+    OBJECT_LOST = "object_lost"
+    FINGER_STALL = "finger_stall"
+    FORCE_LIMIT = "force_limit"
+    LIMIT = "limit"
+    TIME_LIMIT = "time_limit"
+    UNSTABLE = "unstable"
+    HAND_FAULT = "hand_fault"
+    CAMERA_ENDED = "camera_ended"
+    INTERRUPTED = "interrupted"
+
+    def __str__(self):
+        return self.value
+
+
+@dataclass(frozen=True)
+class FingerPath:
+    """A finger's path in the image: ``anchor + s * direction``; it closes along ``-direction``."""
+
+    name: str
+    anchor: tuple
+    direction: tuple
+
+    @classmethod
+    def from_finger(cls, finger):
+        """The path of a :class:`shapegrasp.selection.Finger` that has one."""
+        (x1, y1), (x0, y0) = finger.path
+        u = np.array([x1 - x0, y1 - y0], float)
+        u /= np.hypot(*u)
+        return cls(finger.name, (float(x0), float(y0)), (float(u[0]), float(u[1])))
 
 
 @dataclass(frozen=True)
@@ -53,117 +118,304 @@ class LoopConfig:
 
     Attributes
     ----------
+    controller : {"pid", "jacobian"}
     gains : PIDGains
-        The same gains for every finger.
+        The same gains for every finger (``pid``).
+    jacobian : JacobianGains
+        (``jacobian``).
+    px_per_rad : float
+        How far a fingertip moves along its path per radian of its joint
+        near contact (px/rad); the Jacobian's starting model. 0: from the
+        hand's kinematics if the caller knows them, else 300.
     duration : float
         Time limit of approach and shaping together (s).
     tolerance_px : float
         Convergence bound on every ``|E|`` (px).
     settle_frames : int
         Frames the bound must hold.
+    converge_margin : float
+        ``converged`` needs ``E_g <= best * (1 + margin) + margin_px2``.
+    margin_px2 : float
+    diverge_fraction : float
+        ``diverging`` when ``E_g > best * (1 + fraction) + margin_px2``...
+    diverge_frames : int
+        ...for this many frames.
+    max_rotation_deg : float
     max_drift_px : float
-        Largest centroid drift from the initial centre (px).
-    max_force : float
-        Largest contact force on any finger (N).
+        Largest translation of the object (px).
+    hold_gain : float
+        Weight of the object's drift and rotation in each finger's error.
+    max_force, contact_force : float or None
+        Overload and contact thresholds in the hand's own force unit; None
+        takes the hand's (``overload_threshold``, ``contact_threshold``).
     stall_rad : float
         A finger lagging its command by more than this is stalled (rad).
     stall_frames : int
-        Frames a stall must last to stop the loop.
     approach_speed : float
         Closing speed before contact (rad/s).
-    contact_force : float
-        Force that counts as contact (N).
+    max_regrasps : int
+    regrasp_above : float
+        Regrasp when the settled ``E_g`` is above this fraction of its start.
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
 
+    controller: str = "pid"
     gains: PIDGains = PIDGains()
+    jacobian: JacobianGains = JacobianGains()
+    px_per_rad: float = 0.0
     duration: float = 15.0
     tolerance_px: float = 1.5
     settle_frames: int = 15
+    converge_margin: float = 0.10
+    margin_px2: float = 2.0
+    diverge_fraction: float = 0.25
+    diverge_frames: int = 30
+    max_rotation_deg: float = 20.0
     max_drift_px: float = 30.0
-    max_force: float = 25.0
+    hold_gain: float = 0.5
+    max_force: float = None
+    contact_force: float = None
     stall_rad: float = 0.08
     stall_frames: int = 20
     approach_speed: float = 0.15
-    contact_force: float = 0.02
+    max_regrasps: int = 0
+    regrasp_above: float = 0.5
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        for name in ("duration", "tolerance_px", "max_drift_px", "max_force", "stall_rad", "approach_speed",
-                     "contact_force"):
+        if self.controller not in CONTROLLERS:
+            raise InvalidInput(f"{self.controller!r} is not a valid controller, must be one of "
+                               + ", ".join(f"'{c}'" for c in CONTROLLERS))
+        positive = ("duration", "tolerance_px", "max_drift_px", "stall_rad", "approach_speed", "max_rotation_deg",
+                    "diverge_fraction")
+        for name in positive:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-        for name in ("settle_frames", "stall_frames"):
+        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+                raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
+        for name in ("max_force", "contact_force"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                raise InvalidInput(f"{name} must be a positive number or None, got {value!r}")
+        for name in ("settle_frames", "stall_frames", "diverge_frames"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InvalidInput(f"{name} must be a positive integer, got {value!r}")
+        if not isinstance(self.max_regrasps, int) or self.max_regrasps < 0:
+            raise InvalidInput(f"max_regrasps must be an integer >= 0, got {self.max_regrasps!r}")
 
     def to_dict(self):
         d = asdict(self)
         d["gains"] = self.gains.to_dict()
+        d["jacobian"] = self.jacobian.to_dict()
         return d
+
+
+@dataclass(frozen=True)
+class LogRow:
+    """One frame of the loop: the record the log, ``log.csv``, the run log and replay share.
+
+    Units: px, px^2, rad, degrees where the name says so; ``force`` is in
+    the hand's own unit (``force_unit`` in the summary).
+    """
+
+    t: float
+    phase: str
+    grasp_index: int
+    error_px: list
+    global_mse: float
+    global_mse_fixed: float
+    iou: float
+    chamfer_px: float
+    finger_rad: list
+    command_rad: list
+    force: list
+    drift_px: list
+    rotation_deg: float
+    centroid_px: list
+
+    def to_dict(self):
+        return asdict(self)
+
+
+LOG_FIELDS = tuple(f.name for f in fields(LogRow))
 
 
 @dataclass
 class ShapingLog:
-    """Per-frame records, appended as the loop runs (lists; see ``arrays``)."""
+    """Per-frame :class:`LogRow` records, appended as the loop runs."""
 
-    t: list = field(default_factory=list)
-    phase: list = field(default_factory=list)
-    error_px: list = field(default_factory=list)
-    global_mse: list = field(default_factory=list)
-    finger_rad: list = field(default_factory=list)
-    command_rad: list = field(default_factory=list)
-    force: list = field(default_factory=list)
-    drift_px: list = field(default_factory=list)
-    centroid_px: list = field(default_factory=list)
+    rows: list = field(default_factory=list)
 
-    def append(self, **row):
-        for key, value in row.items():
-            getattr(self, key).append(value)
+    def append(self, row):
+        self.rows.append(row)
 
     def __len__(self):
-        return len(self.t)
+        return len(self.rows)
 
     def arrays(self):
-        """The log as numpy arrays (``phase`` as strings)."""
-        return {k: np.array(v) for k, v in asdict(self).items()}
+        """The log as a dict of numpy arrays, one per :class:`LogRow` field."""
+        if not self.rows:
+            return {name: np.zeros(0) for name in LOG_FIELDS}
+        return {name: np.array([getattr(r, name) for r in self.rows]) for name in LOG_FIELDS}
 
 
 @dataclass
 class ShapingResult:
-    stop_reason: str
+    """What :func:`shape` returns.
+
+    Attributes
+    ----------
+    stop_reason : StopReason
+    message : str
+    log : ShapingLog
+    final_contour : (N, 2) ndarray or None
+    grasps : list
+        Every grasp used, the first one included (regrasps append).
+    initial_global_mse, best_global_mse : float
+    thresholds : dict
+        The stop settings in force (for the summary).
+    timings : dict
+        Wall seconds spent on the camera, perception and control.
+    """
+
+    stop_reason: StopReason
     message: str
     log: ShapingLog
     final_contour: np.ndarray = None
+    grasps: list = field(default_factory=list)
+    initial_global_mse: float = None
+    best_global_mse: float = None
+    thresholds: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
 
 
 AREA_RANGE = (0.5, 2.0)  # plausible object area, as a fraction of its initial area
+PROFILE_SAMPLES = 36  # global-error samples in the Jacobian controller's error vector
 
 
-def _errors(frame, click, center, grasp, seg, area0):
-    """Segment, then E at the grasp angles and E_g, around the fixed centre."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        region = extract_object(frame, click, **seg)
-    if not AREA_RANGE[0] * area0 <= region.area <= AREA_RANGE[1] * area0:
-        raise SegmentationError(
-            f"the object is lost: the region at the click has {region.area:.0f} px, "
-            f"the object had {area0:.0f} px"
-        )
-    if not contains(region.contour, center):
-        raise SegmentationError("the object no longer surrounds the initial centre")
-    current = polar_profile(region.contour, center, grasp.initial.step_deg)
-    e_all = current.r - grasp.desired.r
-    step = grasp.initial.step_deg
-    bins = np.array([int(round(f.theta_deg / step)) % len(e_all) for f in grasp.fingers])
-    return region, e_all[bins], float(np.mean(e_all**2))
+class _Stop(Exception):
+    def __init__(self, reason, message):
+        super().__init__(message)
+        self.reason, self.message = reason, message
 
 
-def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_check=None, clock=time.perf_counter):
+@dataclass
+class _Measurement:
+    region: object
+    pose: object
+    error: np.ndarray
+    global_mse: float
+    global_mse_fixed: float
+    iou: float
+    chamfer_px: float
+    profile_error: np.ndarray
+
+
+class _Task:
+    """What the loop measures against: the grasp's paths and the desired contour, carried with the object."""
+
+    def __init__(self, grasp, paths, initial_contour, desired_contour, seg):
+        self.grasp = grasp
+        self.paths = list(paths)
+        self.anchor = np.array([p.anchor for p in self.paths], float)
+        self.direction = np.array([p.direction for p in self.paths], float)
+        self.center = np.asarray(grasp.center, float)
+        self.desired = np.asarray(desired_contour, float)
+        self.area0 = contour_area(np.asarray(initial_contour, float))
+        self.tracker = Tracker(initial_contour, self.center)
+        self.prof_d = grasp.desired
+        self.prof_d_fixed = polar_profile(self.desired, self.center, grasp.desired.step_deg)
+        self.seg = seg
+        step = grasp.desired.step_deg
+        n = len(grasp.desired.r)
+        self.sample_bins = np.round(np.linspace(0, n, PROFILE_SAMPLES, endpoint=False)).astype(int) % n
+        self.step = step
+
+    def measure(self, frame, click):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            region = extract_object(frame, click, **self.seg)
+        if not AREA_RANGE[0] * self.area0 <= region.area <= AREA_RANGE[1] * self.area0:
+            raise _Stop(StopReason.OBJECT_LOST, f"the object is lost: the region at the click has {region.area:.0f} "
+                                                f"px, the object had {self.area0:.0f} px")
+        contour = region.contour
+        pose = self.tracker.update(contour)
+        back = pose.invert(contour)
+        if not contains(back, self.center):
+            raise _Stop(StopReason.OBJECT_LOST, "the object's contour no longer surrounds its centre")
+        current = polar_profile(back, self.center, self.step)
+        d = current.r - self.prof_d.r
+        eg = float(np.mean(d**2))
+        if contains(contour, self.center):
+            fixed = polar_profile(contour, self.center, self.step)
+            eg_fixed = float(np.mean((fixed.r - self.prof_d_fixed.r) ** 2))
+        else:
+            eg_fixed = float("nan")
+        carried = pose.apply(self.desired)
+        s_now, _ = ray_hits(edges(contour), self.anchor, self.direction)
+        s_goal, _ = ray_hits(edges(carried), self.anchor, self.direction)
+        missed = [p.name for p, s in zip(self.paths, s_now) if not np.isfinite(s)]
+        if missed:
+            raise _Stop(StopReason.OBJECT_LOST, f"{', '.join(missed)}'s path no longer meets the object")
+        s_goal = np.where(np.isfinite(s_goal), s_goal, s_now)  # a path that misses Cd: nothing to push
+        error = s_now - s_goal
+        return _Measurement(region, pose, error, eg, eg_fixed, iou(contour, carried), chamfer(contour, carried),
+                            d[self.sample_bins])
+
+
+def _hold_terms(task, pose, gain):
+    """Each finger's share of pushing the object back to its initial pose (px)."""
+    if gain == 0:
+        return np.zeros(len(task.paths))
+    drift = np.array([pose.dx, pose.dy])
+    along = task.direction @ drift  # > 0: the object moved towards that finger
+    contact_arm = task.anchor - task.center  # a point on the path; the torque arm's moment is the same
+    torque = contact_arm[:, 0] * (-task.direction[:, 1]) - contact_arm[:, 1] * (-task.direction[:, 0])
+    return gain * (along - np.deg2rad(pose.angle_deg) * torque)
+
+
+class _Controller:
+    """The per-finger PIDs or the Jacobian controller behind one call."""
+
+    def __init__(self, config, task, n):
+        self.kind = config.controller
+        self.n = n
+        if self.kind == "pid":
+            self.pids = [PID(config.gains) for _ in range(n)]
+        else:
+            k = config.px_per_rad or 300.0
+            self.jc = JacobianController(self._initial_jacobian(task, k), config.jacobian)
+
+    @staticmethod
+    def _initial_jacobian(task, px_per_rad):
+        n = len(task.paths)
+        theta_f = np.rad2deg(np.arctan2(task.anchor[:, 1] - task.center[1], task.anchor[:, 0] - task.center[0]))
+        sample_deg = task.sample_bins * task.step
+        diff = (sample_deg[:, None] - theta_f[None, :] + 180.0) % 360.0 - 180.0
+        bump = np.where(np.abs(diff) < 20.0, 0.5 * (1 + np.cos(np.pi * diff / 20.0)), 0.0)
+        return -px_per_rad * np.vstack([np.eye(n), bump / np.sqrt(PROFILE_SAMPLES)])
+
+    def speeds(self, m, hold, command, dt):
+        e = m.error + hold
+        if self.kind == "pid":
+            return np.array([pid.update(err, dt) for pid, err in zip(self.pids, e)])
+        y = np.concatenate([e, m.profile_error / np.sqrt(PROFILE_SAMPLES)])
+        return self.jc.speeds(y, command, dt)
+
+
+def _thresholds(config, hand):
+    contact = config.contact_force if config.contact_force is not None else getattr(hand, "contact_threshold", 0.02)
+    overload = config.max_force if config.max_force is not None else getattr(hand, "overload_threshold", 25.0)
+    return float(contact), float(overload)
+
+
+def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_contour=None, desired_contour=None,
+          regrasp=None, on_frame=None, health_check=None, clock=time.perf_counter):
     """Approach, then shape the object; see the module docstring.
 
     Parameters
@@ -171,11 +423,21 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
     camera, hand
         See the module docstring.
     grasp : Grasp
-        The selected grasp; its ``initial.center`` is the fixed centre and
-        its ``desired`` profile the target.
+        The selected grasp: its centre, its desired profile, its fingers.
     config : LoopConfig
+    paths : sequence of FingerPath, optional
+        Each finger's real path in the image; by default the grasp's own
+        (``Grasp.fingers[i].path``, from the ``reach`` method), else rays
+        from the centre through each contact (the paper's model).
+    initial_contour, desired_contour : (N, 2) arrays, optional
+        Default: the grasp's profiles as contours.
+    regrasp : callable, optional
+        ``regrasp(contour, desired) -> (grasp, paths)``: a new grasp on the
+        current contour (the hand turned and spread, its fingers open), or
+        raises :class:`~shapegrasp.errors.NoValidGrasp`.
     on_frame : callable, optional
-        ``on_frame(t, frame, contour, row)`` after each frame (for video).
+        ``on_frame(t, frame, contour, row)`` after each frame, ``row`` a
+        :class:`LogRow` dict.
     health_check : callable, optional
         Called each frame; raises SimulationUnstable (or HandFault) to stop.
 
@@ -183,20 +445,29 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
     -------
     ShapingResult
     """
-    center = grasp.center
-    area0 = contour_area(grasp.initial.points())
-    seg = dict(config.segmentation)
-    pids = [PID(config.gains) for _ in grasp.fingers]
-    log = ShapingLog()
+    initial_contour = grasp.initial.points() if initial_contour is None else np.asarray(initial_contour, float)
+    desired_contour = grasp.desired.points() if desired_contour is None else np.asarray(desired_contour, float)
+    if paths is None:
+        paths = _default_paths(grasp)
+    task = _Task(grasp, paths, initial_contour, desired_contour, dict(config.segmentation))
     n = len(grasp.fingers)
-    command = np.asarray(hand.read().finger_rad, float).copy()
-    touching = np.zeros(n, bool)
-    settled = stalled = 0
-    click = center
-    last_t = None
-    t0 = None
+    contact_force, max_force = _thresholds(config, hand)
+    lo, hi = getattr(hand, "FINGER_RANGE", (0.0, np.inf))
+    state = _LoopState(task=task, controller=_Controller(config, task, n), grasps=[grasp],
+                       command=np.asarray(hand.read().finger_rad, float).copy(), n=n)
+    log = ShapingLog()
     timings = {"perception": 0.0, "camera": 0.0, "control": 0.0}
-    reason, message, contour = "time_limit", "", None
+    eg0 = float(np.mean(grasp.difference**2))
+    best = {"mse": eg0, "command": state.command.copy()}
+    click = tuple(task.center)
+    last_t = t0 = None
+    reason, message, contour = StopReason.TIME_LIMIT, "", None
+    thresholds = {k: getattr(config, k) for k in ("tolerance_px", "settle_frames", "converge_margin", "margin_px2",
+                                                  "diverge_fraction", "diverge_frames", "max_rotation_deg",
+                                                  "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
+                                                  "regrasp_above")}
+    thresholds |= {"contact_force": contact_force, "max_force": max_force,
+                   "force_unit": getattr(hand, "force_unit", "N")}
     try:
         while True:
             c0 = clock()
@@ -206,72 +477,198 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, on_frame=None, health_che
             t0 = t if t0 is None else t0
             dt = (t - last_t) if last_t is not None else 0.0
             last_t = t
-            try:
-                region, e, eg = _errors(frame, click, center, grasp, seg, area0)
-            except SegmentationError as exc:
-                reason, message = "object_lost", str(exc)
-                break
+            m = task.measure(frame, click)
             c2 = clock()
             timings["perception"] += c2 - c1
-            contour = region.contour
-            click = region.centroid
-            drift = np.subtract(region.centroid, center)
-            state = hand.read()
-            q = np.asarray(state.finger_rad, float)
-            force = np.asarray(state.force, float)
-            phase = "shape" if touching.all() else "approach"
-            if dt > 0:
-                if phase == "approach":
-                    lag = command - q
-                    touching |= (force > config.contact_force) | (lag > config.stall_rad)
-                    command = np.where(touching, command, command + config.approach_speed * dt)
-                else:
-                    speed = np.array([pid.update(err, dt) for pid, err in zip(pids, e)])
-                    command = command + speed * dt
-                command = hand.move_fingers(command)
+            contour = m.region.contour
+            click = m.region.centroid
+            hs = hand.read()
+            q = np.asarray(hs.finger_rad, float)
+            force = np.asarray(hs.force, float)
+            phase = state.phase
+            if dt > 0:  # never beyond the hand's range: the end of travel is a stop (limit), not a refused command
+                command = np.clip(_next_command(state, config, m, q, force, contact_force, dt), lo, hi)
+                state.command = hand.move_fingers(command)
             timings["control"] += clock() - c2
-            row = {"t": t - t0, "phase": phase, "error_px": e.tolist(), "global_mse": eg,
-                   "finger_rad": q.tolist(), "command_rad": np.asarray(command).tolist(), "force": force.tolist(),
-                   "drift_px": drift.tolist(), "centroid_px": list(region.centroid)}
-            log.append(**row)
-            if on_frame is not None:
-                on_frame(t - t0, frame, contour, row)
+            _record(log, on_frame, t - t0, frame, phase, state, m, q, force)
             if health_check is not None:
                 health_check()
-            # stop conditions
-            if np.hypot(*drift) > config.max_drift_px:
-                reason = "off_centre"
-                message = f"the object's centroid drifted {np.hypot(*drift):.1f} px (limit {config.max_drift_px:g})"
-                break
-            if force.max() > config.max_force:
-                reason = "force_limit"
-                message = f"{grasp.fingers[int(force.argmax())].name} pushed with {force.max():.1f} N " \
-                          f"(limit {config.max_force:g})"
-                break
+            if phase == "shape" and m.global_mse < best["mse"]:
+                best = {"mse": m.global_mse, "command": np.asarray(state.command, float).copy()}
+            for check in (_check_pose, _check_force, _check_limit):
+                check(config, state, m, force, max_force, (lo, hi))
             if phase == "shape":
-                settled = settled + 1 if np.all(np.abs(e) < config.tolerance_px) else 0
-                if settled >= config.settle_frames:
-                    reason = "converged"
-                    message = f"every |E| stayed under {config.tolerance_px:g} px for {settled} frames"
-                    break
-                lagging = (command - q) > config.stall_rad
-                stalled = stalled + 1 if lagging.any() else 0
-                if stalled >= config.stall_frames:
-                    names = ", ".join(f.name for f, lag in zip(grasp.fingers, lagging) if lag)
-                    reason, message = "finger_stall", f"{names} stalled: lagging the command by over " \
-                                                      f"{config.stall_rad:g} rad for {stalled} frames"
-                    break
+                outcome = _check_shape(config, state, m, q, eg0, best)
+                if outcome == "regrasp":
+                    task = _regrasp(state, hand, config, regrasp, contour, m, task)
+                    continue
             if t - t0 >= config.duration:
-                reason, message = "time_limit", f"reached the {config.duration:g} s time limit"
-                break
+                raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
+    except _Stop as stop:
+        reason, message = stop.reason, stop.message
+        if reason is StopReason.DIVERGING:  # back to the best state seen, and watch it settle
+            restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0)
+            contour = contour if restored is None else restored
+    except SegmentationError as exc:
+        reason, message = StopReason.OBJECT_LOST, str(exc)
     except SimulationUnstable as exc:
-        reason, message = "unstable", str(exc)
+        reason, message = StopReason.UNSTABLE, str(exc)
     except HandFault as exc:
-        reason, message = "hand_fault", str(exc)
+        reason, message = StopReason.HAND_FAULT, str(exc)
     except EndOfStream as exc:
-        reason, message = "camera_ended", str(exc)
+        reason, message = StopReason.CAMERA_ENDED, str(exc)
     except KeyboardInterrupt:
-        reason, message = "interrupted", "interrupted by the user"
+        reason, message = StopReason.INTERRUPTED, "interrupted by the user"
     finally:
         hand.stop()
-    return ShapingResult(reason, message, log, contour, timings)
+    return ShapingResult(reason, message, log, contour, state.grasps, eg0, best["mse"], thresholds, timings)
+
+
+RESTORE_SECONDS = 1.0  # (s) watched after going back to the best state
+
+
+def _record(log, on_frame, t, frame, phase, state, m, q, force):
+    row = LogRow(t=t, phase=phase, grasp_index=len(state.grasps) - 1, error_px=m.error.tolist(),
+                 global_mse=m.global_mse, global_mse_fixed=m.global_mse_fixed, iou=m.iou,
+                 chamfer_px=m.chamfer_px, finger_rad=q.tolist(),
+                 command_rad=np.asarray(state.command, float).tolist(), force=force.tolist(),
+                 drift_px=[m.pose.dx, m.pose.dy], rotation_deg=m.pose.angle_deg,
+                 centroid_px=list(m.region.centroid))
+    log.append(row)
+    if on_frame is not None:
+        on_frame(t, frame, m.region.contour, row.to_dict())
+
+
+def _restore(camera, hand, state, command, log, on_frame, click, t0):
+    """Command the best state's fingers and log the frames while they get there; the last contour."""
+    state.command = hand.move_fingers(command)
+    contour, start = None, None
+    try:
+        while True:
+            t, frame = camera.read()
+            start = t if start is None else start
+            m = state.task.measure(frame, click)
+            hs = hand.read()
+            _record(log, on_frame, t - t0, frame, "restore", state, m, np.asarray(hs.finger_rad, float),
+                    np.asarray(hs.force, float))
+            contour, click = m.region.contour, m.region.centroid
+            if t - start >= RESTORE_SECONDS:
+                return contour
+    except (_Stop, SegmentationError, EndOfStream):
+        return contour
+
+
+def _default_paths(grasp):
+    if all(f.path is not None for f in grasp.fingers):
+        return [FingerPath.from_finger(f) for f in grasp.fingers]
+    c = np.asarray(grasp.center, float)
+    out = []
+    for f in grasp.fingers:
+        u = np.array([np.cos(np.deg2rad(f.theta_deg)), np.sin(np.deg2rad(f.theta_deg))])
+        out.append(FingerPath(f.name, tuple(c), tuple(u)))
+    return out
+
+
+@dataclass
+class _LoopState:
+    task: object
+    controller: object
+    grasps: list
+    command: np.ndarray
+    n: int
+    phase: str = "approach"
+    touching: np.ndarray = None
+    settled: int = 0
+    stalled: int = 0
+    diverging: int = 0
+    regrasps: int = 0
+
+    def __post_init__(self):
+        self.touching = np.zeros(self.n, bool)
+
+
+def _next_command(state, config, m, q, force, contact_force, dt):
+    if state.phase == "approach":
+        lag = state.command - q
+        state.touching |= (force > contact_force) | (lag > config.stall_rad)
+        command = np.where(state.touching, state.command, state.command + config.approach_speed * dt)
+        if state.touching.all():
+            state.phase = "shape"
+        return command
+    hold = _hold_terms(state.task, m.pose, config.hold_gain)
+    return state.command + state.controller.speeds(m, hold, state.command, dt) * dt
+
+
+def _check_pose(config, state, m, force, max_force, limits):
+    if m.pose.drift_px > config.max_drift_px:
+        raise _Stop(StopReason.OFF_CENTRE, f"the object moved {m.pose.drift_px:.1f} px (limit {config.max_drift_px:g})")
+    if abs(m.pose.angle_deg) > config.max_rotation_deg:
+        raise _Stop(StopReason.ROTATED, f"the object turned {m.pose.angle_deg:+.1f} deg "
+                                        f"(limit {config.max_rotation_deg:g})")
+
+
+def _check_force(config, state, m, force, max_force, limits):
+    if force.max() > max_force:
+        name = state.task.paths[int(force.argmax())].name
+        raise _Stop(StopReason.FORCE_LIMIT, f"{name} pushed with {force.max():.3g} (limit {max_force:g})")
+
+
+def _check_limit(config, state, m, force, max_force, limits):
+    at_end = np.asarray(state.command) >= limits[1] - 1e-6
+    if state.phase == "shape" and at_end.any():
+        names = ", ".join(p.name for p, e in zip(state.task.paths, at_end) if e)
+        raise _Stop(StopReason.LIMIT, f"{names} reached the end of its travel")
+
+
+def _check_shape(config, state, m, q, eg0, best):
+    """Convergence, divergence, stalls and regrasp; returns "regrasp" or None."""
+    lagging = (state.command - q) > config.stall_rad
+    state.stalled = state.stalled + 1 if lagging.any() else 0
+    if state.stalled >= config.stall_frames:
+        names = ", ".join(p.name for p, lag in zip(state.task.paths, lagging) if lag)
+        raise _Stop(StopReason.FINGER_STALL, f"{names} stalled: lagging the command by over {config.stall_rad:g} rad "
+                                             f"for {state.stalled} frames")
+    worse = m.global_mse > best["mse"] * (1 + config.diverge_fraction) + config.margin_px2
+    state.diverging = state.diverging + 1 if worse else 0
+    if state.diverging >= config.diverge_frames:
+        raise _Stop(StopReason.DIVERGING, f"the global error stayed over {100 * config.diverge_fraction:g}% above "
+                                          f"its best ({best['mse']:.1f} px^2) for {state.diverging} frames: "
+                                          f"now {m.global_mse:.1f}; the fingers went back to the best state")
+    state.settled = state.settled + 1 if np.all(np.abs(m.error) < config.tolerance_px) else 0
+    if state.settled < config.settle_frames:
+        return None
+    near_best = m.global_mse <= best["mse"] * (1 + config.converge_margin) + config.margin_px2
+    if m.global_mse < eg0 and near_best and m.global_mse <= config.regrasp_above * eg0:
+        raise _Stop(StopReason.CONVERGED, f"every |E| stayed under {config.tolerance_px:g} px for {state.settled} "
+                                          f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2")
+    if state.regrasps < config.max_regrasps:
+        return "regrasp"
+    if m.global_mse < eg0 and near_best:
+        raise _Stop(StopReason.CONVERGED, f"every |E| stayed under {config.tolerance_px:g} px for {state.settled} "
+                                          f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2")
+    raise _Stop(StopReason.SHAPE_NOT_REACHED, f"every finger reached its target, but the global error is "
+                                              f"{m.global_mse:.1f} px^2 (start {eg0:.1f}, best {best['mse']:.1f})")
+
+
+def _regrasp(state, hand, config, regrasp, contour, m, task):
+    """Open, select again on the current contour, close again."""
+    from .errors import NoValidGrasp
+
+    if regrasp is None:
+        raise _Stop(StopReason.SHAPE_NOT_REACHED, "the fingers settled above the regrasp threshold and no regrasp "
+                                                  "function was given")
+    state.regrasps += 1
+    state.command = hand.move_fingers(np.zeros(state.n))
+    carried = m.pose.apply(task.desired)
+    try:
+        grasp, paths = regrasp(contour, carried)
+    except NoValidGrasp as exc:
+        raise _Stop(StopReason.SHAPE_NOT_REACHED, f"regrasp {state.regrasps} found no grasp: {exc}") from None
+    state.grasps.append(grasp)
+    new = _Task(grasp, paths, contour, carried, task.seg)
+    state.task = new
+    state.controller = _Controller(config, new, state.n)
+    state.phase = "approach"
+    state.touching = np.zeros(state.n, bool)
+    state.settled = state.stalled = state.diverging = 0
+    return new

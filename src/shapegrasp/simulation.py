@@ -33,9 +33,9 @@ import numpy as np
 from .cameras.sources import Source
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, MissingDependency, SimulationUnstable
-from .hands.barrett import BarrettHand
+from .kinematics import bh8
 
-__all__ = ["SimConfig", "Simulation", "SimHand", "SimCamera", "SimulationUnstable", "build_scene"]
+__all__ = ["SimConfig", "Simulation", "SimHand", "SimCamera", "MujocoScene", "SimulationUnstable", "build_scene"]
 
 HAND_XML = Path(__file__).with_name("bh262.xml")
 FINGERS = ("F1", "F2", "F3")
@@ -102,10 +102,7 @@ def _fmt(values):
     return " ".join(f"{v:.6g}" for v in np.ravel(values))
 
 
-def _tip_height(q):
-    """Height of a fingertip's end-cap centre above the palm at proximal angle q."""
-    h = BarrettHand
-    return 0.016 + h.PROXIMAL_LENGTH * np.cos(q) + h.DISTAL_LENGTH * np.cos(q * (1 + h.DISTAL_COUPLING))
+_tip_height = bh8.tip_height
 
 
 def build_scene(obj, config=SimConfig(), rng=None):
@@ -220,9 +217,12 @@ class Simulation:
     config : SimConfig
     rng : None, int or numpy Generator
         Seeds the object's placement jitter and the camera noise.
+    hand_pose : (float, float), optional
+        ``(yaw, spread)`` (rad, world frame) the hand starts in, fingers
+        open: as if it was turned and spread before the object was put in.
     """
 
-    def __init__(self, obj, config=SimConfig(), rng=None):
+    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None):
         self.mujoco = _mujoco()
         self.rng = np.random.default_rng(rng)
         self.obj = obj
@@ -250,6 +250,15 @@ class Simulation:
         self.focal_px = (config.height / 2) / np.tan(fovy / 2)
         w = self.mujoco.mjtWarning
         self._bad_warnings = [int(w.mjWARN_BADQACC), int(w.mjWARN_BADQVEL), int(w.mjWARN_BADQPOS)]
+        if hand_pose is not None:
+            yaw, spread = (float(v) for v in hand_pose)
+            phi = np.pi - float(np.clip(spread, 0.0, np.pi))
+            d = self.data
+            d.qpos[m.jnt_qposadr[m.joint("yaw").id]] = yaw
+            d.qpos[m.jnt_qposadr[m.joint("F2_spread").id]] = phi
+            d.qpos[m.jnt_qposadr[m.joint("F1_spread").id]] = -phi
+            d.ctrl[self.actuator["yaw"]] = yaw
+            d.ctrl[self.actuator["spread"]] = phi
         self.mujoco.mj_forward(m, self.data)
         self._vol0 = _volumes(self.vertices(), self._tets)
 
@@ -375,6 +384,9 @@ class SimHand(Hand):
     """
 
     has_wrist = True
+    force_unit = "N"  # contact force from MuJoCo's contacts
+    contact_threshold = 0.02  # (N)
+    overload_threshold = 25.0  # (N)
 
     def __init__(self, sim):
         self.sim = sim
@@ -453,3 +465,42 @@ class SimCamera(Source):
     def peek(self):
         """Render without advancing time."""
         return self.sim.time, self.sim.render()
+
+
+class MujocoScene:
+    """The simulated task behind the scene interface the task runner uses.
+
+    Attributes: ``sim``, ``hand`` (:class:`SimHand`), ``camera``
+    (:class:`SimCamera`), ``px_per_mm``, ``palm_center_px``, ``frame_size``
+    and ``timers``; methods ``settle(seconds)``, ``check()`` and
+    ``object_click_px()``.
+    """
+
+    name = "mujoco"
+
+    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None):
+        self.sim = Simulation(obj, config, rng=rng, hand_pose=hand_pose)
+        self.hand = SimHand(self.sim)
+        self.hand.initialize()
+        self.camera = SimCamera(self.sim)
+        self.px_per_mm = self.sim.px_per_m / 1e3
+        self.palm_center_px = tuple(float(v) for v in self.sim.world_to_pixel([[0.0, 0.0]])[0])
+        self.frame_size = (config.width, config.height)
+        self.frame_rate = config.frame_rate
+        self.layout = self.sim.layout
+
+    @property
+    def timers(self):
+        return self.sim.timers
+
+    def reset_timers(self):
+        self.sim.reset_timers()
+
+    def settle(self, seconds):
+        self.sim.step(max(int(round(seconds / self.sim.config.timestep)), 1))
+
+    def check(self):
+        self.sim.check()
+
+    def object_click_px(self):
+        return tuple(float(v) for v in self.sim.world_to_pixel(self.sim.object_centroid()[None, :2])[0])

@@ -32,19 +32,20 @@ are counted with a prefix sum over the angle grid, and the best one is
 found with a sparse-table range maximum. Only the pairs that can contain
 the best ``max_grasps`` grasps are expanded in full.
 
-Geometry (for simulation and drivers)
--------------------------------------
-Published BH8-series figures: spread axes ``PIVOT_OFFSET`` from the palm
-centre, links of about 50 mm (palm offset), 70 mm (proximal) and 55 mm
-(distal), proximal joint 0-140 deg with the distal joint coupled at about
-1/3.
+Configuration space (``method="reach"``)
+----------------------------------------
+A configuration is ``(yaw_deg, spread_deg)``: F3's direction from the palm
+centre (image angle) and the spread joint. :meth:`BarrettHand.rays` gives
+each finger's real top-view path from :mod:`shapegrasp.kinematics.bh8`,
+which holds the hand's geometry.
 """
 
 import numpy as np
 
 from ..errors import InvalidInput
+from ..kinematics import bh8
 from . import register
-from .base import GraspSet, HandModel
+from .base import FingerRays, GraspSet, HandModel
 
 __all__ = ["BarrettHand", "algorithm1"]
 
@@ -113,13 +114,6 @@ class BarrettHand(HandModel):
     """Barrett BH-262: F3 fixed, F1/F2 at ``theta_c +- phi``."""
 
     finger_names = ("F1", "F2", "F3")
-    SPREAD_RANGE_DEG = (0.0, 180.0)  # spread joint travel; phi = 180 - spread
-    PIVOT_OFFSET = 0.025  # (m) spread axes from the palm centre
-    PALM_OFFSET = 0.050  # (m) knuckle link
-    PROXIMAL_LENGTH = 0.070  # (m)
-    DISTAL_LENGTH = 0.055  # (m)
-    PROXIMAL_RANGE_DEG = (0.0, 140.0)
-    DISTAL_COUPLING = 1.0 / 3.0  # distal angle per proximal angle
 
     def check(self, angles_deg, tolerance_deg, min_spread_deg=0.0):
         """Every way a triplet of angles is a valid grasp.
@@ -241,88 +235,57 @@ class BarrettHand(HandModel):
             count=count,
         )
 
-    def finger_lines(self, yaw, phi):
-        """Each finger's path in the top view, world frame.
+    # -- configuration space (method="reach") -------------------------------
+    config_names = ("yaw_deg", "spread_deg")
+    periodic = ("yaw_deg",)
+    contact_width_mm = 2 * 1e3 * bh8.TIP_RADIUS  # the fingertip capsule's diameter
 
-        Parameters
-        ----------
-        yaw : float
-            Hand rotation about the palm normal (rad, counter-clockwise
-            seen from above); F3 points along ``yaw``.
-        phi : float
-            Angle from F3 to F1 and F2 (rad); the spread joint is ``pi - phi``.
+    def config_bounds(self, min_spread_deg=0.0):
+        """``yaw_deg`` in [-180, 180), ``spread_deg`` in [0, 180 - min_spread_deg]."""
+        _check_options(1.0, min_spread_deg)
+        return {"yaw_deg": (-180.0, 180.0), "spread_deg": (0.0, 180.0 - float(min_spread_deg))}
 
-        Returns
-        -------
-        dict of name to (point, direction)
-            A point on the line (m) and the outward unit direction; the
-            finger closes along ``-direction``. F3's line passes through the
-            palm centre, F1's and F2's through their spread pivots, which
-            are ``PIVOT_OFFSET`` from it, so they miss the centre by
-            ``PIVOT_OFFSET * |cos phi|``.
+    def config_grid(self, step_deg, min_spread_deg=0.0):
+        yaw = np.arange(0.0, 360.0, step_deg)
+        hi = 180.0 - float(min_spread_deg)
+        spread = np.arange(0.0, hi + 1e-9, step_deg)
+        if hi - spread[-1] > 1e-9:
+            spread = np.append(spread, hi)
+        y, s = np.meshgrid(yaw, spread, indexing="ij")
+        return np.column_stack([y.ravel(), s.ravel()])
+
+    def rays(self, configs, palm_px, px_per_mm):
+        """F3 on the ray through the palm centre at ``yaw``; F1 and F2 on rays
+        from their spread pivots at ``yaw +- phi`` (image angles), the pivots
+        ``PIVOT_OFFSET`` from the palm centre at ``yaw +- 90`` deg.
+
+        In the image F1 is at ``yaw + phi``, clockwise of F3 on the screen,
+        as in the paper's model (``theta_c + phi``).
         """
-        c, s = np.cos(yaw), np.sin(yaw)
-
-        def rot(x, y):
-            return np.array([c * x - s * y, s * x + c * y])
-
-        return {
-            "F1": (rot(0.0, -self.PIVOT_OFFSET), np.array([np.cos(yaw - phi), np.sin(yaw - phi)])),
-            "F2": (rot(0.0, self.PIVOT_OFFSET), np.array([np.cos(yaw + phi), np.sin(yaw + phi)])),
-            "F3": (np.zeros(2), np.array([c, s])),
-        }
-
-    def align(self, contacts, method="lines"):
-        """Hand yaw and spread that put the fingers on their contact points.
-
-        Parameters
-        ----------
-        contacts : dict of name to (2,) array
-            Contact points in the hand's top-view frame (m, palm centre at
-            the origin, world axes).
-        method : {"lines", "paper"}
-            ``"paper"`` turns F3 onto its contact direction and sets ``phi``
-            from the directions of F1's and F2's contacts seen from the palm
-            centre (the paper's approximation, fingers on lines through the
-            centre). ``"lines"`` models the real finger lines: F3 as before,
-            and ``phi`` such that the F1 and F2 lines, through their own
-            pivots, pass as near as they can to their contacts (the mean of
-            the two exact solutions, as the spread couples them).
-
-        Returns
-        -------
-        dict
-            ``yaw`` and ``phi`` (rad), ``spread`` (rad, ``pi - phi``) and
-            ``miss`` (m): each contact's distance from its finger's line.
-        """
-        if method not in ("lines", "paper"):
-            raise InvalidInput(f"{method!r} is not a valid alignment, must be one of 'lines', 'paper'")
-        p = {k: np.asarray(v, float) for k, v in contacts.items()}
-        yaw = float(np.arctan2(p["F3"][1], p["F3"][0]))
-
-        def wrap(a):  # F1 and F2 angles from F3, measured away from F3: in [0, 2 pi)
-            return a % (2 * np.pi)
-
-        if method == "paper":
-            phi1 = wrap(yaw - np.arctan2(p["F1"][1], p["F1"][0]))
-            phi2 = wrap(np.arctan2(p["F2"][1], p["F2"][0]) - yaw)
+        configs = np.atleast_2d(np.asarray(configs, float))
+        yaw = configs[:, 0]
+        phi = 180.0 - configs[:, 1]
+        palm = np.asarray(palm_px, float)
+        if px_per_mm is None:
+            rho, travel = 0.0, np.tile([0.0, np.inf], (3, 1))
         else:
-            lines = self.finger_lines(yaw, np.pi / 2)  # pivots depend on yaw only
-            d1 = p["F1"] - lines["F1"][0]
-            d2 = p["F2"] - lines["F2"][0]
-            phi1 = wrap(yaw - np.arctan2(d1[1], d1[0]))
-            phi2 = wrap(np.arctan2(d2[1], d2[0]) - yaw)
-        phi = (phi1 + phi2) / 2
-        if not 0.0 <= phi <= np.pi:
-            raise InvalidInput(
-                f"the hand cannot reach these contacts: they need phi = {np.rad2deg(phi):.1f} deg, outside [0, 180]"
-            )
-        phi = float(phi)
-        miss = {}
-        for name, (point, direction) in self.finger_lines(yaw, phi).items():
-            rel = p[name] - point
-            miss[name] = float(abs(rel[0] * direction[1] - rel[1] * direction[0]))
-        return {"yaw": yaw, "phi": phi, "spread": np.pi - phi, "miss": miss}
+            rho = 1e3 * bh8.PIVOT_OFFSET * px_per_mm
+            travel = np.tile(np.multiply(bh8.TRAVEL, 1e3 * px_per_mm), (3, 1))
+        pivot_deg = np.concatenate([yaw + 90.0, yaw - 90.0]) % 360.0
+        if rho > 0:
+            keys, inverse = np.unique(np.round(pivot_deg, 6), return_inverse=True)
+            t = np.deg2rad(keys)
+            anchors = np.vstack([palm, palm + rho * np.column_stack([np.cos(t), np.sin(t)])])
+            ids = inverse.reshape(2, -1) + 1
+        else:
+            anchors = palm[None, :]
+            ids = np.zeros((2, len(yaw)), np.intp)
+        anchor_id = np.column_stack([ids[0], ids[1], np.zeros(len(yaw), np.intp)])
+        direction = np.column_stack([yaw + phi, yaw - phi, yaw]) % 360.0
+        return FingerRays(anchors=anchors, anchor_id=anchor_id, direction_deg=direction, travel_px=travel)
+
+    def config_commands(self, config):
+        return self.commands({"theta_c_deg": config["yaw_deg"], "phi_deg": 180.0 - config["spread_deg"]})
 
     def commands(self, params):
         """Spread and alignment for one grasp.

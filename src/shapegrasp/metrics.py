@@ -1,0 +1,67 @@
+"""How close a contour is to the desired one.
+
+* ``global_mse``: the paper's global error (equation (4)): the mean over all
+  grid angles of ``(C(theta) - Cd(theta))^2`` around a centre, px^2;
+* ``iou``: area of intersection over area of union of the two polygons;
+* ``chamfer``: the symmetric mean distance from each contour's points to
+  the other contour's nearest point, px (divide by the scale for mm).
+"""
+
+import cv2
+import numpy as np
+
+from .polar import densify, polar_profile
+
+__all__ = ["global_mse", "iou", "chamfer"]
+
+
+def global_mse(contour, desired_profile):
+    """The paper's global error of `contour` against a desired :class:`PolarProfile` (px^2)."""
+    current = polar_profile(contour, desired_profile.center, desired_profile.step_deg)
+    return float(np.mean((current.r - desired_profile.r) ** 2))
+
+
+def iou(a, b):
+    """Intersection over union of two polygons (``(N, 2)`` image px), rasterised at 1/4 px.
+
+    Examples
+    --------
+    >>> square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
+    >>> round(iou(square, square + (5, 0)), 1)  # exactly 1/3; the raster edges add a little
+    0.3
+    """
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    lo = np.floor(np.minimum(a.min(axis=0), b.min(axis=0))) - 1
+    hi = np.ceil(np.maximum(a.max(axis=0), b.max(axis=0))) + 1
+    scale = 4.0
+    size = np.ceil((hi - lo) * scale).astype(int) + 1
+    if size.prod() > 4e7:  # keep the raster bounded for huge contours
+        scale = float(np.sqrt(4e7 / np.prod(hi - lo)))
+        size = np.ceil((hi - lo) * scale).astype(int) + 1
+    masks = []
+    for poly in (a, b):
+        m = np.zeros((size[1], size[0]), np.uint8)
+        pts = np.round((poly - lo) * scale * 16).astype(np.int32).reshape(-1, 1, 2)
+        cv2.fillPoly(m, [pts], 1, lineType=cv2.LINE_8, shift=4)
+        masks.append(m.astype(bool))
+    union = np.logical_or(*masks).sum()
+    return float(np.logical_and(*masks).sum() / union) if union else 0.0
+
+
+def chamfer(a, b, spacing_px=1.0):
+    """Symmetric mean nearest-point distance between two contours (px).
+
+    Examples
+    --------
+    >>> t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    >>> c = np.column_stack([np.cos(t), np.sin(t)])
+    >>> round(chamfer(10 * c, 12 * c), 1)
+    2.0
+    """
+    pa = densify(np.asarray(a, float), spacing_px)
+    pb = densify(np.asarray(b, float), spacing_px)
+    # bounded work: at most ~2000 points a side
+    pa = pa[:: max(1, len(pa) // 2000)]
+    pb = pb[:: max(1, len(pb) // 2000)]
+    d2 = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
+    return float(0.5 * (np.sqrt(d2.min(axis=1)).mean() + np.sqrt(d2.min(axis=0)).mean()))
