@@ -103,9 +103,9 @@ class ReachSettings:
     coarse_step_deg: float = 2.0
     min_spread_deg: float = 90.0
     graze_deg: float = 70.0
-    spread_mm: float = 6.0
+    spread_mm: float = 1.0
     spread_deg: float = 10.0
-    balance_weight: float = 0.5
+    balance_weight: float = 0.3
     travel_weight: float = 0.5
     preload_px: float = 1.0
     candidates: int = 4

@@ -238,7 +238,7 @@ class BarrettHand(HandModel):
     # -- configuration space (method="reach") -------------------------------
     config_names = ("yaw_deg", "spread_deg")
     periodic = ("yaw_deg",)
-    contact_width_mm = 2 * 1e3 * bh8.TIP_RADIUS  # the fingertip capsule's diameter
+    contact_width_mm = 1e3 * bh8.TIP_RADIUS  # (mm) patch of the 20 mm wide fingertip capsule pressed into a soft side
 
     def config_bounds(self, min_spread_deg=0.0):
         """``yaw_deg`` in [-180, 180), ``spread_deg`` in [0, 180 - min_spread_deg]."""
