@@ -1,19 +1,27 @@
 """The BH8-262 driver against the emulator, through a real pyserial port on a pty."""
 
+import _thread
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 
 from shapegrasp import drivers
-from shapegrasp.drivers import HandError, stop_on_signals
-from shapegrasp.drivers.bh262 import BH262, FINGER_RAD_PER_COUNT
+from shapegrasp.drivers import Hand, HandError, stop_on_signals
+from shapegrasp.drivers.bh262 import BH262, FINGER_COUNTS, FINGER_RAD_PER_COUNT
 from shapegrasp.drivers.emulator import HandEmulator
 from shapegrasp.errors import HandFault, InvalidInput
+
+RAD = FINGER_RAD_PER_COUNT
+
+
+def counts(rad):
+    return np.round(np.asarray(rad) / RAD)
 
 
 @pytest.fixture
@@ -24,42 +32,152 @@ def emu():
 
 @pytest.fixture
 def hand(emu):
-    h = BH262(emu.device, timeout=0.3, move_timeout=2.0)
+    h = BH262(emu.device, timeout=0.3, move_timeout=2.0, baud_settle=0.05)
     yield h
     h.close()
 
 
 def test_happy_path(emu, hand):
     hand.initialize()
-    assert emu.received[0] == "HI"
+    assert emu.received[:2] == ["", "HI"]  # a bare CR past the banner, then HI
     hand.set_spread(np.deg2rad(60.0))
     assert emu.position["S"] == 1050
     got = hand.move_fingers([0.5, 0.6, 0.7])
+    assert emu.received[-4:] == ["1FSET DP 3581", "2FSET DP 4297", "3FSET DP 5013", "123M"]
     state = hand.read()
-    np.testing.assert_allclose(state.finger_rad, [0.5, 0.6, 0.7], atol=FINGER_RAD_PER_COUNT)
-    np.testing.assert_allclose(got, state.finger_rad)
+    assert emu.received[-2:] == ["FGET P", "FGET SG"]
+    np.testing.assert_allclose(state.finger_rad, [0.5, 0.6, 0.7], atol=RAD)
+    np.testing.assert_allclose(got, state.finger_rad, atol=RAD)
     assert state.spread_rad == pytest.approx(np.deg2rad(60.0), abs=1e-3)
-    hand.move_fingers([0.1, 0.0, -0.1], incremental=True)
-    np.testing.assert_allclose(hand.read().finger_rad, [0.6, 0.6, 0.6], atol=2 * FINGER_RAD_PER_COUNT)
-    assert "1IC 716" in emu.received and "3IO 716" in emu.received and "2IC 0" not in emu.received
+    assert not hand.stopped_short.any() and (state.force == 0).all()
+    hand.move_fingers([0.1, 0.0, -0.1], incremental=True)  # incremental steps move together too
+    assert emu.received[-2:] == ["13FSET DP 4297", "123M"]  # F2's destination is unchanged: not sent
+    np.testing.assert_allclose(hand.read().finger_rad, [0.6, 0.6, 0.6], atol=2 * RAD)
     hand.move_fingers([0.3, 0.3, 0.3])
-    assert emu.received[-1] == "GM 2149"  # equal targets go as one G command (0.3 rad)
+    assert emu.received[-2:] == ["123FSET DP 2149", "123M"]  # equal targets: one FSET for the three
     hand.stop()
-    assert emu.received[-1] == "T"
+    assert emu.received[-2:] == ["^C", "T"]
 
 
-def test_strain_limit_stops_the_motion(emu):
-    h = BH262(emu.device, timeout=0.3, strain_limit=300)
-    h.initialize()
-    assert "GFSET HSG 300" in emu.received
-    with pytest.raises(HandFault, match="strain .* over the limit 300"):
-        h.move_fingers([1.5, 1.5, 1.5])  # 10,744 counts: past the object at 9,000
-    time.sleep(0.1)
-    assert emu.received[-1] == "T"
-    h.close()
+def test_banner_after_power_up_is_read_past(emu, hand):
+    emu.power_cycle()  # the banner lands in the port's input
+    hand.initialize()
+    assert hand.read().finger_rad.shape == (3,)
+    assert "HI" in emu.received
 
 
-def test_limit_violation_is_refused_before_sending(emu, hand):
+def test_blocked_finger_answers_err_16_and_the_caller_goes_on(emu, hand):
+    emu.place_object((6000, None, None))  # only F1 meets the object
+    hand.initialize()
+    target = np.full(3, 1.2)  # 8,594 counts
+    got = hand.move_fingers(target)  # no exception: ERR 16 is "stopped short"
+    assert any("ERR 16" in reply for cmd, reply in [(c, " ".join(r)) for c, r in hand.log] if cmd == "123M")
+    assert hand.stopped_short.tolist() == [True, False, False]
+    state = hand.last_state
+    np.testing.assert_allclose(got, target, atol=RAD)
+    np.testing.assert_allclose(state.finger_rad[1:], 1.2, atol=RAD)
+    assert 6000 < counts(state.finger_rad[0]) < 8594
+    assert state.force[0] == pytest.approx(hand.strain_band, abs=1)  # stopped by the firmware's band
+    # a loop that keeps closing goes on, frame after frame, with F1 held by the object
+    for _ in range(5):
+        hand.move_fingers([0.05, 0.05, 0.05], incremental=True)
+        assert hand.stopped_short[0]
+    opened = hand.move_fingers([0.3, 0.3, 0.3])
+    assert not hand.stopped_short.any()
+    np.testing.assert_allclose(hand.read().finger_rad, opened, atol=RAD)
+    # a solid object: the finger stalls, the same ERR 16
+    emu.place_object((None, 5000, None), stiffness=0.0, crush_counts=400)
+    hand.move_fingers([1.0, 1.0, 1.0])
+    assert hand.stopped_short.tolist() == [False, True, False]
+    assert counts(hand.last_state.finger_rad[1]) == pytest.approx(5400, abs=2)
+
+
+def test_fingers_move_together_in_one_moves_time():
+    with HandEmulator(time_scale=0.25) as emu:
+        hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
+        hand.initialize()
+
+        def timed(targets):
+            t0 = time.monotonic()
+            hand.move_fingers(targets)
+            return time.monotonic() - t0
+
+        one = timed([0.8, 0.0, 0.0])  # 5,729 counts: 0.48 s of hand time, 0.12 s at this scale
+        hand.move_fingers([0.0, 0.0, 0.0])
+        n = len(emu.received)
+        three = timed([0.8, 0.8, 0.8])
+        assert emu.received[n:].count("123M") == 1 and not any(c.endswith("M") and c != "123M" for c in emu.received[n:])
+        expected = 5729 / 12000 * 0.25
+        assert one > 0.9 * expected and three > 0.9 * expected
+        assert three < one + 0.5 * expected  # one after another would be about 3 x `one`
+        hand.close()
+
+
+def test_strain_baseline_and_band():
+    with HandEmulator(time_scale=0.0, baseline=(110, 131, 127), gauges=(True, True, False), strain_sign=-1,
+                      contact_counts=(5000, 5000, 5000)) as emu:
+        hand = BH262(emu.device, timeout=0.3, strain_band=40, contact_strain=5)
+        assert (hand.force_unit, hand.contact_threshold, hand.overload_threshold) == ("strain count", 5.0, 36.0)
+        hand.initialize()
+        assert hand.baseline.tolist() == [110, 131, 255] and hand.has_gauge.tolist() == [True, True, False]
+        assert "1FSET HSG 150 LSG 70" in emu.received and "2FSET HSG 171 LSG 91" in emu.received
+        assert "3FSET HSG 256 LSG 256" in emu.received  # no gauge: the check off
+        assert (emu.props["1"]["HSG"], emu.props["1"]["LSG"]) == (150, 70)
+        hand.move_fingers([1.2, 1.2, 1.2])
+        state = hand.read()
+        # strain falls with load on this emulated hand: the band's low edge stops F1 and F2, F3 has no gauge
+        assert emu.strain("1") == 70 and emu.strain("2") == 91 and emu.strain("3") == 255
+        assert state.force.tolist() == [40.0, 40.0, 0.0]
+        assert hand.stopped_short.tolist() == [True, True, False]
+        hand.close()
+    with pytest.raises(InvalidInput, match="strain_band=300 is out of range"):
+        BH262("/dev/null", strain_band=300)
+    assert Hand.force_unit == "N" and (Hand.contact_threshold, Hand.overload_threshold) == (0.02, 25.0)
+
+
+def test_ctrl_c_aborts_a_move_midway():
+    with HandEmulator(time_scale=1.0) as emu:
+        hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
+        hand.initialize()
+        timer = threading.Timer(0.4, _thread.interrupt_main)  # Ctrl-C while the fingers close (1.7 s)
+        t0 = time.monotonic()
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            hand.move_fingers([2.8 / 2, 2.8 / 2, 2.8 / 2])  # 10,000 counts
+        hand.stop()
+        stopped = time.monotonic() - t0
+        assert emu.received[-2:] == ["^C", "T"]
+        assert stopped < 1.2
+        state = hand.read()  # the hand answers again, fingers where the abort left them
+        assert (counts(state.finger_rad) > 2000).all() and (counts(state.finger_rad) < 9000).all()
+        hand.close()
+
+
+def test_baud_switch(emu, hand):
+    hand.initialize()
+    hand.set_baud(38400)
+    i = emu.received.index("PSET BAUD 384")
+    assert emu.received[i + 1] == ""  # the CR at the new rate
+    assert emu.baud == 38400 and hand._port.baudrate == 38400
+    np.testing.assert_allclose(hand.read().finger_rad, 0.0, atol=RAD)
+    emu.baud = 19200  # the hand changes rate behind the driver's back: it no longer understands
+    with pytest.raises(HandFault):
+        hand.read()
+    with pytest.raises(InvalidInput, match="not a BH8-262 baud rate"):
+        hand.set_baud(57600)
+
+
+def test_baud_switch_at_initialisation():
+    with HandEmulator(time_scale=0.0) as emu:
+        hand = drivers.open_hand(f"bh262:{emu.device}?switch_baud=38400&baud_settle=0.05&timeout=0.3")
+        hand.initialize()
+        assert emu.baud == 38400 and "PSET BAUD 384" in emu.received
+        hand.move_fingers([0.4, 0.4, 0.4])
+        np.testing.assert_allclose(hand.read().finger_rad, 0.4, atol=RAD)
+        hand.close()
+
+
+def test_limits_and_velocity_are_refused_before_sending(emu, hand):
     hand.initialize()
     before = list(emu.received)
     with pytest.raises(InvalidInput, match="outside the hand's range"):
@@ -69,6 +187,13 @@ def test_limit_violation_is_refused_before_sending(emu, hand):
     with pytest.raises(InvalidInput, match="outside the hand's range"):
         hand.move_fingers([-0.2, 0.0, 0.0], incremental=True)
     assert emu.received == before
+    for bad in (10, 5000):
+        with pytest.raises(InvalidInput, match=f"velocity={bad} is out of range.*16-4080"):
+            BH262(emu.device, velocity=bad)
+    h = BH262(emu.device, timeout=0.3, velocity=60)
+    h.initialize()
+    assert "123FSET MCV 60 MOV 60" in emu.received and emu.props["2"]["MCV"] == 60
+    h.close()
 
 
 def test_no_reply_times_out(emu, hand):
@@ -77,6 +202,8 @@ def test_no_reply_times_out(emu, hand):
     with pytest.raises(HandFault, match="no reply from the hand to 'HI' within 0.3 s"):
         hand.command("HI", timeout=0.3)
     assert time.monotonic() - t0 < 1.0
+    with pytest.raises(HandFault, match="no prompt from the hand"):
+        hand.initialize()
 
 
 def test_garbled_reply(emu, hand):
@@ -85,14 +212,14 @@ def test_garbled_reply(emu, hand):
         hand.read()
 
 
-def test_err_reply_has_its_meaning_and_stops(emu, hand):
+def test_other_errors_have_their_meaning_and_stop(emu, hand):
     hand.initialize()
     emu.fault = "err"
     with pytest.raises(HandError, match=r"ERR 32 \(unknown command\)") as err:
         hand.set_spread(1.0)
     assert err.value.code == 32
     time.sleep(0.1)
-    assert emu.received[-1] == "T"  # fail-safe: stop sent after the fault
+    assert emu.received[-2:] == ["^C", "T"]  # fail-safe: abort and motors off after the fault
 
 
 def test_disconnect_mid_move(emu, hand):
@@ -116,8 +243,8 @@ def test_port_that_cannot_be_opened(tmp_path):
 
 
 def test_open_hand_specs(emu):
-    h = drivers.open_hand(f"bh262:{emu.device}?baud=9600&timeout=0.4")
-    assert isinstance(h, BH262) and h.timeout == 0.4
+    h = drivers.open_hand(f"bh262:{emu.device}?baud=9600&timeout=0.4&mode=realtime&strain_band=50")
+    assert isinstance(h, BH262) and h.timeout == 0.4 and h.mode == "realtime" and h.overload_threshold == 45.0
     h.close()
     with pytest.raises(InvalidInput, match="not a valid hand"):
         drivers.open_hand("robotiq:/dev/ttyUSB0")
@@ -125,6 +252,10 @@ def test_open_hand_specs(emu):
         drivers.open_hand(f"bh262:{emu.device}?speed=3")
     with pytest.raises(InvalidInput, match="not a number"):
         drivers.open_hand(f"bh262:{emu.device}?baud=fast")
+    with pytest.raises(InvalidInput, match="no longer a BH8-262 option: use strain_band"):
+        drivers.open_hand(f"bh262:{emu.device}?strain_limit=900")
+    with pytest.raises(InvalidInput, match="not a BH8-262 mode"):
+        drivers.open_hand(f"bh262:{emu.device}?mode=torque")
 
 
 def test_sigterm_in_the_loop_stops_the_hand(emu, hand):
@@ -145,7 +276,7 @@ def test_hand_emulator_command_prints_a_usable_device():
             h = BH262(device, timeout=1.0)
             h.initialize()
             h.move_fingers([0.2, 0.2, 0.2])
-            np.testing.assert_allclose(h.read().finger_rad, 0.2, atol=FINGER_RAD_PER_COUNT)
+            np.testing.assert_allclose(h.read().finger_rad, 0.2, atol=RAD)
             h.close()
         finally:
             proc.send_signal(signal.SIGINT)
@@ -153,10 +284,86 @@ def test_hand_emulator_command_prints_a_usable_device():
     assert proc.returncode == 0
 
 
-def test_baud_rate_change_and_velocity_setting(emu):
-    h = BH262(emu.device, timeout=0.3, velocity=60)
-    h.initialize()
-    assert "GFSET MCV 60 MOV 60" in emu.received and emu.props["MCV"] == 60
-    h.set_baud(38400)
-    assert emu.baud == 38400 and h._port.baudrate == 38400
-    h.close()
+# -- RealTime mode ------------------------------------------------------------
+
+def test_realtime_loop_closes_on_velocity_and_stops_at_the_band():
+    with HandEmulator(time_scale=0.0, contact_counts=(3000, None, None)) as emu:
+        hand = BH262(emu.device, timeout=0.3, mode="realtime")
+        hand.initialize()
+        assert "123FSET LCV 1 LCVC 1 LCPG 1 LFVC 1 LFDPC 1 LFV 1 LFS 1 LFAP 1 LFDP 1" in emu.received
+        assert emu.received[-1] == "<rt A>" and emu.in_loop  # the loop entered with 123LOOP
+        assert "123LOOP" in emu.received
+        hand.set_spread(np.deg2rad(30.0))  # leaves the loop for a supervisory SM, then comes back
+        assert not emu.in_loop and emu.received[-2] == "SM 525"
+        state = hand.set_velocities([0.5, 0.5, -0.0])  # each block advances 10 ms of hand time here
+        assert emu.in_loop and emu.received[-1] == "<rt C>"
+        assert state.spread_rad == pytest.approx(np.deg2rad(30.0), abs=1e-3)
+        for _ in range(60):
+            state = hand.set_velocities([0.5, 0.5, 0.0])
+        # 0.5 rad/s is 3,581 counts/s: the byte holds 57/16 counts/ms = 3,562 counts/s
+        np.testing.assert_allclose(counts(state.finger_rad[1]), 60 * 35.6, atol=40)
+        assert state.finger_rad[2] == 0.0
+        np.testing.assert_allclose(counts(state.finger_rad), np.round([emu.position[k] for k in "123"]), atol=1)
+        for _ in range(100):  # F1 meets the object and the firmware's band holds it there
+            state = hand.set_velocities([0.5, 0.0, 0.0])
+        assert state.force[0] == pytest.approx(hand.strain_band, abs=1) and state.force[1] == 0
+        assert counts(state.finger_rad[0]) == pytest.approx(3000 + hand.strain_band / emu.stiffness, abs=20)
+        target = hand.move_fingers([0.2, 0.2, 0.2])  # position targets become speeds
+        assert emu.received[-1] == "<rt C>" and (target == counts([0.2] * 3) * RAD).all()
+        with pytest.raises(InvalidInput, match="within"):
+            hand.set_velocities([5.0, 0.0, 0.0])
+        hand.stop()
+        assert not emu.in_loop and emu.received[-2:] == ["^C", "T"]
+        hand.close()
+
+
+def test_realtime_error_comes_back_as_hand_error():
+    with HandEmulator(time_scale=0.0) as emu:
+        hand = BH262(emu.device, timeout=0.3, mode="realtime")
+        hand.initialize()
+        with pytest.raises(HandError, match="ERR 2048"):
+            hand._rt_exchange(b"X")
+        assert not emu.in_loop
+        assert hand.read().finger_rad.shape == (3,)  # the loop is entered again
+        hand.close()
+
+
+# -- generated cases ------------------------------------------------------------
+
+def _cases(n, rng):
+    for _ in range(n):
+        contact = [None if rng.random() < 0.3 else float(rng.integers(1000, 15000)) for _ in range(3)]
+        yield {"contact": contact, "stiffness": float(rng.uniform(0.0, 0.2)), "crush": float(rng.uniform(100, 5000)),
+               "baseline": rng.integers(100, 141, 3).tolist(), "sign": int(rng.choice([-1, 1])),
+               "band": int(rng.integers(10, 100)), "target": rng.uniform(0.0, 2.4, 3)}
+
+
+def test_generated_objects_stop_fingers_where_the_physics_says():
+    """Random objects, stiffness, baselines, bands and targets: the move always ends, never raises,
+    and each finger ends at its target or at the first of the band and the stall."""
+    rng = np.random.default_rng(13)
+    failures = []
+    for i, case in enumerate(_cases(30, rng)):
+        with HandEmulator(time_scale=0.0, contact_counts=case["contact"], stiffness=case["stiffness"],
+                          crush_counts=case["crush"], baseline=case["baseline"], strain_sign=case["sign"]) as emu:
+            hand = BH262(emu.device, timeout=0.3, strain_band=case["band"], contact_strain=1,
+                         overload_strain=case["band"])
+            hand.initialize()
+            hand.move_fingers(case["target"])
+            got = counts(hand.read().finger_rad)
+            hand.close()
+        for f in range(3):
+            want = counts(case["target"][f])
+            c = case["contact"][f]
+            if c is not None and want > c:
+                limit = c + case["crush"]
+                if case["stiffness"] > 0:
+                    limit = min(limit, c + case["band"] / case["stiffness"])
+                want = min(want, limit)
+            if abs(got[f] - want) > 2:
+                failures.append((i, f, got[f], want))
+    assert not failures, failures
+
+
+def test_finger_range_constants():
+    assert FINGER_COUNTS == 17500 and RAD == pytest.approx(np.deg2rad(140) / 17500)

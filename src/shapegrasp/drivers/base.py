@@ -58,8 +58,9 @@ class HandState:
         Proximal joint angles of F1, F2, F3.
     spread_rad : float
     force : (3,) float ndarray
-        Contact force or strain per finger, in the driver's unit (N for the
-        simulation, strain-gauge counts for the BH8-262).
+        Contact force per finger, in the hand's :attr:`Hand.force_unit` (N
+        for the simulation; for the BH8-262, strain counts away from each
+        finger's no-load reading).
     """
 
     finger_rad: np.ndarray
@@ -74,12 +75,28 @@ class Hand:
     Subclasses implement ``initialize``, ``set_spread``, ``move_fingers``,
     ``read``, ``stop`` and ``close``. ``has_wrist`` says whether
     ``set_yaw`` exists (the BH-262 has no wrist: the user turns it).
+
+    Attributes
+    ----------
+    force_unit : str
+        The unit of :attr:`HandState.force` for this hand: ``"N"`` here and
+        for the simulated hand, ``"strain count"`` for the BH8-262 (the
+        distance of ``SG`` from the finger's no-load baseline).
+    contact_threshold : float
+        A force above this, in `force_unit`, is contact with the object.
+    overload_threshold : float
+        A force above this, in `force_unit`, must stop the loop. The
+        defaults (0.02 N and 25 N) are the shaping loop's former
+        ``contact_force`` and ``max_force``.
     """
 
     finger_names = ("F1", "F2", "F3")
     FINGER_RANGE = (0.0, np.deg2rad(140.0))
     SPREAD_RANGE = (0.0, np.pi)
     has_wrist = False
+    force_unit = "N"
+    contact_threshold = 0.02  # (force_unit)
+    overload_threshold = 25.0  # (force_unit)
 
     def initialize(self):
         raise NotImplementedError
@@ -95,7 +112,11 @@ class Hand:
         raise NotImplementedError
 
     def stop(self):
-        """Stop every motor and hold."""
+        """Stop every motor; never raises.
+
+        What the motors do next is the hand's: the BH8-262's ``T`` switches
+        them off (a loaded finger may back off), it does not hold.
+        """
         raise NotImplementedError
 
     def close(self):
@@ -117,7 +138,7 @@ def stop_on_signals(hand):
     """Turn SIGTERM into KeyboardInterrupt and stop the hand on any exit.
 
     Inside the block, Ctrl-C and SIGTERM both raise KeyboardInterrupt (the
-    loop catches it and holds the fingers); whatever happens, ``hand.stop()``
+    loop catches it and stops the fingers); whatever happens, ``hand.stop()``
     runs on the way out.
     """
 

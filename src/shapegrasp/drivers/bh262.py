@@ -1,20 +1,42 @@
-"""Barrett BH8-262 driver over RS-232 (pyserial), supervisory ASCII protocol.
+"""Barrett BH8-262 driver over RS-232 (pyserial): supervisory and RealTime modes.
 
-Each command is one line terminated by a carriage return; the hand echoes
-it, prints any result, and ends every reply with the prompt ``=> ``. Errors
-come back as ``ERR n``. Motor prefixes: ``1``, ``2``, ``3`` (fingers), ``S``
-(spread), ``G`` (the three fingers). Commands used: ``HI`` (initialise),
-``M`` (move to counts), ``IC``/``IO`` (incremental close/open), ``T``
-(terminate: stop the motors), ``FGET P`` (positions), ``FGET SG`` (strain
-gauges), ``FSET`` (velocity and strain limits), ``PSET BAUD`` (baud rate).
+Supervisory mode (``mode="supervisory"``, the default): each command is
+one line ending in a carriage return; the hand echoes it, prints any
+result on lines ending in ``\\n\\r``, and ends every reply with the prompt
+``=> ``. Errors come as ``ERR n``. Motor prefixes: ``1``, ``2``, ``3``
+(fingers), ``S`` or ``4`` (spread), ``G`` (the three fingers); no prefix is
+all four motors. A motion command replies only when the motion ends, so
+the fingers move together by setting each one's destination
+(``kFSET DP n``) and sending one ``123M``; incremental steps go the same
+way. A motion that stops short of its target (a stall, or the strain
+leaving the ``[LSG, HSG]`` band) answers ``ERR 16``: that is the normal end
+of a squeeze, so the driver re-reads positions and strain and goes on
+(:attr:`BH262.stopped_short` says which fingers stopped).
+
+RealTime mode (``mode="realtime"``): after ``123LOOP`` the hand takes
+binary control blocks, per finger a signed velocity byte and a gain byte,
+and answers each with a feedback block (velocity, strain, absolute and
+delta position). :meth:`BH262.set_velocities` sends closing speeds
+directly; :meth:`BH262.move_fingers` turns position targets into speeds
+(a proportional step over ``rt_horizon``). The spread is set in
+supervisory mode: the driver leaves and re-enters the loop around it.
 
 Units: fingers 0-17,500 counts for 0-140 deg, spread 0-3,150 counts for
-0-180 deg; the interface is radians.
+0-180 deg; the interface is radians. Strain: ``SG`` reads 0-255, 255 on a
+finger without a gauge. After ``HI`` the driver takes each finger's
+no-load baseline and sets the firmware's band to baseline +/-
+``strain_band``; :attr:`HandState.force` is ``|SG - baseline|`` (strain
+counts; 0 on a finger without a gauge), the unit of
+:attr:`BH262.contact_threshold` and :attr:`BH262.overload_threshold`.
 
-Fail-safe: every read has a timeout; positions are checked against the
-limits before anything is sent; a strain above ``strain_limit`` stops the
-motors; any fault (no reply, a garbled reply, ``ERR n``, a lost port)
-sends ``T`` where the port still works, and raises :class:`HandFault`.
+Stop: while a command runs the hand takes nothing but Ctrl-C (0x03), so
+``stop()`` sends 0x03, reads to the prompt, then ``T``, which switches the
+motors off (it does not hold them: a loaded finger may back off).
+
+Fail-safe: every read has a timeout; positions and velocities are checked
+against the limits before anything is sent; any fault (no reply, a garbled
+reply, ``ERR n`` other than 16, a lost port) stops the motors where the
+port still works and raises :class:`HandFault`.
 """
 
 import re
@@ -26,14 +48,29 @@ from ..errors import HandFault, InvalidInput, MissingDependency
 from . import register
 from .base import Hand, HandError, HandState
 
-__all__ = ["BH262", "FINGER_COUNTS", "SPREAD_COUNTS"]
+__all__ = ["BH262", "FINGER_COUNTS", "SPREAD_COUNTS", "MODES"]
 
 FINGER_COUNTS = 17500  # counts at 140 deg
 SPREAD_COUNTS = 3150  # counts at 180 deg
 FINGER_RAD_PER_COUNT = np.deg2rad(140.0) / FINGER_COUNTS
 SPREAD_RAD_PER_COUNT = np.pi / SPREAD_COUNTS
 PROMPT = b"=> "
+CTRL_C = b"\x03"
+NO_GAUGE = 255  # SG of a finger without a strain gauge
+NOMINAL_BASELINE = 127  # no-load SG used until initialize() measures it (MIT's figure)
+VELOCITY_RANGE = (16, 4080)  # MCV/MOV (M07 p30)
+BAUD_RATES = (600, 1200, 2400, 4800, 9600, 19200, 38400)
+MODES = ("supervisory", "realtime")
+DEFAULT_STRAIN_BAND = 60  # firmware band half-width around the baseline (strain counts)
+DEFAULT_CONTACT_STRAIN = 8  # |SG - baseline| that counts as contact (strain counts)
+BASELINE_READS = 5  # SG readings whose median is the baseline
+SHORT_COUNTS = 50  # a finger this far from its target after ERR 16 stopped short (counts)
+RT_FEEDBACK = ("LFV", "LFS", "LFAP", "LFDP")  # per finger, in this order (M07 p39)
+_RT_SIZE = {"LFV": 1, "LFS": 1, "LFAP": 2, "LFDP": 1}
 _ERR = re.compile(r"ERR\s+(\d+)")
+_OPTIONS = {"baud": int, "timeout": float, "move_timeout": float, "init_timeout": float, "strain_band": int,
+            "contact_strain": float, "overload_strain": float, "velocity": int, "mode": str, "switch_baud": int,
+            "baud_settle": float, "rt_gain": int, "rt_horizon": float, "rt_max_speed": float}
 
 
 try:
@@ -51,6 +88,12 @@ def _serial():
     return serial
 
 
+def _check_int(name, value, lo, hi):
+    if not (isinstance(value, (int, np.integer)) and lo <= value <= hi):
+        raise InvalidInput(f"{name}={value!r} is out of range, must be an integer in {lo}-{hi}")
+    return int(value)
+
+
 @register("bh262")
 class BH262(Hand):
     """The real BH8-262 (or its emulator) on a serial port.
@@ -60,63 +103,177 @@ class BH262(Hand):
     port : str
         Device path or pyserial URL.
     baud : int
-        Baud rate (the hand's default is 9600).
+        The rate the hand talks at now (9600 after power-up or ``RESET``).
     timeout : float
         Longest wait for a reply to an ordinary command (s).
     move_timeout : float
         Longest wait for a motion command, which replies when done (s).
     init_timeout : float
-        Longest wait for ``HI`` (s).
-    strain_limit : int, optional
-        Strain-gauge reading that stops the motion (counts).
+        Longest wait for ``HI`` (s; no source gives its duration, Barrett's
+        API waits 15 s).
+    strain_band : int
+        Half-width of the firmware's strain band around each finger's
+        baseline (strain counts, 1-127): ``HSG = baseline + band``,
+        ``LSG = baseline - band``.
+    contact_strain : float
+        ``|SG - baseline|`` that counts as contact (strain counts).
+    overload_strain : float, optional
+        ``|SG - baseline|`` the loop must not exceed (strain counts); by
+        default 90% of `strain_band`, so that the loop stops before the
+        firmware's band does.
     velocity : int, optional
-        Finger close/open velocity set with ``FSET`` at initialisation.
+        ``MCV``/``MOV`` (16-4080) set at initialisation.
+    mode : {"supervisory", "realtime"}
+    switch_baud : int, optional
+        Switch the hand to this rate at initialisation (``PSET BAUD``).
+    baud_settle : float
+        Wait after a baud switch before talking at the new rate (s).
+    rt_gain : int
+        RealTime proportional-gain byte (0-255; 0 leaves the motors still).
+    rt_horizon : float
+        RealTime :meth:`move_fingers`: the time over which a position error
+        is closed (s).
+    rt_max_speed : float
+        RealTime speed limit (rad/s; the velocity byte reaches 7.9
+        counts/ms, 1.1 rad/s).
+
+    Attributes
+    ----------
+    force_unit : str
+        ``"strain count"``: ``|SG - baseline|``.
+    contact_threshold, overload_threshold : float
+        In strain counts.
+    baseline : (3,) int ndarray
+        No-load SG per finger, from :meth:`initialize`.
+    has_gauge : (3,) bool ndarray
+    stopped_short : (3,) bool ndarray
+        Which fingers the last motion left short of their targets.
     """
 
-    def __init__(self, port, baud=9600, timeout=1.0, move_timeout=15.0, init_timeout=30.0, strain_limit=None,
-                 velocity=None):
+    force_unit = "strain count"
+
+    def __init__(self, port, baud=9600, timeout=1.0, move_timeout=15.0, init_timeout=30.0,
+                 strain_band=DEFAULT_STRAIN_BAND, contact_strain=DEFAULT_CONTACT_STRAIN, overload_strain=None,
+                 velocity=None, mode="supervisory", switch_baud=None, baud_settle=1.0, rt_gain=100, rt_horizon=0.1,
+                 rt_max_speed=1.0):
         serial = _serial()
+        if mode not in MODES:
+            raise InvalidInput(f"'{mode}' is not a BH8-262 mode, must be one of 'supervisory', 'realtime'")
+        self.mode = mode
         self.port_name = str(port)
         self.timeout, self.move_timeout, self.init_timeout = float(timeout), float(move_timeout), float(init_timeout)
-        self.strain_limit = None if strain_limit is None else int(strain_limit)
-        self.velocity = None if velocity is None else int(velocity)
+        self.strain_band = _check_int("strain_band", strain_band, 1, 127)
+        self.contact_threshold = float(contact_strain)
+        self.overload_threshold = float(0.9 * self.strain_band if overload_strain is None else overload_strain)
+        if not 0 < self.contact_threshold < self.overload_threshold:
+            raise InvalidInput(f"contact_strain={contact_strain!r} and overload_strain={overload_strain!r} must "
+                               "satisfy 0 < contact < overload (strain counts)")
+        self.velocity = None if velocity is None else _check_int("velocity", velocity, *VELOCITY_RANGE)
+        baud = _check_baud("baud", baud)
+        self.switch_baud = None if switch_baud is None else _check_baud("switch_baud", switch_baud)
+        self.baud_settle = float(baud_settle)
+        self.rt_gain = _check_int("rt_gain", rt_gain, 0, 255)
+        self.rt_horizon, self.rt_max_speed = float(rt_horizon), float(rt_max_speed)
+        if not (self.rt_horizon > 0 and self.rt_max_speed > 0):
+            raise InvalidInput("rt_horizon and rt_max_speed must be positive")
         try:
-            self._port = serial.serial_for_url(self.port_name, baudrate=int(baud), timeout=0.05, write_timeout=1.0)
+            self._port = serial.serial_for_url(self.port_name, baudrate=baud, timeout=0.05, write_timeout=1.0)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise HandFault(f"cannot open serial port '{self.port_name}': {exc}") from None
         self._targets = np.zeros(3)
+        self._dp = [None, None, None]  # the DP each finger was last given
+        self.baseline = np.full(3, NOMINAL_BASELINE)
+        self.has_gauge = np.ones(3, bool)
+        self.stopped_short = np.zeros(3, bool)
+        self.last_state = None
+        self._in_loop = False
+        self._initialized = False
+        self._spread_rad = 0.0
         self.log = []  # (command, reply) pairs, for diagnosis
 
     @classmethod
     def from_spec(cls, target, **options):
         kwargs = {}
         for key, value in options.items():
-            if key not in {"baud", "timeout", "move_timeout", "init_timeout", "strain_limit", "velocity"}:
-                raise InvalidInput(f"'{key}' is not a BH8-262 option, must be one of baud, timeout, move_timeout, "
-                                   "init_timeout, strain_limit, velocity")
+            if key == "strain_limit":
+                raise InvalidInput("'strain_limit' is no longer a BH8-262 option: use strain_band=N, the strain "
+                                   "counts either side of each finger's no-load reading (1-127)")
+            if key not in _OPTIONS:
+                raise InvalidInput(f"'{key}' is not a BH8-262 option, must be one of {', '.join(_OPTIONS)}")
             try:
-                kwargs[key] = float(value) if "timeout" in key else int(value)
+                kwargs[key] = _OPTIONS[key](value)
             except ValueError:
                 raise InvalidInput(f"BH8-262 option {key}={value!r} is not a number") from None
         return cls(target, **kwargs)
 
-    # -- protocol -----------------------------------------------------------
-    def command(self, text, timeout=None):
-        """Send one command; return its reply lines (echo and prompt removed)."""
+    # -- the serial line ----------------------------------------------------
+    def _io(self, what, fn, *args):
         serial = _serial()
-        timeout = self.timeout if timeout is None else timeout
         try:
-            self._port.reset_input_buffer()
-            self._port.write(text.encode("ascii") + b"\r")
-            buf = b""
-            deadline = time.monotonic() + timeout
-            while not buf.endswith(PROMPT):
-                if time.monotonic() > deadline:
-                    raise HandFault(f"no reply from the hand to '{text}' within {timeout:g} s")
-                chunk = self._port.read(self._port.in_waiting or 1)
-                buf += chunk
+            return fn(*args)
         except (serial.SerialException, OSError, _TermiosError) as exc:
-            raise HandFault(f"lost the serial port '{self.port_name}' during '{text}': {exc}") from None
+            raise HandFault(f"lost the serial port '{self.port_name}' during '{what}': {exc}") from None
+
+    def _read_until(self, end, timeout, what):
+        buf = b""
+        deadline = time.monotonic() + timeout
+        while not buf.endswith(end):
+            if time.monotonic() > deadline:
+                raise HandFault(f"no reply from the hand to '{what}' within {timeout:g} s")
+            buf += self._io(what, lambda: self._port.read(self._port.in_waiting or 1))
+        return buf
+
+    def _read_exactly(self, n, timeout, what):
+        buf = b""
+        deadline = time.monotonic() + timeout
+        while len(buf) < n:
+            if time.monotonic() > deadline:
+                raise HandFault(f"no reply from the hand to '{what}' within {timeout:g} s (got {buf!r})")
+            buf += self._io(what, lambda: self._port.read(n - len(buf)))
+            if buf[:1] == b"\n":  # an error replaces the feedback block
+                break
+        return buf
+
+    def _write(self, data, what):
+        self._io(what, self._port.write, data)
+
+    def _quiet(self, what):
+        """Read until the line is quiet (a banner or a late prompt ends)."""
+        quiet = max(0.05, 40 * 10.0 / self._port.baudrate)
+        deadline = time.monotonic() + self.timeout
+        while time.monotonic() < deadline:
+            time.sleep(quiet)
+            if not self._io(what, lambda: self._port.in_waiting):
+                return
+            self._io(what, lambda: self._port.read(self._port.in_waiting))
+
+    def wake(self):
+        """Send a bare CR and read to the prompt (past a power-up banner)."""
+        self._io("CR", self._port.reset_input_buffer)
+        self._write(b"\r", "CR")
+        try:
+            self._read_until(PROMPT, self.timeout, "CR")
+        except HandFault:
+            raise HandFault(f"no prompt from the hand on '{self.port_name}' at {self._port.baudrate} baud: is it "
+                            "on, and at that rate?") from None
+        self._quiet("CR")
+
+    def command(self, text, timeout=None):
+        """Send one supervisory command; return its reply lines (echo and prompt removed).
+
+        Raises
+        ------
+        HandError
+            The hand answered ``ERR n`` (``code`` is n).
+        HandFault
+            No reply, a garbled reply or a lost port.
+        """
+        if self._in_loop:
+            self._leave_loop()
+        timeout = self.timeout if timeout is None else timeout
+        self._io(text, self._port.reset_input_buffer)
+        self._write(text.encode("ascii") + b"\r", text)
+        buf = self._read_until(PROMPT, timeout, text)
         try:
             reply = buf[: -len(PROMPT)].decode("ascii")
         except UnicodeDecodeError:
@@ -135,37 +292,77 @@ class BH262(Hand):
         """Run a protocol step; on any fault try to stop the motors, then re-raise."""
         try:
             return fn(*args, **kwargs)
-        except HandError:
-            self._try_stop()
-            raise
         except HandFault:
             self._try_stop()
             raise
 
-    def _try_stop(self):
+    def _motion(self, text):
+        """A motion command: ERR 16 (stopped short) is an outcome, not a fault; returns whether it came."""
         try:
-            self._port.write(b"T\r")
-            self._port.flush()
-        except Exception:  # the port may be gone: nothing more can be done
-            pass
+            self.command(text, self.move_timeout)
+        except HandError as exc:
+            if exc.code != 16:
+                self._try_stop()
+                raise
+            return True
+        except HandFault:
+            self._try_stop()
+            raise
+        return False
+
+    def _try_stop(self):
+        """Ctrl-C, then ``T``, each read to its prompt where one comes; never raises (the port may be gone)."""
+        for data in (CTRL_C, b"T\r"):
+            try:
+                self._port.write(data)
+                self._port.flush()
+                self._read_until(PROMPT, min(self.timeout, 0.3), "stop")
+            except Exception:  # noqa: BLE001  the port may be gone or silent: nothing more can be done
+                pass
+        self._in_loop = False
 
     # -- the interface ------------------------------------------------------
     def initialize(self):
+        """Wake the hand, ``HI``, set velocities, take the strain baselines and set the band."""
+        if self._in_loop:
+            self._leave_loop()
+        self._safe(self.wake)
         self._safe(self.command, "HI", self.init_timeout)
         if self.velocity is not None:
-            self._safe(self.command, f"GFSET MCV {self.velocity} MOV {self.velocity}")
-        if self.strain_limit is not None:
-            self._safe(self.command, f"GFSET HSG {self.strain_limit}")
-        self._targets = self.read().finger_rad
+            self._safe(self.command, f"123FSET MCV {self.velocity} MOV {self.velocity}")
+        samples = np.array([self._read_sg() for _ in range(BASELINE_READS)])
+        self.has_gauge = (samples != NO_GAUGE).all(axis=0)
+        self.baseline = np.where(self.has_gauge, np.round(np.median(samples, axis=0)), NO_GAUGE).astype(int)
+        for i, motor in enumerate("123"):
+            if self.has_gauge[i]:
+                hsg = min(int(self.baseline[i]) + self.strain_band, 254)
+                lsg = max(int(self.baseline[i]) - self.strain_band, 0)
+            else:
+                hsg = lsg = 256  # no gauge: the check off
+            self._safe(self.command, f"{motor}FSET HSG {hsg} LSG {lsg}")
+        if self.switch_baud is not None:
+            self.set_baud(self.switch_baud)
+        if self.mode == "realtime":
+            fb = " ".join(f"{p} {int(p in RT_FEEDBACK)}" for p in ("LFV", "LFS", "LFAP", "LFDP"))
+            self._safe(self.command, f"123FSET LCV 1 LCVC 1 LCPG 1 LFVC 1 LFDPC 1 {fb}")
+        self._dp = [None, None, None]
+        pos = self._numbers(self._safe(self.command, "FGET P"), 4, "FGET P")
+        self._spread_rad = float(pos[3] * SPREAD_RAD_PER_COUNT)
+        self._initialized = True
+        state = self.read()
+        self._targets = state.finger_rad.copy()
 
     def set_spread(self, spread_rad):
         lo, hi = self.SPREAD_RANGE
         if not (np.isfinite(spread_rad) and lo <= spread_rad <= hi + 1e-9):
             raise InvalidInput(f"spread {spread_rad!r} rad is outside the hand's range [0, pi]: not sent")
         counts = int(round(min(spread_rad, hi) / SPREAD_RAD_PER_COUNT))
-        self._safe(self.command, f"SM {counts}", self.move_timeout)
+        self._motion(f"SM {counts}")
+        if self.mode == "realtime":  # the loop's feedback has no spread: read it once here
+            pos = self._numbers(self._safe(self.command, "FGET P"), 4, "FGET P")
+            self._spread_rad = float(pos[3] * SPREAD_RAD_PER_COUNT)
 
-    def move_fingers(self, targets_rad, incremental=False):
+    def _finger_counts(self, targets_rad, incremental):
         t = np.asarray(targets_rad, float).reshape(-1)
         if t.shape != (3,) or not np.isfinite(t).all():
             raise InvalidInput(f"finger targets must be 3 finite angles (rad), got {targets_rad!r}")
@@ -175,19 +372,39 @@ class BH262(Hand):
             raise InvalidInput(
                 f"finger targets {np.round(new, 4).tolist()} rad are outside the hand's range [0, {hi:.4f}]: not sent"
             )
-        counts = np.round(np.clip(new, lo, hi) / FINGER_RAD_PER_COUNT).astype(int)
-        if incremental:
-            steps = counts - np.round(self._targets / FINGER_RAD_PER_COUNT).astype(int)
-            for motor, step in zip("123", steps):
-                if step:
-                    self._safe(self.command, f"{motor}{'IC' if step > 0 else 'IO'} {abs(step)}", self.move_timeout)
-        elif (counts == counts[0]).all():
-            self._safe(self.command, f"GM {counts[0]}", self.move_timeout)
-        else:
-            for motor, c in zip("123", counts):
-                self._safe(self.command, f"{motor}M {c}", self.move_timeout)
+        return np.round(np.clip(new, lo, hi) / FINGER_RAD_PER_COUNT).astype(int)
+
+    def move_fingers(self, targets_rad, incremental=False):
+        """Move F1, F2, F3 together to `targets_rad` (or by it); returns the targets set (rad).
+
+        A finger that stops short (``ERR 16``: it stalled on the object or
+        its strain left the band) is not an error: the positions and strain
+        are read again (:attr:`last_state`) and :attr:`stopped_short` says
+        which fingers stopped.
+        """
+        counts = self._finger_counts(targets_rad, incremental)
+        if self.mode == "realtime":
+            state = self.last_state if self._in_loop and self.last_state is not None else self.read()
+            error = counts * FINGER_RAD_PER_COUNT - state.finger_rad
+            self.set_velocities(np.clip(error / self.rt_horizon, -self.rt_max_speed, self.rt_max_speed))
+            self._targets = counts * FINGER_RAD_PER_COUNT
+            return self._targets.copy()
+        groups = {}
+        for i, c in enumerate(counts):
+            if self._dp[i] != c:
+                groups.setdefault(int(c), []).append("123"[i])
+        for c, motors in groups.items():
+            self._safe(self.command, f"{''.join(motors)}FSET DP {c}")
+            for m in motors:
+                self._dp["123".index(m)] = c
+        short = self._motion("123M")
         self._targets = counts * FINGER_RAD_PER_COUNT
-        self._check_strain()
+        if short:
+            self.last_state = self.read()
+            reached = np.round(self.last_state.finger_rad / FINGER_RAD_PER_COUNT)
+            self.stopped_short = np.abs(counts - reached) > SHORT_COUNTS
+        else:
+            self.stopped_short = np.zeros(3, bool)
         return self._targets.copy()
 
     def _numbers(self, lines, n, what):
@@ -196,44 +413,134 @@ class BH262(Hand):
             raise HandFault(f"garbled reply to {what}: expected {n} numbers, got {lines!r}")
         return np.array(values)
 
-    def read_strain(self):
-        return self._numbers(self._safe(self.command, "123FGET SG"), 3, "FGET SG")
+    def _read_sg(self):
+        return self._numbers(self._safe(self.command, "FGET SG"), 4, "FGET SG")[:3]
 
-    def _check_strain(self):
-        if self.strain_limit is None:
-            return
-        strain = self.read_strain()
-        if (strain >= self.strain_limit).any():
-            self._try_stop()
-            raise HandFault(f"strain {strain.tolist()} at or over the limit {self.strain_limit}: motors stopped")
+    def _force(self, sg):
+        sg = np.asarray(sg, int)
+        return np.where(self.has_gauge, np.abs(sg - self.baseline), 0).astype(float)
+
+    def read_strain(self):
+        """Raw ``SG`` of F1, F2, F3 (0-255; 255 = no gauge)."""
+        if self.mode == "realtime" and self._in_loop:
+            return self._rt_exchange(b"A")[1]
+        return self._read_sg()
 
     def read(self):
-        pos = self._numbers(self._safe(self.command, "123SFGET P"), 4, "FGET P")
-        strain = self.read_strain()
-        if self.strain_limit is not None and (strain >= self.strain_limit).any():
-            self._try_stop()
-            raise HandFault(f"strain {strain.tolist()} at or over the limit {self.strain_limit}: motors stopped")
-        return HandState(finger_rad=pos[:3] * FINGER_RAD_PER_COUNT, spread_rad=float(pos[3] * SPREAD_RAD_PER_COUNT),
-                         force=strain.astype(float))
+        """Positions and strain now (``FGET P``, ``FGET SG``; in RealTime mode one feedback block)."""
+        if self.mode == "realtime" and self._initialized:
+            self.last_state = self._rt_exchange(b"A")[0]
+            return self.last_state
+        pos = self._numbers(self._safe(self.command, "FGET P"), 4, "FGET P")
+        sg = self._read_sg()
+        self.last_state = HandState(finger_rad=pos[:3] * FINGER_RAD_PER_COUNT,
+                                    spread_rad=float(pos[3] * SPREAD_RAD_PER_COUNT), force=self._force(sg))
+        return self.last_state
 
     @property
     def target(self):
         return self._targets.copy()
 
     def stop(self):
-        """Terminate motor control (``T``); never raises."""
+        """Abort what runs (Ctrl-C), read to the prompt, then ``T`` (motors off, not held); never raises."""
         try:
+            self._write(CTRL_C, "Ctrl-C")
+            try:
+                self._read_until(PROMPT, min(self.timeout, 0.5), "Ctrl-C")
+            except HandFault:
+                pass  # nothing was running and no prompt came: go on to T
+            self._in_loop = False
             self.command("T")
         except HandFault:
             self._try_stop()
 
     def set_baud(self, baud):
-        """Change the hand's baud rate (``PSET BAUD``) and the port's."""
-        self._safe(self.command, f"PSET BAUD {int(baud)}")
-        self._port.baudrate = int(baud)
+        """Switch the hand and the port to `baud` (``PSET BAUD baud/100``)."""
+        baud = _check_baud("baud", baud)
+        if self._in_loop:
+            self._leave_loop()
+        text = f"PSET BAUD {baud // 100}"
+        self._io(text, self._port.reset_input_buffer)
+        self._write(text.encode("ascii") + b"\r", text)
+        self._safe(self._read_until, text.encode("ascii"), self.timeout, text)  # the echo, at the old rate
+        self._io(text, lambda: setattr(self._port, "baudrate", baud))
+        time.sleep(self.baud_settle)
+        self._io(text, self._port.reset_input_buffer)
+        self._write(b"\r", text)
+        try:
+            self._read_until(PROMPT, self.timeout, text)
+        except HandFault:
+            raise HandFault(f"no prompt from the hand at {baud} baud after '{text}'") from None
+        self._quiet(text)
 
     def close(self):
         try:
             self._port.close()
-        except Exception:
+        except Exception:  # noqa: BLE001  closing a lost port may fail: it is closed either way
             pass
+
+    # -- RealTime mode --------------------------------------------------------
+    def _enter_loop(self):
+        text = "123LOOP"
+        self._io(text, self._port.reset_input_buffer)
+        self._write(text.encode("ascii") + b"\r", text)
+        buf = self._safe(self._read_until, b"*", self.timeout, text)
+        if text.encode("ascii") not in buf:
+            self._try_stop()
+            raise HandFault(f"garbled reply from the hand to '{text}': {buf[:40]!r}")
+        self._in_loop = True
+
+    def _leave_loop(self):
+        self._write(CTRL_C, "Ctrl-C")
+        self._in_loop = False
+        self._safe(self._read_until, PROMPT, self.timeout, "Ctrl-C (leave RealTime mode)")
+
+    def _rt_exchange(self, header, control=b""):
+        """One control block; returns (HandState, raw SG)."""
+        if not self._in_loop:
+            self._enter_loop()
+        what = f"RealTime block {header.decode()}"
+        size = 1 + 3 * sum(_RT_SIZE[p] for p in RT_FEEDBACK)
+        self._write(header + control, what)
+        buf = self._safe(self._read_exactly, size, self.timeout, what)
+        if buf[:1] != b"*":
+            self._in_loop = False
+            rest = buf + self._safe(self._read_until, PROMPT, self.timeout, what) if not buf.endswith(PROMPT) else buf
+            m = _ERR.search(rest.decode("ascii", "replace"))
+            self._try_stop()
+            if m:
+                raise HandError(int(m.group(1)), what)
+            raise HandFault(f"garbled reply from the hand to a {what}: {rest[:40]!r}")
+        pos, sg = np.zeros(3), np.zeros(3, int)
+        at = 1
+        for i in range(3):
+            for p in RT_FEEDBACK:
+                field = buf[at:at + _RT_SIZE[p]]
+                at += _RT_SIZE[p]
+                if p == "LFS":
+                    sg[i] = field[0]
+                elif p == "LFAP":
+                    pos[i] = int.from_bytes(field, "big")
+        state = HandState(finger_rad=pos * FINGER_RAD_PER_COUNT, spread_rad=self._spread_rad, force=self._force(sg))
+        self.last_state = state
+        return state, sg
+
+    def set_velocities(self, rad_per_s):
+        """RealTime mode: drive F1, F2, F3 at `rad_per_s` (closing positive); returns the feedback state."""
+        if self.mode != "realtime":
+            raise InvalidInput("set_velocities needs mode='realtime'")
+        v = np.asarray(rad_per_s, float).reshape(-1)
+        if v.shape != (3,) or not np.isfinite(v).all() or (np.abs(v) > self.rt_max_speed + 1e-9).any():
+            raise InvalidInput(f"finger velocities must be 3 finite speeds within +/-{self.rt_max_speed:g} rad/s, "
+                               f"got {rad_per_s!r}")
+        counts_per_ms = v / FINGER_RAD_PER_COUNT / 1000.0
+        lcv = np.clip(np.round(counts_per_ms * 16), -128, 127).astype(int)  # 4.4 fixed point, LCVC = 1
+        block = b"".join(int(x).to_bytes(1, "big", signed=True) + bytes([self.rt_gain]) for x in lcv)
+        return self._rt_exchange(b"C", block)[0]
+
+
+def _check_baud(name, baud):
+    if baud not in BAUD_RATES:
+        raise InvalidInput(f"{name}={baud!r} is not a BH8-262 baud rate, must be one of "
+                           f"{', '.join(map(str, BAUD_RATES))}")
+    return int(baud)
