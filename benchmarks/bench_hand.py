@@ -1,11 +1,21 @@
 """How fast the BH8-262 path can run a control loop, against the emulator at real timing.
 
-The emulator takes the time the serial line takes at 9600 baud and the time
-a motion takes (fingers about 12,000 counts/s), as the real hand does in
-supervisory mode, where every command returns only when it is done. Prints
-the round trip of one command, one state read (positions and strain), and
-the control rate with and without finger motion (the paper measured about
-20 frames/s without moving the fingers and 2 with).
+The emulator takes the time the serial line takes at its baud rate (10 bits
+a byte), the time a motion takes (fingers 12,000 counts/s) and, in RealTime
+mode, 2 ms of firmware time a block (no source gives the firmware's cycle).
+
+A control frame is what the shaping loop does each camera frame: read the
+hand, then send the new finger command.
+
+- Supervisory mode (the plain baseline): ``FGET P`` + ``FGET SG``, then
+  ``kFSET DP`` for the fingers whose target changed and one ``123M``,
+  which replies when the motion is done.
+- RealTime mode: one feedback block (``A``) and one control block (``C``:
+  a velocity and a gain byte per finger, answered with a feedback block);
+  the fingers keep moving between blocks.
+
+Both at 9600 and at 38400 baud. The paper saw about 20 frames/s without
+moving the fingers and 2 with, in supervisory mode on its hand.
 
 Run: .venv/bin/python benchmarks/bench_hand.py
 """
@@ -18,8 +28,11 @@ import numpy as np
 from shapegrasp.drivers.bh262 import BH262
 from shapegrasp.drivers.emulator import HandEmulator
 
+FRAMES = 40
+STEP = 0.004  # rad a frame, 29 counts: the loop's approach speed at 30 frames/s is 0.005
 
-def timed(fn, n):
+
+def median_time(fn, n):
     times = []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -28,27 +41,54 @@ def timed(fn, n):
     return statistics.median(times)
 
 
-def main():
+def supervisory(baud):
     with HandEmulator(time_scale=1.0) as emu:
-        hand = BH262(emu.device)
+        hand = BH262(emu.device, switch_baud=None if baud == 9600 else baud)
         hand.initialize()
         hand.set_spread(np.deg2rad(60.0))
-        t_cmd = timed(lambda: hand.command("T"), 20)
-        t_read = timed(hand.read, 20)
-        print(f"one command round trip (T): {1e3 * t_cmd:.1f} ms")
-        print(f"one state read (FGET P + FGET SG): {1e3 * t_read:.1f} ms")
+        t_read = median_time(hand.read, 10)
 
-        def frame(step):
+        def frame():
             hand.read()
-            hand.move_fingers(np.full(3, step), incremental=True)
+            hand.move_fingers(hand.target + STEP)
 
-        t_still = timed(lambda: frame(0.0), 20)
-        t_move = timed(lambda: frame(0.004), 20)  # 0.004 rad = 29 counts a finger a frame
-        print(f"control frame, fingers still: {1e3 * t_still:.0f} ms ({1 / t_still:.1f} frames/s)")
-        print(f"control frame, three fingers moving 29 counts each: {1e3 * t_move:.0f} ms "
-              f"({1 / t_move:.1f} frames/s)")
+        t_move = median_time(frame, FRAMES)
         hand.stop()
         hand.close()
+    return t_read, t_move
+
+
+def realtime(baud):
+    with HandEmulator(time_scale=1.0) as emu:
+        hand = BH262(emu.device, mode="realtime", switch_baud=None if baud == 9600 else baud)
+        hand.initialize()
+        hand.set_spread(np.deg2rad(60.0))
+        t_read = median_time(hand.read, 10)
+        start = hand.read().finger_rad
+
+        def frame():
+            hand.read()
+            hand.move_fingers(np.minimum(hand.target + STEP, 2.0))
+
+        hand._targets = start
+        t0 = time.perf_counter()
+        t_move = median_time(frame, FRAMES)
+        elapsed = time.perf_counter() - t0
+        moved = hand.read().finger_rad - start
+        hand.stop()
+        hand.close()
+    return t_read, t_move, moved, elapsed
+
+
+def main():
+    print(f"{'mode':<12} {'baud':>6} {'state read':>11} {'control frame':>14} {'frames/s':>9}")
+    for baud in (9600, 38400):
+        t_read, t_move = supervisory(baud)
+        print(f"{'supervisory':<12} {baud:>6} {1e3 * t_read:>8.1f} ms {1e3 * t_move:>11.1f} ms {1 / t_move:>9.1f}")
+    for baud in (9600, 38400):
+        t_read, t_move, moved, elapsed = realtime(baud)
+        print(f"{'realtime':<12} {baud:>6} {1e3 * t_read:>8.1f} ms {1e3 * t_move:>11.1f} ms {1 / t_move:>9.1f}"
+              f"   (fingers moved {np.round(moved, 3).tolist()} rad in {elapsed:.2f} s)")
 
 
 if __name__ == "__main__":
