@@ -3,54 +3,103 @@
 Every run, simulated or real, can write a log that ROS 2 tools and Foxglove
 open. Topics:
 
-===============================  ==================================  ==============
-topic                            type                                when
-===============================  ==================================  ==============
-``/shapegrasp/setup``            ``shapegrasp_msgs/msg/TaskSetup``   once, first
-``/shapegrasp/grasp``            ``shapegrasp_msgs/msg/Grasp``       once
-``/camera/image/compressed``     ``sensor_msgs/msg/CompressedImage`` every frame
-``/shapegrasp/hand_state``       ``sensor_msgs/msg/JointState``      every frame
-``/shapegrasp/command``          ``sensor_msgs/msg/JointState``      every frame
-``/shapegrasp/error``            ``shapegrasp_msgs/msg/ShapingError`` every frame
-``/shapegrasp/stop``             ``shapegrasp_msgs/msg/TaskSetup``   once, last
-===============================  ==================================  ==============
+===============================  ====================================  ==============  =====================
+topic                            type                                  when            QoS offered
+===============================  ====================================  ==============  =====================
+``/shapegrasp/setup``            ``shapegrasp_msgs/msg/TaskSetup``     once, first     transient local, 1
+``/shapegrasp/grasp``            ``shapegrasp_msgs/msg/Grasp``         once            transient local, 1
+``/camera/image/compressed``     ``sensor_msgs/msg/CompressedImage``   every frame     reliable, volatile
+``/shapegrasp/hand_state``       ``sensor_msgs/msg/JointState``        every frame     reliable, volatile
+``/shapegrasp/command``          ``sensor_msgs/msg/JointState``        every frame     reliable, volatile
+``/shapegrasp/error``            ``shapegrasp_msgs/msg/ShapingError``  every frame     reliable, volatile
+``/shapegrasp/stop``             ``shapegrasp_msgs/msg/Stop``          once, last      transient local, 1
+===============================  ====================================  ==============  =====================
 
-The custom types are defined once, in :data:`MSG_DEFS`. Hand state holds
-the proximal angles of F1, F2, F3 in ``position`` (rad) and the finger
-forces in ``effort``; ``command`` holds the commanded angles. Setup and stop
-carry JSON (the task's settings and contours; the stop reason).
+The one-off topics are offered transient-local with depth 1 (latched), so
+a subscriber that starts after ``ros2 bag play`` has sent them still gets
+them.
+
+Fields and units:
+
+- Every header's ``stamp`` is the wall clock: the run's start
+  (``TaskSetup.start``, taken when the log is opened) plus the frame time
+  ``t``. :func:`read_log` subtracts the start again, so its times run from
+  0 as the loop's do.
+- ``frame_id``: ``"camera"`` (image pixels) on the image, error, grasp and
+  setup topics, ``"hand"`` on hand state, command and stop.
+- MCAP sequence numbers count each topic's messages from 1;
+  ``ShapingError.seq`` is the frame number from 0.
+- Hand state: ``name`` the finger names (from the grasp), ``position`` the
+  proximal angles (rad); ``effort`` the fingers' force in the hand's own
+  unit, named in ``ShapingError.force_unit`` (``"N"`` for the simulated
+  hand, ``"strain count"`` for the BH8-262: ``|SG - baseline|``), which is
+  also where the force has a field of its own (``ShapingError.force``).
+  Command: the commanded angles (rad).
+- Setup: JSON of the task's settings and contours. Stop: the stop reason
+  and message.
+
+The custom types are defined once, in :data:`MSG_DEFS`; the per-frame
+fields of ``ShapingError`` come from :data:`ERROR_FIELDS` (row key = field
+name). Adding a per-frame value is one entry there: :meth:`RunLog.frame`
+writes it from the loop's row dict and :func:`read_log` gives it back.
+:func:`write_msg_package` writes the ament package ``shapegrasp_msgs``
+(``ros/shapegrasp_msgs`` in the repository) that ``ros2 bag play`` needs
+to publish these types.
 
 Surviving a crash: after each frame the pending MCAP chunk is closed and
 flushed to the operating system, so a run killed with ``kill -9`` leaves
 every frame but possibly the one being written. Such a log has no
-``metadata.yaml`` and no MCAP summary; :func:`read_log` then recovers the
-messages by scanning the records (``recovered=True``), and :func:`repair`
-writes a closed copy.
+``metadata.yaml`` and no MCAP summary, so indexed readers (``ros2 bag``,
+Foxglove) reject it; :func:`read_log` recovers the messages by scanning the
+records (``recovered=True``), and :func:`repair` (``shapegrasp replay
+--repair``) writes a closed copy that every reader opens.
 """
 
 import json
+import dataclasses
 import shutil
 import struct
+import time
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 
 import numpy as np
 
 from .errors import InvalidInput, MissingDependency
 
-__all__ = ["MSG_DEFS", "RunLog", "read_log", "repair", "LogData"]
+__all__ = ["MSG_DEFS", "ERROR_FIELDS", "TOPICS", "RunLog", "read_log", "repair", "LogData", "typestore",
+           "write_msg_package", "msg_package_files", "shaping_error_def"]
+
+# Per-frame values of ShapingError: (key in the loop's row dict = field name, ROS type).
+ERROR_FIELDS = (
+    ("phase", "string"),
+    ("error_px", "float64[]"),
+    ("global_mse", "float64"),
+    ("drift_px", "float64[]"),
+    ("centroid_px", "float64[]"),
+    ("force", "float64[]"),
+)
+# Row keys that go to the JointState topics: key -> (topic key, JointState field).
+JOINT_FIELDS = {"finger_rad": ("state", "position"), "command_rad": ("command", "position")}
+NOT_LOGGED = {"t"}  # the frame time is the stamp
+
+
+def shaping_error_def(fields):
+    """The ShapingError message definition with the per-frame `fields` ((name, ROS type) pairs)."""
+    return ("std_msgs/Header header\nuint32 seq\nstring[] finger_names\nstring force_unit\n"
+            + "".join(f"{kind} {name}\n" for name, kind in fields) + "float64[] contour_xy\n")
+
 
 MSG_DEFS = {
-    "shapegrasp_msgs/msg/TaskSetup": "std_msgs/Header header\nstring json\n",
+    "shapegrasp_msgs/msg/TaskSetup": "std_msgs/Header header\nbuiltin_interfaces/Time start\nstring json\n",
     "shapegrasp_msgs/msg/Grasp": (
         "std_msgs/Header header\nstring hand\nfloat64 theta_c_deg\nfloat64 phi_deg\nfloat64 total_delta_r\n"
         "string[] finger_names\nfloat64[] finger_theta_deg\nfloat64[] contact_xy\nfloat64[] target_xy\n"
         "float64[] finger_delta_r\nfloat64[] candidate_theta_deg\nfloat64[] candidate_delta_r\nuint32 valid_grasps\n"
     ),
-    "shapegrasp_msgs/msg/ShapingError": (
-        "std_msgs/Header header\nstring phase\nstring[] finger_names\nfloat64[] error_px\nfloat64 global_mse\n"
-        "float64[] drift_px\nfloat64[] centroid_px\nfloat64[] contour_xy\n"
-    ),
+    "shapegrasp_msgs/msg/ShapingError": shaping_error_def(ERROR_FIELDS),
+    "shapegrasp_msgs/msg/Stop": "std_msgs/Header header\nstring reason\nstring message\nuint32 frames\n",
 }
 TOPICS = {
     "setup": ("/shapegrasp/setup", "shapegrasp_msgs/msg/TaskSetup"),
@@ -59,53 +108,147 @@ TOPICS = {
     "state": ("/shapegrasp/hand_state", "sensor_msgs/msg/JointState"),
     "command": ("/shapegrasp/command", "sensor_msgs/msg/JointState"),
     "error": ("/shapegrasp/error", "shapegrasp_msgs/msg/ShapingError"),
-    "stop": ("/shapegrasp/stop", "shapegrasp_msgs/msg/TaskSetup"),
+    "stop": ("/shapegrasp/stop", "shapegrasp_msgs/msg/Stop"),
 }
-FINGERS = ["F1", "F2", "F3"]
+FRAME_IDS = {"setup": "camera", "grasp": "camera", "image": "camera", "error": "camera", "state": "hand",
+             "command": "hand", "stop": "hand"}
+LATCHED = ("setup", "grasp", "stop")
 JPEG_QUALITY = 90
+PACKAGE_VERSION = "0.1.0"
+_INFINITE = (9223372036, 854775807)  # how rosbag2 (Humble) writes an infinite QoS duration
+_TOPIC_KEY = {topic: key for key, (topic, _) in TOPICS.items()}
 
 
-def _typestore():
+def _rosbags():
     try:
-        from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+        import rosbags  # noqa: F401
     except ImportError:
         raise MissingDependency("run logs need rosbags: pip install 'shapegrasp[logs]'") from None
+
+
+def typestore(extra=None):
+    """A ROS 2 Humble typestore with the ``shapegrasp_msgs`` types registered.
+
+    Parameters
+    ----------
+    extra : dict, optional
+        Type name -> message definition, registered over :data:`MSG_DEFS`
+        (a log's own definitions, when reading it).
+    """
+    _rosbags()
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = {}
-    for name, text in MSG_DEFS.items():
-        types.update(get_types_from_msg(text, name))
+    for name, text in (MSG_DEFS | (extra or {})).items():
+        parsed = get_types_from_msg(text, name)
+        types.update({k: v for k, v in parsed.items() if k.startswith("shapegrasp_msgs/")})
     store.register(types)
     return store
 
 
-def _stamp(store, t):
-    ns = int(round(t * 1e9))
-    Time = store.types["builtin_interfaces/msg/Time"]
-    return store.types["std_msgs/msg/Header"](stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="camera"), ns
+def _qos(latched):
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    inf = QosTime(*_INFINITE)
+    return Qos(QosHistory.KEEP_LAST, 1 if latched else 10, QosReliability.RELIABLE,
+               QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE, inf, inf,
+               QosLiveliness.AUTOMATIC, inf, False)
+
+
+def _encode(kind, value, what):
+    try:
+        if kind.endswith("[]"):
+            base = kind[:-2]
+            if base == "string":
+                return [str(v) for v in value]
+            return np.asarray(value, float if base.startswith("float") else np.int64).reshape(-1)
+        if kind == "string":
+            return str(value)
+        if kind == "bool":
+            return bool(value)
+        return float(value) if kind.startswith("float") else int(value)
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"run log: frame field '{what}' = {value!r} is not a {kind}: {exc}") from None
+
+
+def _decode(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    return value
 
 
 class RunLog:
     """Writes one run's rosbag2 (MCAP) log into the folder `path`.
 
     An existing log at `path` is replaced.
+
+    Parameters
+    ----------
+    path : str or Path
+    force_unit : str
+        The unit of the hand's force (``Hand.force_unit``).
+    finger_names : sequence of str, optional
+        Otherwise taken from the grasp (:meth:`grasp`), or ``F1..Fn`` when
+        frames come with no grasp logged.
+    start_ns : int, optional
+        Wall-clock start of the run (ns since the epoch); now by default.
     """
 
-    def __init__(self, path):
+    def __init__(self, path, force_unit="N", finger_names=None, start_ns=None):
+        _rosbags()
         from rosbags.rosbag2 import StoragePlugin, Writer
 
-        self.store = _typestore()
+        self.store = typestore()
         self.path = Path(path)
+        self.force_unit = str(force_unit)
+        self.finger_names = None if finger_names is None else [str(n) for n in finger_names]
+        self.start_ns = time.time_ns() if start_ns is None else int(start_ns)
         if self.path.exists():
             shutil.rmtree(self.path)
         self.writer = Writer(self.path, version=8, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
-        self.conn = {key: self.writer.add_connection(topic, msgtype, typestore=self.store)
+        self.conn = {key: self.writer.add_connection(topic, msgtype, typestore=self.store,
+                                                     offered_qos_profiles=[_qos(key in LATCHED)])
                      for key, (topic, msgtype) in TOPICS.items()}
+        self.sequence = {key: 0 for key in TOPICS}
         self.frames = 0
         self._closed = False
 
+    def _header(self, key, t):
+        ns = self.start_ns + int(round(t * 1e9))
+        T = self.store.types
+        stamp = T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+        return T["std_msgs/msg/Header"](stamp=stamp, frame_id=FRAME_IDS[key]), ns
+
     def _write(self, key, msg, ns):
-        self.writer.write(self.conn[key], ns, self.store.serialize_cdr(msg, TOPICS[key][1]))
+        """Write one message with its topic's next MCAP sequence number."""
+        from rosbags.rosbag2.storage_mcap import write_record, write_uint16, write_uint32, write_uint64
+
+        conn = self.conn[key]
+        data = self.store.serialize_cdr(msg, TOPICS[key][1])
+        self.sequence[key] += 1
+        # rosbags' MCAP writer (pinned: 0.11.9) always writes sequence 0; this is its write() with the sequence
+        storage = self.writer.storage
+        storage.message_start_time = min(ns, storage.message_start_time)
+        storage.message_end_time = max(ns, storage.message_end_time)
+        storage.channel_stats[conn.id] += 1
+        chunk = storage.chunk
+        chunk.message_start_time = min(ns, chunk.message_start_time)
+        chunk.message_end_time = max(ns, chunk.message_end_time)
+        chunk.msgs[conn.id].append((ns, chunk.bio.tell()))
+        rec = BytesIO()
+        write_uint16(rec, conn.id)
+        write_uint32(rec, self.sequence[key])
+        write_uint64(rec, ns)
+        write_uint64(rec, ns)
+        rec.write(data)
+        write_record(chunk.bio, 0x05, rec)
+        self.writer.counts[conn.id] += 1
+        if chunk.bio.tell() > 2**20:
+            storage.close_chunk()
 
     def _flush(self):
         storage = self.writer.storage
@@ -114,13 +257,17 @@ class RunLog:
         storage.bio.flush()
 
     def setup(self, data, t=0.0):
-        header, ns = _stamp(self.store, t)
-        self._write("setup", self.store.types[TOPICS["setup"][1]](header=header, json=json.dumps(data)), ns)
+        header, ns = self._header("setup", t)
+        T = self.store.types
+        start = T["builtin_interfaces/msg/Time"](sec=self.start_ns // 10**9, nanosec=self.start_ns % 10**9)
+        self._write("setup", T[TOPICS["setup"][1]](header=header, start=start, json=json.dumps(data)), ns)
         self._flush()
 
     def grasp(self, grasp, t=0.0):
-        header, ns = _stamp(self.store, t)
+        header, ns = self._header("grasp", t)
         f = grasp.fingers
+        if self.finger_names is None:
+            self.finger_names = [x.name for x in f]
         msg = self.store.types[TOPICS["grasp"][1]](
             header=header, hand=grasp.hand, theta_c_deg=grasp.theta_c_deg, phi_deg=grasp.phi_deg,
             total_delta_r=grasp.total_delta_r, finger_names=[x.name for x in f],
@@ -134,32 +281,58 @@ class RunLog:
         self._flush()
 
     def frame(self, t, frame, contour, row):
-        """One loop frame: image, hand state, command and errors; flushed."""
+        """One loop frame: image, hand state, command and errors; flushed.
+
+        Parameters
+        ----------
+        t : float
+            Frame time from the run's start (s).
+        frame : (H, W, 3) uint8 ndarray
+            BGR image.
+        contour : (N, 2) float ndarray or None
+        row : dict
+            The loop's values: every key of :data:`ERROR_FIELDS` and
+            :data:`JOINT_FIELDS` (``t`` may be there too); any other key is
+            an error, so that no value is dropped unnoticed.
+        """
         import cv2
 
-        header, ns = _stamp(self.store, t)
+        unknown = set(row) - {k for k, _ in ERROR_FIELDS} - set(JOINT_FIELDS) - NOT_LOGGED
+        if unknown:
+            raise InvalidInput(f"run log: frame field(s) {', '.join(sorted(map(repr, unknown)))} have no place in "
+                               "the log; add them to recording.ERROR_FIELDS")
+        missing = ({k for k, _ in ERROR_FIELDS} | set(JOINT_FIELDS)) - set(row)
+        if missing:
+            raise InvalidInput(f"run log: the frame lacks field(s) {', '.join(sorted(map(repr, missing)))}")
+        n = len(np.asarray(row["finger_rad"]).reshape(-1))
+        names = self.finger_names if self.finger_names is not None else [f"F{i + 1}" for i in range(n)]
+        if len(names) != n:
+            raise InvalidInput(f"run log: the frame has {n} finger values but the log names {len(names)} fingers")
+        values = {name: _encode(kind, row[name], name) for name, kind in ERROR_FIELDS}  # all checked before writing
+        positions = {key: _encode("float64[]", row[what], what) for what, (key, _) in JOINT_FIELDS.items()}
         ok, jpeg = cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
+        if not ok:
+            raise InvalidInput(f"run log: frame at t={t:g} s could not be JPEG-encoded (shape {np.shape(frame)})")
         T = self.store.types
+        header, ns = self._header("image", t)
         self._write("image", T[TOPICS["image"][1]](header=header, format="jpeg", data=jpeg.reshape(-1)), ns)
         empty = np.zeros(0)
-        self._write("state", T[TOPICS["state"][1]](
-            header=header, name=FINGERS, position=np.asarray(row["finger_rad"], float), velocity=empty,
-            effort=np.asarray(row["force"], float)), ns)
-        self._write("command", T[TOPICS["command"][1]](
-            header=header, name=FINGERS, position=np.asarray(row["command_rad"], float), velocity=empty,
-            effort=empty), ns)
+        for key in ("state", "command"):
+            header, ns = self._header(key, t)
+            self._write(key, T[TOPICS[key][1]](
+                header=header, name=list(names), position=positions[key], velocity=empty,
+                effort=values["force"] if key == "state" else empty), ns)
+        header, ns = self._header("error", t)
         self._write("error", T[TOPICS["error"][1]](
-            header=header, phase=row["phase"], finger_names=FINGERS, error_px=np.asarray(row["error_px"], float),
-            global_mse=float(row["global_mse"]), drift_px=np.asarray(row["drift_px"], float),
-            centroid_px=np.asarray(row["centroid_px"], float),
+            header=header, seq=self.frames, finger_names=list(names), force_unit=self.force_unit, **values,
             contour_xy=np.asarray(contour, float).reshape(-1) if contour is not None else empty), ns)
         self.frames += 1
         self._flush()
 
     def stop(self, reason, message, t):
-        header, ns = _stamp(self.store, t)
-        data = {"stop_reason": reason, "stop_message": message}
-        self._write("stop", self.store.types[TOPICS["stop"][1]](header=header, json=json.dumps(data)), ns)
+        header, ns = self._header("stop", t)
+        self._write("stop", self.store.types[TOPICS["stop"][1]](
+            header=header, reason=str(reason), message=str(message), frames=self.frames), ns)
 
     def close(self):
         if not self._closed:
@@ -169,24 +342,60 @@ class RunLog:
 
 @dataclass
 class LogData:
-    """What a log holds, decoded."""
+    """What a log holds, decoded.
+
+    Attributes
+    ----------
+    setup : dict
+    grasp : dict
+        Every field of the Grasp message but the header.
+    frames : list of (float, bytes)
+        Frame time (s from the start) and JPEG.
+    rows : list of dict
+        Per frame: ``t``, every :data:`ERROR_FIELDS` value, ``finger_rad``,
+        ``command_rad``, ``seq`` and any further field the log's
+        ShapingError holds.
+    contours : list of (N, 2) ndarray or None
+    stop : dict
+        ``stop_reason``, ``stop_message``, ``frames``.
+    finger_names : list of str
+    force_unit : str
+    start_ns : int
+        The run's wall-clock start (ns since the epoch; 0 for logs that do
+        not record it).
+    recovered : bool
+        The log was left unclosed (by a crash) and read by scanning.
+    skipped : int
+        Messages that could not be decoded (the one a crash cut).
+    """
 
     setup: dict = None
     grasp: dict = None
-    frames: list = field(default_factory=list)  # (t, jpeg bytes)
-    rows: list = field(default_factory=list)  # per-frame dicts, as the loop logs them
+    frames: list = field(default_factory=list)
+    rows: list = field(default_factory=list)
     contours: list = field(default_factory=list)
     stop: dict = None
+    finger_names: list = None
+    force_unit: str = None
+    start_ns: int = 0
     recovered: bool = False
+    skipped: int = 0
 
 
-def _iter_raw(path):
-    """(topic, msgtype, ns, raw) from a log, recovering an unclosed one."""
+def _iter_raw(path, schemas=None):
+    """(topic, msgtype, ns, raw) from a log, recovering an unclosed one.
+
+    `schemas`, a dict, receives each type's message definition as the log
+    stores it.
+    """
     path = Path(path)
+    schemas = {} if schemas is None else schemas
     if (path / "metadata.yaml").is_file():
         from rosbags.rosbag2 import Reader
 
         with Reader(path) as reader:
+            for conn in reader.connections:
+                schemas[conn.msgtype] = conn.msgdef.data
             for conn, ns, raw in reader.messages():
                 yield conn.topic, conn.msgtype, ns, raw
         return
@@ -203,9 +412,33 @@ def _iter_raw(path):
         try:
             # in file order: log-time order would need the (missing) summary
             for schema, channel, message in reader.iter_messages(log_time_order=False):
+                schemas.setdefault(schema.name, schema.data.decode("utf-8", "replace"))
                 yield channel.topic, schema.name, message.log_time, message.data
-        except (McapError, EOFError, ValueError, struct.error):  # the tail the crash cut
+        except (McapError, EOFError, ValueError, struct.error):  # the tail the crash cut: the end of the log
             return
+
+
+def _load(path):
+    """Every message of a log, decoded with the log's own type definitions."""
+    schemas = {}
+    raw = list(_iter_raw(path, schemas))
+    ours = {name: text for name, text in schemas.items() if name.startswith("shapegrasp_msgs/")}
+    try:
+        store = typestore(ours)
+    except Exception as exc:  # noqa: BLE001  rosbags raises several types for a bad definition
+        raise InvalidInput(f"run log '{path}' holds message definitions this shapegrasp cannot read: {exc}") from None
+    out, skipped = [], 0
+    for topic, msgtype, ns, data in raw:
+        try:
+            out.append((topic, ns, store.deserialize_cdr(data, msgtype)))
+        except Exception:  # noqa: BLE001  a message cut by a crash; counted in LogData.skipped
+            skipped += 1
+    return out, skipped
+
+
+def _fields(msg, skip=("header",)):
+    return {f.name: _decode(getattr(msg, f.name)) for f in dataclasses.fields(msg)
+            if f.name not in skip and not f.name.startswith("__")}
 
 
 def read_log(path):
@@ -215,62 +448,157 @@ def read_log(path):
     -------
     LogData
     """
+    _rosbags()
     path = Path(path)
     if not path.exists():
         raise InvalidInput(f"run log '{path}' does not exist")
-    store = _typestore()
-    data = LogData(recovered=not (path / "metadata.yaml").is_file())
-    pending = {}
-    for topic, msgtype, ns, raw in _iter_raw(path):
-        try:
-            msg = store.deserialize_cdr(raw, msgtype)
-        except Exception:  # a message cut by the crash
-            continue
-        t = ns / 1e9
-        if topic == TOPICS["setup"][0]:
+    messages, skipped = _load(path)
+    data = LogData(recovered=not (path / "metadata.yaml").is_file(), skipped=skipped)
+    for topic, ns, msg in messages:
+        if _TOPIC_KEY.get(topic) == "setup":
             data.setup = json.loads(msg.json)
-        elif topic == TOPICS["stop"][0]:
-            data.stop = json.loads(msg.json)
-        elif topic == TOPICS["grasp"][0]:
-            data.grasp = {"theta_c_deg": msg.theta_c_deg, "phi_deg": msg.phi_deg, "valid_grasps": msg.valid_grasps}
-        else:
-            pending.setdefault(ns, {})[topic] = msg
-            if len(pending[ns]) == 4:  # a whole frame: image, state, command, error
-                _frame(data, t, pending.pop(ns))
+            start = getattr(msg, "start", None)
+            data.start_ns = 0 if start is None else start.sec * 10**9 + start.nanosec
+            break
     if data.setup is None:
         raise InvalidInput(f"run log '{path}' has no task setup: it is not a shapegrasp log or was cut at once")
+    pending = {}
+    for topic, ns, msg in messages:
+        key = _TOPIC_KEY.get(topic)
+        if key == "stop":
+            if hasattr(msg, "reason"):
+                data.stop = {"stop_reason": msg.reason, "stop_message": msg.message, "frames": int(msg.frames)}
+            else:  # logs before the Stop type carried JSON
+                data.stop = json.loads(msg.json)
+        elif key == "grasp":
+            data.grasp = _fields(msg)
+        elif key in ("image", "state", "command", "error"):
+            pending.setdefault(ns, {})[key] = msg
+            if len(pending[ns]) == 4:  # a whole frame: image, state, command, error
+                _frame(data, (ns - data.start_ns) / 1e9, pending.pop(ns))
     return data
 
 
 def _frame(data, t, msgs):
-    img, state = msgs[TOPICS["image"][0]], msgs[TOPICS["state"][0]]
-    cmd, err = msgs[TOPICS["command"][0]], msgs[TOPICS["error"][0]]
+    img, state, cmd, err = msgs["image"], msgs["state"], msgs["command"], msgs["error"]
     data.frames.append((t, bytes(img.data)))
-    data.rows.append({
-        "t": t, "phase": err.phase, "error_px": err.error_px.tolist(), "global_mse": float(err.global_mse),
-        "finger_rad": state.position.tolist(), "command_rad": cmd.position.tolist(), "force": state.effort.tolist(),
-        "drift_px": err.drift_px.tolist(), "centroid_px": err.centroid_px.tolist(),
-    })
+    row = {"t": t}
+    row.update(_fields(err, skip=("header", "finger_names", "force_unit", "contour_xy")))
+    row["finger_rad"] = state.position.tolist()
+    row["command_rad"] = cmd.position.tolist()
+    row.setdefault("force", state.effort.tolist())
+    data.rows.append(row)
+    data.finger_names = list(getattr(err, "finger_names", state.name))
+    data.force_unit = getattr(err, "force_unit", None)
     data.contours.append(err.contour_xy.reshape(-1, 2) if len(err.contour_xy) else None)
 
 
 def repair(path, dest=None):
     """Write a closed copy of a log left by a crash; returns its path."""
+    _rosbags()
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     path = Path(path)
     dest = Path(dest) if dest is not None else path.with_name(path.name + "-repaired")
     if dest.exists():
         shutil.rmtree(dest)
-    store = _typestore()
+    schemas = {}
+    raw = list(_iter_raw(path, schemas))
+    store = typestore({k: v for k, v in schemas.items() if k.startswith("shapegrasp_msgs/")})
     writer = Writer(dest, version=8, storage_plugin=StoragePlugin.MCAP)
     writer.open()
     conns = {}
     try:
-        for topic, msgtype, ns, raw in _iter_raw(path):
+        for topic, msgtype, ns, data in raw:
             if topic not in conns:
-                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
-            writer.write(conns[topic], ns, raw)
+                key = _TOPIC_KEY.get(topic)
+                qos = [_qos(key in LATCHED)] if key is not None else []
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=qos)
+            writer.write(conns[topic], ns, data)
     finally:
         writer.close()
     return dest
+
+
+# -- the ament package ------------------------------------------------------------
+
+_CMAKE = """cmake_minimum_required(VERSION 3.8)
+project(shapegrasp_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${{PROJECT_NAME}}
+{files}
+  DEPENDENCIES builtin_interfaces std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()
+"""
+
+_PACKAGE_XML = """<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>shapegrasp_msgs</name>
+  <version>{version}</version>
+  <description>Message types of shapegrasp's run logs (generated from shapegrasp.recording.MSG_DEFS).</description>
+  <maintainer email="shapegrasp@example.org">shapegrasp</maintainer>
+  <license>Apache-2.0</license>
+
+  <buildtool_depend>ament_cmake</buildtool_depend>
+  <buildtool_depend>rosidl_default_generators</buildtool_depend>
+
+  <depend>builtin_interfaces</depend>
+  <depend>std_msgs</depend>
+
+  <exec_depend>rosidl_default_runtime</exec_depend>
+
+  <member_of_group>rosidl_interface_packages</member_of_group>
+
+  <export>
+    <build_type>ament_cmake</build_type>
+  </export>
+</package>
+"""
+
+_README = """# shapegrasp_msgs
+
+Generated by `shapegrasp.recording.write_msg_package` from `MSG_DEFS`; do
+not edit by hand. Build it in a ROS 2 workspace so that `ros2 bag play`
+publishes shapegrasp's own topics:
+
+    cp -r ros/shapegrasp_msgs ~/ws/src/ && cd ~/ws && colcon build --packages-select shapegrasp_msgs
+    source install/setup.bash && ros2 bag play out/rosbag
+"""
+
+
+def msg_package_files():
+    """The files of the ``shapegrasp_msgs`` package: relative path -> text."""
+    names = sorted(name.rsplit("/", 1)[1] for name in MSG_DEFS)
+    files = {f"msg/{n}.msg": MSG_DEFS[f"shapegrasp_msgs/msg/{n}"] for n in names}
+    files["CMakeLists.txt"] = _CMAKE.format(files="\n".join(f'  "msg/{n}.msg"' for n in names))
+    files["package.xml"] = _PACKAGE_XML.format(version=PACKAGE_VERSION)
+    files["README.md"] = _README
+    return files
+
+
+def write_msg_package(folder):
+    """Write the ament package ``shapegrasp_msgs`` into `folder`; returns its path.
+
+    ``python -c "from shapegrasp.recording import write_msg_package; write_msg_package('ros/shapegrasp_msgs')"``
+    regenerates the copy in the repository.
+    """
+    folder = Path(folder)
+    if folder.name != "shapegrasp_msgs":
+        raise InvalidInput(f"the package folder must be named 'shapegrasp_msgs', got '{folder.name}'")
+    for rel, text in msg_package_files().items():
+        out = folder / rel
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+    for old in (folder / "msg").glob("*.msg"):  # a type dropped from MSG_DEFS
+        if f"msg/{old.name}" not in msg_package_files():
+            old.unlink()
+    return folder

@@ -274,12 +274,12 @@ class RosbagImages(Source):
             from rosbags.highlevel import AnyReader
         except ImportError:
             raise MissingDependency("reading rosbags needs rosbags: pip install 'shapegrasp[logs]'") from None
-        from ..recording import _typestore
+        from ..recording import typestore
 
         if not (self.path / "metadata.yaml").is_file():
             raise CameraError(f"'{self.path}' is not a closed rosbag2 log (no metadata.yaml); "
                               "a crashed log can be closed with 'shapegrasp replay --repair'")
-        self.reader = AnyReader([self.path], default_typestore=_typestore())
+        self.reader = AnyReader([self.path], default_typestore=typestore())
         self.reader.open()
         kinds = ("sensor_msgs/msg/CompressedImage", "sensor_msgs/msg/Image")
         conns = [c for c in self.reader.connections if c.msgtype in kinds and (self.topic in (None, c.topic))]

@@ -1,0 +1,13 @@
+std_msgs/Header header
+string hand
+float64 theta_c_deg
+float64 phi_deg
+float64 total_delta_r
+string[] finger_names
+float64[] finger_theta_deg
+float64[] contact_xy
+float64[] target_xy
+float64[] finger_delta_r
+float64[] candidate_theta_deg
+float64[] candidate_delta_r
+uint32 valid_grasps

@@ -1,0 +1,11 @@
+std_msgs/Header header
+uint32 seq
+string[] finger_names
+string force_unit
+string phase
+float64[] error_px
+float64 global_mse
+float64[] drift_px
+float64[] centroid_px
+float64[] force
+float64[] contour_xy

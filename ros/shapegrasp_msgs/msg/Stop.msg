@@ -1,0 +1,4 @@
+std_msgs/Header header
+string reason
+string message
+uint32 frames
