@@ -106,7 +106,8 @@ def test_fingers_move_together_in_one_moves_time():
         hand.move_fingers([0.0, 0.0, 0.0])
         n = len(emu.received)
         three = timed([0.8, 0.8, 0.8])
-        assert emu.received[n:].count("123M") == 1 and not any(c.endswith("M") and c != "123M" for c in emu.received[n:])
+        moves = [c for c in emu.received[n:] if c.endswith("M")]
+        assert moves == ["123M"]
         expected = 5729 / 12000 * 0.25
         assert one > 0.9 * expected and three > 0.9 * expected
         assert three < one + 0.5 * expected  # one after another would be about 3 x `one`

@@ -91,7 +91,7 @@ def build_parser():
     p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
     p.add_argument("--camera", required=True, help="camera source: image, folder, video, device:N, kinect:[DUMP], "
                                                    "realsense:[RECORDING] or rosbag:LOG")
-    p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?baud=9600&strain_limit=N]")
+    p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?mode=realtime&strain_band=N]")
     p.add_argument("--setup", help="a setup file (versioned JSON) instead of --point/--target/--roi")
     p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
     p.add_argument("--target", help="desired contour: JSON, mask, or a shape spec (dent:at=A/B/C,depth=D, "
