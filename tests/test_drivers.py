@@ -93,22 +93,23 @@ def test_blocked_finger_answers_err_16_and_the_caller_goes_on(emu, hand):
 
 
 def test_fingers_move_together_in_one_moves_time():
-    with HandEmulator(time_scale=0.25) as emu:
+    with HandEmulator(time_scale=0.0) as emu:
         hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
         hand.initialize()
+        emu.time_scale = 0.5
 
         def timed(targets):
             t0 = time.monotonic()
             hand.move_fingers(targets)
             return time.monotonic() - t0
 
-        one = timed([0.8, 0.0, 0.0])  # 5,729 counts: 0.48 s of hand time, 0.12 s at this scale
+        one = timed([0.8, 0.0, 0.0])  # 5,729 counts: 0.48 s of hand time, 0.24 s at this scale
         hand.move_fingers([0.0, 0.0, 0.0])
         n = len(emu.received)
         three = timed([0.8, 0.8, 0.8])
         moves = [c for c in emu.received[n:] if c.endswith("M")]
         assert moves == ["123M"]
-        expected = 5729 / 12000 * 0.25
+        expected = 5729 / 12000 * 0.5
         assert one > 0.9 * expected and three > 0.9 * expected
         assert three < one + 0.5 * expected  # one after another would be about 3 x `one`
         hand.close()
@@ -137,9 +138,10 @@ def test_strain_baseline_and_band():
 
 
 def test_ctrl_c_aborts_a_move_midway():
-    with HandEmulator(time_scale=1.0) as emu:
+    with HandEmulator(time_scale=0.0) as emu:
         hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
         hand.initialize()
+        emu.time_scale = 1.0
         timer = threading.Timer(0.4, _thread.interrupt_main)  # Ctrl-C while the fingers close (1.7 s)
         t0 = time.monotonic()
         timer.start()

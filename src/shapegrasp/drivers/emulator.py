@@ -8,10 +8,15 @@ in the fingers' way, and can be told to fail. Use it as::
     with HandEmulator(time_scale=0.1, contact_counts=(9000, 9000, 9000)) as emu:
         hand = BH262(emu.device)
 
-Behaviours and their sources (the sources are listed in the README's
-hardware section: M07/M44 are the BH8-series manual for firmware 4.3x/4.4,
-API is the BHand API's ``BHandSerialDriver.cpp``, WIKI Barrett's support
-wiki):
+Behaviours and their sources. M07 is Barrett's BH8-Series User's Manual,
+document D3000 AF.00 (firmware 4.3x; pages 30, 31, 38-41, 81), M44 the same
+manual for firmware 4.4 (pages 39, 56), API the BarrettHand API 4.4's
+``BHandSerialDriver.cpp``, WIKI Barrett's support wiki (Hand/262/Supervisory,
+Hand/262/Realtime). The public serial drivers: YARP
+(``zohannn/ARoS_ROS_interface_DEPS``, ``barrett_hand_826X.cpp``), MIT
+(``Learning-and-Intelligent-Systems/mit-ros-pkg``, ``handif.c``), LG
+(``dmiller12/libgripper``, ``barrett_hand_driver.cpp``) and IJS
+(``mmmatjaz/BarrettHand``, ``RtServer/bh262.cpp``).
 
 ========================================  ==========================  ================================
 behaviour                                 emulator                    source
