@@ -168,6 +168,10 @@ def test_baud_switch(emu, hand):
         hand.read()
     with pytest.raises(InvalidInput, match="not a BH8-262 baud rate"):
         hand.set_baud(57600)
+    emu.baud = 38400
+    hand.reset()  # RESET: back to 9600, the banner at the new rate, read past
+    assert emu.baud == 9600 and hand._port.baudrate == 9600 and emu.received[-2:] == ["RESET", ""]
+    hand.initialize()
 
 
 def test_baud_switch_at_initialisation():

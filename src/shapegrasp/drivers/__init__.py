@@ -7,8 +7,13 @@ the interface are radians; counts are converted inside the drivers.
 
 Drivers register by scheme and open from a spec string::
 
-    hand = drivers.open_hand("bh262:/dev/ttyUSB0")          # the real hand
-    hand = drivers.open_hand("bh262:/dev/pts/5?baud=38400")  # another baud rate
+    hand = drivers.open_hand("bh262:/dev/ttyUSB0")                # the real hand, supervisory mode
+    hand = drivers.open_hand("bh262:/dev/pts/5?baud=38400")        # a hand already at 38400 baud
+    hand = drivers.open_hand("bh262:/dev/ttyUSB0?mode=realtime&switch_baud=38400")  # RealTime, switched to 38400
+
+Every hand names the unit of its force readings and its contact and
+overload thresholds in that unit (``force_unit``, ``contact_threshold``,
+``overload_threshold``; :class:`Hand`).
 
 ``shapegrasp hand-emulator`` serves an emulated BH8-262 on a pseudo-terminal
 and prints its device path, so the real-hardware path can be tried with no

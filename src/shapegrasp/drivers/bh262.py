@@ -215,13 +215,14 @@ class BH262(Hand):
             raise HandFault(f"lost the serial port '{self.port_name}' during '{what}': {exc}") from None
 
     def _read_until(self, end, timeout, what):
+        """Read up to the first `end` (anything after it, such as a banner, stays unread or is dropped)."""
         buf = b""
         deadline = time.monotonic() + timeout
-        while not buf.endswith(end):
+        while end not in buf:
             if time.monotonic() > deadline:
                 raise HandFault(f"no reply from the hand to '{what}' within {timeout:g} s")
             buf += self._io(what, lambda: self._port.read(self._port.in_waiting or 1))
-        return buf
+        return buf[: buf.index(end) + len(end)]
 
     def _read_exactly(self, n, timeout, what):
         buf = b""
@@ -472,6 +473,14 @@ class BH262(Hand):
         except HandFault:
             raise HandFault(f"no prompt from the hand at {baud} baud after '{text}'") from None
         self._quiet(text)
+
+    def reset(self):
+        """``RESET``: the hand goes back to 9600 baud and prints its banner; the port follows."""
+        self._safe(self.command, "RESET")
+        self._io("RESET", lambda: setattr(self._port, "baudrate", 9600))
+        time.sleep(self.baud_settle)
+        self._safe(self.wake)
+        self._initialized = False
 
     def close(self):
         try:
