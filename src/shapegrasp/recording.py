@@ -427,12 +427,16 @@ def _load(path):
         store = typestore(ours)
     except Exception as exc:  # noqa: BLE001  rosbags raises several types for a bad definition
         raise InvalidInput(f"run log '{path}' holds message definitions this shapegrasp cannot read: {exc}") from None
+    closed = (Path(path) / "metadata.yaml").is_file()
     out, skipped = [], 0
     for topic, msgtype, ns, data in raw:
         try:
             out.append((topic, ns, store.deserialize_cdr(data, msgtype)))
-        except Exception:  # noqa: BLE001  a message cut by a crash; counted in LogData.skipped
-            skipped += 1
+        except Exception as exc:  # noqa: BLE001  rosbags raises several types for bad CDR
+            if closed:  # a closed log has no cut message: this one is broken
+                raise InvalidInput(f"run log '{path}': a {msgtype} message on {topic} cannot be decoded: {exc}") \
+                    from None
+            skipped += 1  # the message a crash cut; counted in LogData.skipped
     return out, skipped
 
 
