@@ -374,3 +374,35 @@ def test_generated_objects_stop_fingers_where_the_physics_says():
 
 def test_finger_range_constants():
     assert FINGER_COUNTS == 17500 and RAD == pytest.approx(np.deg2rad(140) / 17500)
+
+
+def test_the_shaping_loop_goes_on_through_err_16(tmp_path):
+    """Today's loop against the emulator: F1 stalls on a solid object (ERR 16 frame after frame), the run goes on."""
+    import cv2
+
+    from common import dented, disk_image
+    from shapegrasp.cameras import open_camera
+    from shapegrasp.segmentation import extract_object
+    from shapegrasp.selection import select_grasp
+    from shapegrasp.shaping import LoopConfig, shape
+
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i in range(30):
+        cv2.imwrite(str(folder / f"{i:03d}.png"), disk_image())
+    with HandEmulator(time_scale=0.0, contact_counts=(200, None, None), stiffness=0.0, crush_counts=50) as emu, \
+            open_camera(f"folder:{folder}") as cam:
+        hand = BH262(emu.device, timeout=0.5)
+        hand.initialize()
+        _, first = cam.read()
+        region = extract_object(first, (160, 150))
+        grasp = select_grasp(region.contour, dented(60, [(30, 10), (150, 10), (270, 10)], center=(160.0, 120.0)),
+                             center=region.centroid)
+        config = LoopConfig(duration=10.0, contact_force=hand.contact_threshold, max_force=hand.overload_threshold)
+        result = shape(cam, hand, grasp, config)
+        hand.close()
+    assert result.stop_reason == "camera_ended", result.message  # not "hand_fault"
+    stopped_short = [reply for cmd, reply in hand.log if cmd == "123M" and reply == ["ERR 16"]]
+    assert len(stopped_short) >= 10
+    assert emu.position["1"] == pytest.approx(250, abs=1) and emu.position["2"] > 500
+    assert len(result.log.arrays()["t"]) == 29
