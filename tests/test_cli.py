@@ -30,7 +30,7 @@ def scene(tmp_path):
 
 def test_select_json(capsys, scene):
     code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
-                         "--target", str(scene / "target.json"), "--json")
+                         "--target", str(scene / "target.json"), "--json", "--method", "paper")
     assert code == 0, err
     result = json.loads(out)
     assert result["center"] == pytest.approx([160, 120], abs=0.5)
@@ -74,10 +74,31 @@ def test_bad_input_is_one_line_and_exit_2(capsys, scene, argv, message):
 def test_no_valid_grasp_exits_3_with_reason(capsys, scene, tmp_path):
     bigger = dented(80, [], center=(160.0, 120.0))
     (tmp_path / "big.json").write_text(json.dumps(bigger.tolist()))
+    for method, reason in (("paper", "too_few_peaks"), ("reach", "no_reduction")):
+        code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                             "--target", str(tmp_path / "big.json"), "--method", method, "--px-per-mm", "2")
+        assert code == 3
+        assert reason in err and len(err.strip().splitlines()) == 1
+
+
+def test_select_reach_json_has_the_configuration_and_the_paths(capsys, scene):
     code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
-                         "--target", str(tmp_path / "big.json"))
-    assert code == 3
-    assert "too_few_peaks" in err and len(err.strip().splitlines()) == 1
+                         "--target", str(scene / "target.json"), "--json", "--px-per-mm", "2")
+    assert code == 0, err
+    g = json.loads(out)["grasp"]
+    assert set(g["config"]) == {"yaw_deg", "spread_deg"} and g["predicted_reduction"] > 0
+    assert set(g["balance"]) == {"net_force_px", "net_torque_px2", "imbalance"}
+    # the planted dents at 10, 130 and 250 deg are where the fingers touch (within 4 deg)
+    got = sorted(f["theta_deg"] for f in g["fingers"])
+    assert np.allclose(got, [10.0, 130.0, 250.0], atol=4.0), got
+    for f in g["fingers"]:
+        assert len(f["path"]) == 2 and f["push_px"] > 0 and f["push_mm"] == pytest.approx(f["push_px"] / 2)
+
+
+def test_select_without_a_scale_warns_about_the_radial_model(capsys, scene):
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                         "--target", str(scene / "target.json"))
+    assert code == 0 and "px_per_mm) is unknown" in err
 
 
 def test_console_script_usage_errors_are_one_line(scene):

@@ -397,6 +397,7 @@ def test_the_shaping_loop_goes_on_through_err_16(tmp_path):
         _, first = cam.read()
         region = extract_object(first, (160, 150))
         grasp = select_grasp(region.contour, dented(60, [(30, 10), (150, 10), (270, 10)], center=(160.0, 120.0)),
+                             method="paper",
                              center=region.centroid)
         config = LoopConfig(duration=10.0, contact_force=hand.contact_threshold, max_force=hand.overload_threshold)
         result = shape(cam, hand, grasp, config)

@@ -89,8 +89,8 @@ def test_alignment_on_the_real_finger_lines_with_a_scale(frames, tmp_path):
     said = []
     kwargs = dict(point=(160, 150), target="dent:at=30/150/270,depth=10,width=20", duration=0.3, dry_run=True,
                   emulator_time_scale=0.0, assume_yes=True, say=said.append)
-    paper = run_at_robot(f"folder:{frames}", None, **kwargs)
-    lines = run_at_robot(f"folder:{frames}", None, px_per_mm=1.6, **kwargs)  # a 37 mm disk
+    paper = run_at_robot(f"folder:{frames}", None, method="paper", **kwargs)
+    lines = run_at_robot(f"folder:{frames}", None, px_per_mm=1.6, method="paper", **kwargs)  # a 37 mm disk
     assert paper["alignment"]["method"] == "paper" and lines["alignment"]["method"] == "lines"
     assert max(lines["alignment"]["miss_mm"].values()) < 0.5
     # F3's line passes through the centre either way; F1/F2 need a different spread on their own pivots
@@ -98,9 +98,19 @@ def test_alignment_on_the_real_finger_lines_with_a_scale(frames, tmp_path):
     assert abs(lines["alignment"]["spread_deg"] - paper["alignment"]["spread_deg"]) > 5.0
 
 
-def test_an_object_too_small_for_the_real_finger_lines_is_a_clear_error(frames, capsys):
+def test_reach_at_the_robot_uses_the_grasp_configuration(frames, tmp_path):
+    kwargs = dict(point=(160, 150), target="dent:at=30/150/270,depth=10,width=20", duration=0.3, dry_run=True,
+                  emulator_time_scale=0.0, assume_yes=True, say=lambda text: None)
+    reach = run_at_robot(f"folder:{frames}", None, px_per_mm=1.6, **kwargs)
+    g = reach["grasp"]["grasp"]
+    assert reach["alignment"]["method"] == "reach" and reach["method"] == "reach"
+    assert reach["alignment"]["rotation_deg"] == pytest.approx(g["config"]["yaw_deg"])
+    assert reach["alignment"]["spread_deg"] == pytest.approx(g["config"]["spread_deg"])
+
+
+def test_an_object_too_small_for_the_real_finger_lines_is_no_grasp_not_bad_input(frames, capsys):
     code = main(["run", "--camera", str(frames), "--dry-run", "--point", "160,150", "--yes", "--px-per-mm", "3",
-                 "--target", "dent:at=30/150/270,depth=10,width=20", "--duration", "0.3",
+                 "--target", "dent:at=30/150/270,depth=10,width=20", "--duration", "0.3", "--method", "paper",
                  "--emulator-time-scale", "0"])
     err = capsys.readouterr().err
-    assert code == 2 and "cannot reach these contacts" in err and len(err.strip().splitlines()) == 1
+    assert code == 3 and "cannot reach these contacts" in err and len(err.strip().splitlines()) == 1

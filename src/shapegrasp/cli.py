@@ -105,6 +105,8 @@ def build_parser():
     p.add_argument("--camera", required=True, help="camera source: image, folder, video, device:N, kinect:[DUMP], "
                                                    "realsense:[RECORDING] or rosbag:LOG")
     p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?mode=realtime&strain_band=N]")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="grasp selection: reach (default; needs --px-per-mm for the real finger paths) or paper")
     p.add_argument("--setup", help="a setup file (versioned JSON) instead of --point/--target/--roi")
     p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
     p.add_argument("--target", help="desired contour: JSON, mask, or a shape spec (dent:at=A/B/C,depth=D, "
@@ -308,7 +310,7 @@ def cmd_run(args):
     summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
                            out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
                            emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args),
-                           px_per_mm=args.px_per_mm)
+                           px_per_mm=args.px_per_mm, method=args.method)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -432,8 +434,9 @@ def main(argv=None):
         except BrokenPipeError:  # stdout closed early (| head): not an error of ours
             sys.stderr.close()
             return EXIT_OK
-    for w in caught:
-        print(f"shapegrasp: warning: {w.message}", file=sys.stderr)
+    if not message:  # on an error, its one line says it all
+        for w in caught:
+            print(f"shapegrasp: warning: {w.message}", file=sys.stderr)
     if message:
         print(message, file=sys.stderr)
     return code

@@ -480,6 +480,13 @@ def _logged_grasp(record):
     from .selection import grasp_at
 
     sel = record["selection"]
+    if sel["method"] == "reach" and sel.get("config") is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return select_grasp(record["initial_contour"], record["desired_contour"], center=record["center"],
+                                hand=sel["hand"], method="reach", px_per_mm=sel.get("px_per_mm"),
+                                palm_center=sel.get("palm_center"), step_deg=sel["step_deg"],
+                                min_spread_deg=sel["min_spread_deg"])
     if sel["method"] == "reach":
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

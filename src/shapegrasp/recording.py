@@ -79,6 +79,11 @@ ERROR_FIELDS = (
     ("drift_px", "float64[]"),
     ("centroid_px", "float64[]"),
     ("force", "float64[]"),
+    ("grasp_index", "int32"),
+    ("global_mse_fixed", "float64"),
+    ("iou", "float64"),
+    ("chamfer_px", "float64"),
+    ("rotation_deg", "float64"),
 )
 # Row keys that go to the JointState topics: key -> (topic key, JointState field).
 JOINT_FIELDS = {"finger_rad": ("state", "position"), "command_rad": ("command", "position")}

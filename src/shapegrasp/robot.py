@@ -62,7 +62,7 @@ def _alignment(grasp, px_per_mm):
 
 def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None, out=None, duration=30.0,
                  dry_run=False, assume_yes=False, emulator_time_scale=1.0, loop=None, confirm=input,
-                 say=print, px_per_mm=None):
+                 say=print, px_per_mm=None, method=None):
     """Run a shaping task at the robot; returns the summary dict.
 
     Parameters
@@ -83,6 +83,8 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
         The camera's scale at the object: with it the hand is aligned on its
         real finger lines (F1 and F2 turn about pivots off the palm centre);
         without it, on the paper's lines through the centre.
+    method : {"reach", "paper"}, optional
+        Grasp selection (default: the setup file's, else ``reach``).
     dry_run : bool
         Drive the BH8-262 emulator instead of `hand`.
     assume_yes : bool
@@ -102,6 +104,8 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     if px_per_mm is None and setup is not None:
         px_per_mm = setup.selection.get("px_per_mm")
     selection.pop("px_per_mm", None)
+    if method is not None:
+        selection["method"] = method
     if setup is not None:
         point, roi = setup.point, setup.roi
     if point is None:

@@ -8,4 +8,9 @@ float64 global_mse
 float64[] drift_px
 float64[] centroid_px
 float64[] force
+int32 grasp_index
+float64 global_mse_fixed
+float64 iou
+float64 chamfer_px
+float64 rotation_deg
 float64[] contour_xy
