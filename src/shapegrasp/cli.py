@@ -120,6 +120,24 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--duration", type=float, default=8.0, help="loop time limit, simulated seconds (default 8)")
     p.set_defaults(run=cmd_demo)
+
+    p = sub.add_parser("bench", help="the shaping benchmark: tasks x methods -> DIR/results.jsonl and DIR/report.md")
+    p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
+    p.add_argument("--methods", default="paper,reach,random,spaced,oracle",
+                   help="comma-separated methods (default paper,reach,random,spaced,oracle)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the task set and the methods (default 0)")
+    p.add_argument("--backend", choices=("fake", "mujoco"), default="fake",
+                   help="fake: the numpy contour model (fast); mujoco: the full simulation (default fake)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes of the pool or of the --dask LocalCluster (default: the CPU count, at most 2)")
+    ex = p.add_mutually_exclusive_group()
+    ex.add_argument("--dask", action="store_true", help="run on a Dask distributed LocalCluster")
+    ex.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    p.add_argument("--duration", type=float, default=10.0, help="loop time limit a trial, simulated s (default 10)")
+    p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.set_defaults(run=cmd_bench)
     return parser
 
 
@@ -319,6 +337,34 @@ def cmd_replay(args):
 def cmd_demo(args):
     argv = ["simulate", "--out", args.out, "--duration", str(args.duration)] + (["--json"] if args.json else [])
     return cmd_simulate(build_parser().parse_args(argv))
+
+
+def cmd_bench(args):
+    import os
+    import shlex
+
+    from .bench import make_tasks, run_bench, write_report
+    from .bench.report import markdown_table
+
+    if not 0 < args.duration <= 600:
+        raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
+    if not 1 <= args.tasks <= 100000:
+        raise InvalidInput(f"--tasks must be in [1, 100000], got {args.tasks}")
+    workers = args.workers if args.workers is not None else max(1, min(2, os.cpu_count() or 1))
+    if workers < 1:
+        raise InvalidInput(f"--workers must be a positive integer, got {workers}")
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    executor = "scheduler" if args.scheduler else "dask" if args.dask else "process"
+    tasks = make_tasks(args.tasks, seed=args.seed)
+    records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
+                        workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
+                        progress=not args.no_progress)
+    command = "shapegrasp bench " + " ".join(shlex.quote(a) for a in sys.argv[1:][1:]) if sys.argv[1:2] == ["bench"] \
+        else None
+    report = write_report(records, args.out, command=command)
+    print(markdown_table(records))
+    print(f"{len(records)} trials in {os.path.join(args.out, 'results.jsonl')}; report: {report}")
+    return EXIT_OK
 
 
 def example_paths():

@@ -314,6 +314,21 @@ class FakeScene:
         d = self.pose - self._pose0
         return {"dx_mm": float(d[0]), "dy_mm": float(d[1]), "rotation_deg": float(np.rad2deg(d[2]))}
 
+    def contact_angles(self):
+        """Proximal angle at which each finger would touch the undeformed object now, ``(3,)`` rad.
+
+        NaN for a finger whose line misses the object; it may be below 0 (the
+        open finger is already inside the object).
+        """
+        cfg = self.config
+        rest = self._rest_world()
+        out = np.full(3, np.nan)
+        for i, (p, d) in enumerate(self.finger_lines().values()):
+            t, _, _ = _line_crossings(rest, p, d)
+            if len(t):
+                out[i] = (cfg.open_mm - cfg.tip_radius_mm - t.max()) / cfg.mm_per_rad
+        return out
+
     # -- model ----------------------------------------------------------------
     def _update_contacts(self):
         """Indentation, force, contact point and arc position of each finger."""

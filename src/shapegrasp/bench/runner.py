@@ -1,0 +1,219 @@
+"""Running a benchmark: every (task, method) trial, on a process pool or Dask, resumable.
+
+Results go to ``OUT/results.jsonl``, one JSON line per trial, appended and
+fsync'd by the main process as each trial ends, so a ``kill -9`` loses at
+most the trials still running. ``resume=True`` reads the file back, drops
+a torn last line (a line cut by the kill: it is truncated away before
+anything is appended), and runs only the trials whose key
+(``task|method|seed``) is not there yet. The task set is written first to
+``OUT/tasks.json``; a resumed run must have the same one.
+
+Executors: ``"process"`` (a local process pool of `workers`; one worker
+runs the trials in this process), ``"dask"`` (a Dask distributed
+``LocalCluster`` of `workers` single-threaded processes) or
+``"scheduler"`` (an existing Dask cluster at `scheduler`). Trials seed
+themselves from their task and method (:mod:`shapegrasp.bench.trial`), so
+every executor gives the same numbers apart from the measured wall times.
+"""
+
+import json
+import os
+from pathlib import Path
+
+from .._files import atomic_path
+from ..errors import InvalidInput, MissingDependency
+from .tasks import Task
+from .trial import DURATION_S, METHODS, run_trial, trial_key
+
+__all__ = ["run_bench", "read_results", "EXECUTORS"]
+
+EXECUTORS = ("process", "dask", "scheduler")
+RESULTS = "results.jsonl"
+TASKS = "tasks.json"
+
+
+def read_results(path, repair=False):
+    """The records of a results file, skipping a torn last line.
+
+    Parameters
+    ----------
+    path : str or Path
+    repair : bool
+        Truncate the file after its last complete line (before appending).
+
+    Returns
+    -------
+    list of dict
+    """
+    path = Path(path)
+    if not path.is_file():
+        return []
+    data = path.read_bytes()
+    end = data.rfind(b"\n") + 1
+    if repair and end < len(data):
+        with open(path, "r+b") as fh:
+            fh.truncate(end)
+            fh.flush()
+            os.fsync(fh.fileno())
+    records = []
+    for line in data[:end].splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:  # a line torn inside the file cannot happen with one writer; skip it
+            continue
+    return records
+
+
+class _Appender:
+    """Appends one JSON line per record and fsyncs it."""
+
+    def __init__(self, path):
+        self._fh = open(path, "ab")
+
+    def write(self, record):
+        self._fh.write((json.dumps(record, sort_keys=True) + "\n").encode())
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self):
+        self._fh.close()
+
+
+def _check(methods, executor, workers):
+    unknown = [m for m in methods if m not in METHODS]
+    if unknown or not methods:
+        raise InvalidInput(f"{(unknown or [''])[0]!r} is not a benchmark method, must be one of {', '.join(METHODS)}")
+    if executor not in EXECUTORS:
+        raise InvalidInput(f"{executor!r} is not an executor, must be one of {', '.join(EXECUTORS)}")
+    if not isinstance(workers, int) or workers < 1:
+        raise InvalidInput(f"workers must be a positive integer, got {workers!r}")
+
+
+def _prepare(out, tasks, resume):
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+    results = out / RESULTS
+    task_dicts = [t.to_dict() for t in tasks]
+    if results.exists() and not resume:
+        raise InvalidInput(f"'{results}' already exists: pass --resume to continue it, or choose another --out")
+    if resume and (out / TASKS).is_file():
+        if json.loads((out / TASKS).read_text()) != json.loads(json.dumps(task_dicts)):
+            raise InvalidInput(f"'{out / TASKS}' holds another task set: resume with the same --tasks and --seed")
+    with atomic_path(out / TASKS) as tmp:
+        tmp.write_text(json.dumps(task_dicts))
+    done = {r["key"] for r in read_results(results, repair=True) if "key" in r}
+    return results, done
+
+
+def _progress(total, initial, enabled):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, initial=initial, unit="trial", disable=None, dynamic_ncols=True)
+
+
+def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process", workers=1, scheduler=None,
+              resume=False, duration=DURATION_S, progress=True, trial_fn=run_trial):
+    """Run every (task, method) trial not yet in ``OUT/results.jsonl``.
+
+    Parameters
+    ----------
+    tasks : list of Task
+    methods : sequence of str
+        From ``METHODS``.
+    out : str or Path
+    seed : int
+    backend : {"fake", "mujoco"}
+    executor : {"process", "dask", "scheduler"}
+    workers : int
+        Processes of the pool or LocalCluster.
+    scheduler : str, optional
+        Address of an existing Dask scheduler (``executor="scheduler"``).
+    resume : bool
+    duration : float
+        Loop time limit of each trial (simulated s).
+    progress : bool
+        A progress bar on stderr (tqdm).
+    trial_fn : callable
+        ``trial_fn(task_dict, method, seed, backend, duration) -> record``
+        (importable by the workers).
+
+    Returns
+    -------
+    list of dict
+        Every record in the results file, this run's and earlier ones.
+    """
+    methods = list(methods)
+    _check(methods, executor, workers)
+    if backend not in ("fake", "mujoco"):
+        raise InvalidInput(f"{backend!r} is not a back end, must be one of 'fake', 'mujoco'")
+    tasks = [t if isinstance(t, Task) else Task.from_dict(t) for t in tasks]
+    results, done = _prepare(out, tasks, resume)
+    todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
+    total = len(tasks) * len(methods)
+    bar = _progress(total, total - len(todo), progress)
+    sink = _Appender(results)
+    try:
+        if executor == "process":
+            _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar)
+        else:
+            _run_dask(todo, seed, backend, duration, workers, scheduler if executor == "scheduler" else None,
+                      trial_fn, sink, bar)
+    finally:
+        sink.close()
+        if bar is not None:
+            bar.close()
+    return read_results(results)
+
+
+def _emit(record, sink, bar):
+    sink.write(record)
+    if bar is not None:
+        bar.update(1)
+        bar.set_postfix_str(f"{record['task']} {record['method']}: {record['stop_reason']}", refresh=False)
+
+
+def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
+    if workers == 1:
+        for task, method in todo:
+            _emit(trial_fn(task, method, seed, backend, duration), sink, bar)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    # spawn, not fork: the parent may hold threads (tqdm's monitor, BLAS), and forking them is unsafe.
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(trial_fn, task, method, seed, backend, duration) for task, method in todo]
+        for future in as_completed(futures):
+            _emit(future.result(), sink, bar)
+
+
+def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, bar):
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise MissingDependency("--dask and --scheduler need Dask: pip install 'shapegrasp[bench]'") from None
+    cluster = None
+    if address is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(address, timeout=10)
+        except (OSError, TimeoutError) as exc:
+            raise InvalidInput(f"cannot reach the Dask scheduler at '{address}': {exc}") from None
+    try:
+        futures = [client.submit(trial_fn, task, method, seed, backend, duration, pure=False)
+                   for task, method in todo]
+        for future in as_completed(futures):
+            _emit(future.result(), sink, bar)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
