@@ -1,0 +1,146 @@
+"""The shaping benchmark: tasks, trials, executors, resume after kill -9, crashes, the CLI."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from shapegrasp.bench import Task, make_tasks, read_results, run_bench, run_trial, write_report
+from shapegrasp.bench.tasks import OBJECT_FAMILIES, TARGET_FAMILIES, load_object, silhouettes
+from shapegrasp.bench.trial import TIMING_FIELDS, found_hidden
+from shapegrasp.cli import main
+from shapegrasp.errors import InvalidInput
+
+DURATION = 3.0  # (s) short loops keep the tests fast; the numbers are still the model's
+
+
+@pytest.fixture(scope="module")
+def tasks():
+    return make_tasks(9, seed=5)
+
+
+def _strip(records):
+    """Records without the measured wall times, by key."""
+    return {r["key"]: {k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in records}
+
+
+def test_tasks_cover_every_family_deterministically(tasks):
+    assert {(t.object_family, t.target_family) for t in tasks} == {(o, g) for o in OBJECT_FAMILIES
+                                                                    for g in TARGET_FAMILIES}
+    again = make_tasks(9, seed=5)
+    assert [t.to_dict() for t in tasks] == [t.to_dict() for t in again]
+    assert [t.to_dict() for t in make_tasks(9, seed=6)] != [t.to_dict() for t in tasks]
+    for t in tasks:
+        assert Task.from_dict(json.loads(json.dumps(t.to_dict()))) == t
+        assert (t.hidden_config is not None) == (t.target_family == "reachable")
+        load_object(t.object)  # every object spec resolves
+
+
+def test_reachable_target_is_the_pushed_object(tasks):
+    from shapegrasp.bench.tasks import _scene, reachable_target
+    from shapegrasp.contours import contour_area
+
+    t = next(t for t in tasks if t.target_family == "reachable")
+    obj = load_object(t.object)
+    target = np.array(t.target)
+    again = reachable_target(obj, t.scene_seed, t.hidden_config, t.hidden_push_mm)
+    np.testing.assert_allclose(again, target, atol=1e-3)  # the hidden grasp is the known answer
+    rest = _scene(obj, t.scene_seed).contour_px()
+    assert 0.8 < contour_area(target) / contour_area(rest) < 0.99  # pushed in at three places, 2-5 mm each
+    assert all(2.0 <= p <= 5.0 for p in t.hidden_push_mm) and 0.0 <= t.hidden_config["spread_deg"] <= 90.0
+
+
+def test_shipped_silhouettes_have_their_licence():
+    from shapegrasp.bench.tasks import SILHOUETTE_DIR
+
+    assert len(silhouettes()) >= 6
+    assert (SILHOUETTE_DIR / "PROVENANCE.txt").is_file() and (SILHOUETTE_DIR / "LICENSE-OPENCV.txt").is_file()
+    with pytest.raises(InvalidInput, match="not a shipped silhouette"):
+        load_object("silhouette:nope")
+
+
+def test_found_hidden_allows_any_finger_labelling():
+    hidden = {"yaw_deg": 10.0, "spread_deg": 60.0}  # fingers at 10, 130, -110
+    assert found_hidden({"yaw_deg": 16.0, "spread_deg": 58.0}, hidden)
+    assert found_hidden({"yaw_deg": 130.0, "spread_deg": 60.0}, hidden)  # F3 where F1 was
+    assert not found_hidden({"yaw_deg": 30.0, "spread_deg": 60.0}, hidden)
+    assert found_hidden(None, hidden) is None
+
+
+def test_oracle_reaches_a_reachable_target(tasks):
+    t = next(t for t in tasks if t.target_family == "reachable")
+    r = run_trial(t, "oracle", seed=0, duration=8.0)
+    assert r["stop_reason"] not in ("crashed", "no_grasp"), r["stop_message"]
+    assert r["found_hidden"] is True
+    assert r["final_global_mse"] < 0.5 * r["initial_global_mse"] and r["success"]
+    assert 0.0 < r["final_iou"] <= 1.0 and r["final_chamfer_mm"] >= 0.0
+    assert r == {**run_trial(t, "oracle", seed=0, duration=8.0), **{k: r[k] for k in TIMING_FIELDS}}
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_equals_the_process_pool(tasks, tmp_path):
+    chosen = tasks[:2]
+    pool = run_bench(chosen, ["spaced", "random"], tmp_path / "pool", workers=2, duration=DURATION, progress=False)
+    dask = run_bench(chosen, ["spaced", "random"], tmp_path / "dask", executor="dask", workers=2, duration=DURATION,
+                     progress=False)
+    assert len(pool) == len(dask) == 4
+    assert _strip(pool) == _strip(dask)
+
+
+def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp_path):
+    good = tasks[0]
+    unstable = Task(**{**good.__dict__, "id": "ejected", "scene_overrides": {"max_radius_mm": 0.1}})
+    broken = Task(**{**good.__dict__, "id": "broken", "object": "no-such-object"})
+    records = run_bench([unstable, broken, good], ["spaced"], tmp_path, duration=DURATION, progress=False)
+    by_task = {r["task"]: r for r in records}
+    assert by_task["ejected"]["stop_reason"] == "unstable" and "ejected" in by_task["ejected"]["stop_message"]
+    assert by_task["broken"]["stop_reason"] == "crashed" and "no-such-object" in by_task["broken"]["stop_message"]
+    assert not by_task["broken"]["success"] and by_task["broken"]["error"]
+    assert by_task[good.id]["stop_reason"] not in ("crashed", "unstable")
+    report = write_report(records, tmp_path)
+    assert "| spaced | 3 |" in report.read_text()
+    assert (tmp_path / "ratio_by_method.png").is_file()
+
+
+def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "shapegrasp.cli", "bench", "--tasks", "3", "--methods", "spaced,random",
+           "--workers", "1", "--duration", "2", "--no-progress", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    results = out / "results.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if results.is_file() and results.read_bytes().count(b"\n") >= 2:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, proc.stderr.read().decode()
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    proc.stderr.close()
+    before = read_results(results)
+    assert 2 <= len(before) < 6
+    with open(results, "ab") as fh:  # what a kill in the middle of a write leaves
+        fh.write(b'{"key": "t000-torn|spa')
+    again = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    after = read_results(results)
+    keys = [r["key"] for r in after]
+    assert len(keys) == len(set(keys)) == 6
+    assert after[: len(before)] == before  # finished trials were kept, not redone
+    assert results.read_bytes().endswith(b"\n") and b"torn" not in results.read_bytes()
+    assert (out / "report.md").is_file()
+
+
+def test_cli_refuses_to_overwrite_and_names_bad_methods(tmp_path, capsys):
+    (tmp_path / "results.jsonl").write_text("")
+    assert main(["bench", "--tasks", "1", "--methods", "spaced", "--out", str(tmp_path), "--no-progress"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert main(["bench", "--tasks", "1", "--methods", "spaced,magic", "--out", str(tmp_path / "x"),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "'magic' is not a benchmark method" in err and "Traceback" not in err
