@@ -70,7 +70,7 @@ __all__ = ["FakeConfig", "FakeScene", "FakeHand", "FakeCamera"]
 
 BACKGROUND_BGR = (40, 42, 45)
 FINGER_BGR = (70, 70, 76)
-NOISE_BANK = 4  # noise frames drawn once, one picked per render
+NOISE_SHIFTS = 4096  # offsets into the noise buffer a frame may start at
 REFERENCE_YOUNG = 1.5e4  # (Pa) the sponge the stiffness is set for
 REFERENCE_THICKNESS = 0.02  # (m)
 SUBPIXEL_BITS = 4  # cv2.fillPoly's fixed-point shift
@@ -188,18 +188,20 @@ def _rotation(theta):
     return np.array([[c, -s], [s, c]])
 
 
-def _line_crossings(points, p, d):
-    """Where the line ``p + t d`` crosses the closed polygon: ``(t, segment, fraction)`` arrays."""
-    n = np.array([-d[1], d[0]])
-    h = (points - p) @ n
-    h_next = np.roll(h, -1)
+def _line_crossings(points, p, d, nxt=None):
+    """Where the line ``p + t d`` crosses the closed polygon: ``(t, segment, fraction)`` arrays.
+
+    `nxt` is ``(i + 1) % N`` for each vertex, if already at hand.
+    """
+    nxt = np.roll(np.arange(len(points)), -1) if nxt is None else nxt
+    h = (points[:, 1] - p[1]) * d[0] - (points[:, 0] - p[0]) * d[1]
+    h_next = h[nxt]
     idx = np.flatnonzero((h * h_next < 0) | ((h == 0) & (h_next != 0)))
     if len(idx) == 0:
         return np.zeros(0), idx, np.zeros(0)
     lam = h[idx] / (h[idx] - h_next[idx])
     a = points[idx]
-    b = np.roll(points, -1, axis=0)[idx]
-    x = a + lam[:, None] * (b - a)
+    x = a + lam[:, None] * (points[nxt[idx]] - a)
     return (x - p) @ d, idx, lam
 
 
@@ -237,7 +239,8 @@ class FakeScene:
         self.palm_center_px = (config.width / 2.0, config.height / 2.0)
         self.frame_size = (config.width, config.height)
         self.rest = _resample(self.obj.outline * 1e3, config.spacing_mm)
-        seg = np.hypot(*(np.roll(self.rest, -1, axis=0) - self.rest).T)
+        self._next = np.roll(np.arange(len(self.rest)), -1)
+        seg = np.hypot(*(self.rest[self._next] - self.rest).T)
         self._arc = np.concatenate([[0.0], np.cumsum(seg)[:-1]])
         self._seg = seg
         self._perimeter = float(seg.sum())
@@ -247,6 +250,7 @@ class FakeScene:
         self._pose0 = np.array([jitter[0], jitter[1], 0.0])
         self.pose = self._pose0.copy()  # x (mm), y (mm), theta (rad, counter-clockwise)
         self.displacement = np.zeros_like(self.rest)  # object frame (mm)
+        self._deformed = False
         self.time = 0.0
         self.timers = {"physics": 0.0, "render": 0.0}
         self._geometry = BarrettHand()
@@ -257,9 +261,14 @@ class FakeScene:
         self.force = np.zeros(3)
         self.indent = np.zeros(3)
         self._through = None
-        shape = (NOISE_BANK, config.height, config.width, 3)
-        self._noise = (np.round(self.rng.normal(0.0, config.pixel_noise, shape)).astype(np.int16)
-                       if config.pixel_noise > 0 else None)
+        self._noise = None
+        if config.pixel_noise > 0:
+            # One buffer of signed noise, a little longer than a frame, as two saturating uint8 parts
+            # (add one, subtract the other); each frame reads it from a random offset.
+            size = config.height * config.width * 3 + NOISE_SHIFTS
+            noise = np.round(self.rng.standard_normal(size, dtype=np.float32) * config.pixel_noise)
+            noise = np.clip(noise, -255, 255)
+            self._noise = (np.maximum(noise, 0).astype(np.uint8), np.maximum(-noise, 0).astype(np.uint8))
         bgr = np.round(np.array(self.obj.rgba[:3])[::-1] * 255).astype(int)
         self._colour = tuple(int(c) for c in bgr)
         self._background = np.empty((config.height, config.width, 3), np.uint8)
@@ -324,7 +333,7 @@ class FakeScene:
         rest = self._rest_world()
         out = np.full(3, np.nan)
         for i, (p, d) in enumerate(self.finger_lines().values()):
-            t, _, _ = _line_crossings(rest, p, d)
+            t, _, _ = _line_crossings(rest, p, d, self._next)
             if len(t):
                 out[i] = (cfg.open_mm - cfg.tip_radius_mm - t.max()) / cfg.mm_per_rad
         return out
@@ -342,7 +351,7 @@ class FakeScene:
         self._chord = np.full(3, np.inf)
         for i, f in enumerate(Hand.finger_names):
             p, d = lines[f]
-            t, idx, lam = _line_crossings(rest, p, d)
+            t, idx, lam = _line_crossings(rest, p, d, self._next)
             if len(t) == 0:
                 continue
             k = int(np.argmax(t))
@@ -382,6 +391,9 @@ class FakeScene:
             self.pose[2] += np.sign(torque) * (abs(torque) - t_static) / cfg.turn_damping * dt
 
         # Elastic displacement (world frame), relaxed towards, then kept out of the discs.
+        self.time += dt
+        if not self.indent.any() and not self._deformed:
+            return  # nothing touches the object and it is at rest: nothing moves
         target = np.zeros_like(self.rest)
         for i in np.flatnonzero(self.indent > 0):
             ds = np.abs(self._arc - self._contact_arc[i])
@@ -399,9 +411,11 @@ class FakeScene:
                 safe = np.maximum(dist[inside], 1e-9)
                 world[inside] = tip + rel[inside] * (cfg.tip_radius_mm / safe)[:, None]
         self.displacement = (world - self._rest_world()) @ rot
+        self._deformed = bool(np.abs(self.displacement).max() > 1e-6)
+        if not self._deformed:
+            self.displacement[:] = 0.0
         through = self.indent > 0.5 * self._chord
         self._through = Hand.finger_names[int(np.argmax(through))] if through.any() else self._through
-        self.time += dt
 
     def settle(self, seconds):
         """Advance the model by `seconds` with no frame."""
@@ -441,7 +455,10 @@ class FakeScene:
             centre = tuple(int(v) for v in np.round(tip * scale))
             cv2.circle(img, centre, r, FINGER_BGR, -1, cv2.LINE_AA, SUBPIXEL_BITS)
         if self._noise is not None:
-            img = cv2.add(img, self._noise[self.rng.integers(len(self._noise))], dtype=cv2.CV_8U)
+            k = int(self.rng.integers(NOISE_SHIFTS))
+            n = img.size
+            cv2.add(img, self._noise[0][k:k + n].reshape(img.shape), dst=img)
+            cv2.subtract(img, self._noise[1][k:k + n].reshape(img.shape), dst=img)
         self.timers["render"] += time.perf_counter() - t0
         return img
 
