@@ -144,3 +144,18 @@ def test_cli_refuses_to_overwrite_and_names_bad_methods(tmp_path, capsys):
                  "--no-progress"]) == 2
     err = capsys.readouterr().err
     assert "'magic' is not a benchmark method" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_sweep_camera_matches_the_rendered_one():
+    import importlib.util
+
+    if importlib.util.find_spec("mujoco") is None:  # not importorskip: importing it early would fix its GL back end
+        pytest.skip("needs MuJoCo (pip install 'shapegrasp[sim]')")
+    from shapegrasp.bench.sweep import run_sweep
+
+    s = run_sweep("sponge-disk", duration=1.0, validate_every=5)
+    sweep = s["sweep"]
+    assert sweep["validated_frames"] >= 5
+    assert sweep["chamfer_px_mean"] < 1.5 and sweep["iou_min"] > 0.95  # the projected contour is the rendered one
+    assert s["stop_reason"] not in ("unstable", "object_lost")

@@ -28,6 +28,7 @@ from .trial import DURATION_S, METHODS, run_trial, trial_key
 __all__ = ["run_bench", "read_results", "EXECUTORS"]
 
 EXECUTORS = ("process", "dask", "scheduler")
+BACKENDS = ("fake", "mujoco", "sweep")
 RESULTS = "results.jsonl"
 TASKS = "tasks.json"
 
@@ -129,7 +130,7 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
         From ``METHODS``.
     out : str or Path
     seed : int
-    backend : {"fake", "mujoco"}
+    backend : {"fake", "mujoco", "sweep"}
     executor : {"process", "dask", "scheduler"}
     workers : int
         Processes of the pool or LocalCluster.
@@ -151,8 +152,8 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     """
     methods = list(methods)
     _check(methods, executor, workers)
-    if backend not in ("fake", "mujoco"):
-        raise InvalidInput(f"{backend!r} is not a back end, must be one of 'fake', 'mujoco'")
+    if backend not in BACKENDS:
+        raise InvalidInput(f"{backend!r} is not a back end, must be one of {', '.join(BACKENDS)}")
     tasks = [t if isinstance(t, Task) else Task.from_dict(t) for t in tasks]
     results, done = _prepare(out, tasks, resume)
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]

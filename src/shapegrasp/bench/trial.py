@@ -50,6 +50,7 @@ FOUND_TOLERANCE_DEG = 10.0  # a method found the hidden grasp: every finger dire
 ORACLE_TOP_K = 3
 RANDOM_DRAWS = 50
 DURATION_S = 10.0
+SWEEP_VALIDATE_EVERY = 30  # frames between checks of the projected camera against the rendered one
 TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_seconds")
 
 
@@ -115,14 +116,19 @@ def _segment(frame, click):
 
 
 def _first_view(task, backend):
-    if backend == "fake":
+    if backend == "fake" or task.scene_overrides:
         scene = _fake_scene(task)
         region = _segment(scene.camera.peek()[1], scene.object_click_px())
         return _View(region.contour, region.centroid, scene.px_per_mm, scene.palm_center_px)
     from ..simulation import SimConfig, Simulation
 
     cfg = SimConfig()
-    sim = Simulation(load_object(task.object), cfg, rng=task.scene_seed)
+    obj = load_object(task.object)
+    if backend == "sweep":
+        from .sweep import SWEEP_MATERIAL
+
+        obj = obj.with_material(**SWEEP_MATERIAL)
+    sim = Simulation(obj, cfg, rng=task.scene_seed)
     sim.step(int(SETTLE_S / cfg.timestep))
     click = sim.world_to_pixel(sim.object_centroid()[None, :2])[0]
     region = _segment(sim.render(), click)
@@ -342,12 +348,22 @@ def _run_fake(task, method, config, duration):
 
 
 def _run_api(run, task, method, config, backend, duration):
-    """A trial through the project's simulation entry point."""
+    """A trial through the project's simulation entry point (``sweep``: MuJoCo, projected camera, coarse flex)."""
     from ..errors import NoValidGrasp
 
+    extra, cams = {}, []
+    if backend == "sweep":
+        from .sweep import SWEEP_MATERIAL, ProjectedCamera
+
+        def wrap(camera, sim):
+            cams.append(ProjectedCamera(sim, SWEEP_VALIDATE_EVERY))
+            return cams[-1]
+
+        extra = {"wrap_camera": wrap, "material": dict(SWEEP_MATERIAL)}
     try:
-        summary = run(load_object(task.object), task.target_array(), method=method, config=config, backend=backend,
-                      seed=task.scene_seed, duration=duration, out=None, video=False, progress=False)
+        summary = run(load_object(task.object), task.target_array(), method=method, config=config,
+                      backend="mujoco" if backend == "sweep" else backend, seed=task.scene_seed, duration=duration,
+                      out=None, video=False, progress=False, **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
         return _no_grasp(view, _desired(task, view), exc, config)
@@ -361,6 +377,9 @@ def _run_api(run, task, method, config, backend, duration):
                                        "final_drift_px", "final_rotation_deg", "final_iou", "final_chamfer_mm",
                                        "loop_wall_seconds")}
     out["config"] = {k: float(v) for k, v in used.items()} if used else None
+    if cams and cams[-1].validation:
+        v = np.array([row[1:] for row in cams[-1].validation])
+        out.update({"sweep_chamfer_px": float(v[:, 0].mean()), "sweep_iou_min": float(v[:, 1].min())})
     return out
 
 
@@ -371,7 +390,8 @@ def _once(task, method, config, backend, duration):
     if backend != "fake":
         from ..errors import InvalidInput
 
-        raise InvalidInput("the mujoco back end needs shapegrasp.experiment.run_simulation(backend=..., config=...)")
+        raise InvalidInput(f"the {backend} back end needs shapegrasp.experiment.run_simulation(backend=..., "
+                           "config=...), which this shapegrasp does not have yet")
     return _run_fake(task, method if config is None else None, config, duration)
 
 
@@ -426,7 +446,9 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
         One of ``METHODS``.
     seed : int
         The benchmark seed (the method's own randomness).
-    backend : {"fake", "mujoco"}
+    backend : {"fake", "mujoco", "sweep"}
+        ``sweep``: MuJoCo with the projected camera and a coarse flex
+        (:mod:`shapegrasp.bench.sweep`).
     duration : float
         Loop time limit (simulated s).
 
@@ -464,7 +486,7 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
             else:
                 out = _once(task, method, config, backend, duration)
         record.update({k: out.get(k) for k in fields})
-        record.update({k: v for k, v in out.items() if k.startswith("oracle_")})
+        record.update({k: v for k, v in out.items() if k.startswith(("oracle_", "sweep_"))})
         record["error"] = None
     except Exception as exc:  # recorded, and the benchmark goes on
         record.update({k: None for k in fields})
