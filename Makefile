@@ -31,6 +31,8 @@ paper: system-deps $(STAMP)
 	$(VENV)/bin/shapegrasp simulate --object foam-ball --friction 0.1 --misalign 0,0,20 \
 	    --target dent:at=30/150/270,depth=10,width=20 --out $(OUT)/paper-ball
 
+# make bench: selection, loop and hand figures, then bench_shaping.py: the fake scene's speed beside
+# MuJoCo's and a 9-task subset of the shaping benchmark (the full set: shapegrasp bench --tasks 100 --out DIR).
 bench: $(STAMP)
 	for f in benchmarks/bench_*.py; do $(PY) $$f || exit 1; done
 
