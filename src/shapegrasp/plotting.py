@@ -95,17 +95,25 @@ def draw_contour(ax, contour, colour, label, lw=1.5):
 
 
 def draw_grasp(ax, grasp, lw=3.0):
-    """Finger lines from the centre through each contact, labelled."""
+    """Each finger's path, its contact (circle) and target (square), labelled.
+
+    A ``reach`` grasp has the fingers' real paths (F1 and F2 from their
+    spread pivots); a ``paper`` grasp is drawn as the paper draws it, on
+    lines from the centre through each contact.
+    """
     import matplotlib.patheffects as pe
 
     x0, y0 = grasp.center
     outline = [pe.Stroke(linewidth=lw + 2, foreground="white"), pe.Normal()]
     for f in grasp.fingers:
-        t = np.deg2rad(f.theta_deg)
-        reach = 1.25 * np.hypot(f.contact[0] - x0, f.contact[1] - y0)
-        end = (x0 + reach * np.cos(t), y0 + reach * np.sin(t))
+        if f.path is not None:
+            start, end = f.path[1], f.path[0]  # closed end .. open end
+        else:
+            t = np.deg2rad(f.theta_deg)
+            reach = 1.25 * np.hypot(f.contact[0] - x0, f.contact[1] - y0)
+            start, end = (x0, y0), (x0 + reach * np.cos(t), y0 + reach * np.sin(t))
         colour = _finger_colour(f.name)
-        ax.plot([x0, end[0]], [y0, end[1]], color=colour, lw=lw, path_effects=outline)
+        ax.plot([start[0], end[0]], [start[1], end[1]], color=colour, lw=lw, path_effects=outline)
         ax.plot(*f.contact, "o", color=colour, mec="white", ms=7)
         ax.plot(*f.target, "s", color=colour, mec="white", ms=6)
         ax.annotate(
@@ -216,11 +224,16 @@ def annotate_frame(frame, grasp, initial, desired, current, t=None, row=None):
             cv2.polylines(out, [pts], True, _bgr(CONTOUR_COLOURS[key]), 1, cv2.LINE_AA, shift=2)
     x0, y0 = grasp.center
     for f in grasp.fingers:
-        t_rad = np.deg2rad(f.theta_deg)
-        reach = 1.3 * np.hypot(f.contact[0] - x0, f.contact[1] - y0)
-        end = (int(round(x0 + reach * np.cos(t_rad))), int(round(y0 + reach * np.sin(t_rad))))
+        if f.path is not None:  # the finger's real path, closed end to open end
+            start = tuple(int(round(v)) for v in f.path[1])
+            end = tuple(int(round(v)) for v in f.path[0])
+        else:
+            t_rad = np.deg2rad(f.theta_deg)
+            reach = 1.3 * np.hypot(f.contact[0] - x0, f.contact[1] - y0)
+            start = (int(round(x0)), int(round(y0)))
+            end = (int(round(x0 + reach * np.cos(t_rad))), int(round(y0 + reach * np.sin(t_rad))))
         colour = _bgr(FINGER_COLOURS.get(f.name, "#ff7f0e"))
-        cv2.line(out, (int(round(x0)), int(round(y0))), end, colour, 2, cv2.LINE_AA)
+        cv2.line(out, start, end, colour, 2, cv2.LINE_AA)
         cv2.circle(out, tuple(int(round(v)) for v in f.target), 3, colour, -1, cv2.LINE_AA)
         (w, h), _ = cv2.getTextSize(f.name, cv2.FONT_HERSHEY_SIMPLEX, 0.5, 1)
         cv2.rectangle(out, (end[0] - w // 2 - 3, end[1] - h // 2 - 4), (end[0] + w // 2 + 3, end[1] + h // 2 + 4),
@@ -296,28 +309,41 @@ def plot_sequence(grasp, first_frame, initial, desired, snapshots, n_frames=4):
 
 
 def plot_errors(log, finger_names, summary=None):
-    """Fig. 6: per-finger control error and the global MSE over time."""
+    """Fig. 6: per-finger control error, the global error, and the object's shape and pose over time."""
     plt = _pyplot()
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8, 5.6), sharex=True, layout="constrained")
-    t = np.asarray(log["t"])
+    fig, (ax1, ax2, ax3) = plt.subplots(3, 1, figsize=(8, 7.4), sharex=True, layout="constrained")
+    t = np.asarray(log["t"], float)
     e = np.asarray(log["error_px"], float).reshape(len(t), len(finger_names))
     phase = np.asarray(log["phase"])
     shaping = np.flatnonzero(phase == "shape")
-    for ax in (ax1, ax2):
+    for ax in (ax1, ax2, ax3):
         if len(shaping) and shaping[0] > 0:
             ax.axvspan(t[0], t[shaping[0]], color="0.9", lw=0)
         ax.grid(alpha=0.3)
     for i, name in enumerate(finger_names):
         ax1.plot(t, e[:, i], color=FINGER_COLOURS.get(name, "#ff7f0e"), lw=1.6, label=name)
     ax1.axhline(0, color="0.4", lw=0.8)
-    ax1.set_ylabel(r"$E(\theta_k) = C_T - C_d$ (px)")
+    ax1.set_ylabel("finger error along its path (px)")
     ax1.legend(loc="upper right", fontsize=8, ncol=3)
-    title = "Control error per finger (grey: approach)"
+    title = "Control error per finger, in the object's frame (grey: approach)"
     if summary is not None:
         title += f" — stop: {summary['stop_reason']}"
     ax1.set_title(title)
-    ax2.plot(t, log["global_mse"], color="black", lw=1.6)
+    ax2.plot(t, log["global_mse"], color="black", lw=1.6, label="object frame")
+    if "global_mse_fixed" in log:
+        ax2.plot(t, log["global_mse_fixed"], color="0.5", lw=1.0, ls="--", label="fixed image frame")
     ax2.set_ylabel(r"global error $E_g$ (px$^2$)")
-    ax2.set_xlabel("time (s)")
     ax2.set_ylim(bottom=0)
+    ax2.legend(loc="upper right", fontsize=8)
+    if "iou" in log:
+        ax3.plot(t, log["iou"], color="#2ca02c", lw=1.4, label="IoU with the carried $C_d$")
+        ax3.set_ylabel("IoU")
+        right = ax3.twinx()
+        drift = np.hypot(*np.asarray(log["drift_px"], float).reshape(len(t), 2).T)
+        right.plot(t, drift, color="#9467bd", lw=1.2, label="drift (px)")
+        right.plot(t, log["rotation_deg"], color="#8c564b", lw=1.2, label="rotation (deg)")
+        right.set_ylabel("drift (px), rotation (deg)")
+        lines = ax3.get_lines() + right.get_lines()
+        ax3.legend(lines, [ln.get_label() for ln in lines], loc="lower right", fontsize=8)
+    ax3.set_xlabel("time (s)")
     return fig

@@ -40,4 +40,4 @@ def load(name, **params):
     return _HANDS.get(name)(**params)
 
 
-from . import barrett  # noqa: E402,F401  (registers the built-in hands)
+from . import barrett, parallel_jaw  # noqa: E402,F401  (registers the built-in hands)

@@ -1,0 +1,158 @@
+"""The reach method: grasps in the hand's own configuration space."""
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cases import planted_case, recovered
+from common import dented, pixel_disk, rotate
+from shapegrasp import hands, select_grasp
+from shapegrasp.errors import InvalidInput, NoValidGrasp, ScaleUnknown
+from shapegrasp.kinematics import bh8
+from shapegrasp.selection import ReachSettings, grasp_at
+
+C = (100.0, 100.0)
+K = 1.5  # px/mm: the 50 px disk is a 33 mm sponge
+
+
+def _line_miss_px(grasp, palm, k):
+    """Each contact's distance (px) from its finger's line as the kinematics give it (world -> image)."""
+    yaw = -np.deg2rad(grasp.config["yaw_deg"])
+    phi = np.pi - np.deg2rad(grasp.config["spread_deg"])
+    out = []
+    for f in grasp.fingers:
+        point, direction = bh8.finger_lines(yaw, phi)[f.name]
+        p = np.array([palm[0] + 1e3 * k * point[0], palm[1] - 1e3 * k * point[1]])
+        d = np.array([direction[0], -direction[1]])
+        rel = np.asarray(f.contact) - p
+        out.append(abs(rel[0] * d[1] - rel[1] * d[0]))
+    return np.array(out)
+
+
+@st.composite
+def _objects(draw):
+    radius = draw(st.floats(40.0, 55.0))
+    dents = [(draw(st.floats(0, 360)), draw(st.floats(0.0, 14.0))) for _ in range(draw(st.integers(1, 4)))]
+    shrink = draw(st.floats(0.85, 1.02))
+    return radius, dents, shrink
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_objects())
+def test_every_target_with_positive_d_gets_a_reachable_grasp(obj):
+    radius, dents, shrink = obj
+    initial = pixel_disk(int(radius))
+    desired = rotate(dented(radius * shrink, dents), C, 0.0)
+    d = select_grasp(initial, desired, center=C, px_per_mm=K)
+    # reachable: each finger's real line, from the kinematics, passes within 1 px of its contact
+    assert _line_miss_px(d, C, K).max() < 1.0
+    assert d.predicted_reduction > 0
+    lo, hi = np.multiply(bh8.TRAVEL, 1e3 * K)
+    for f in d.fingers:
+        (x1, y1), (x0, y0) = f.path  # open end, closed end (at lo from the anchor)
+        assert np.hypot(x1 - x0, y1 - y0) == pytest.approx(hi - lo)
+        s = lo + np.hypot(f.contact[0] - x0, f.contact[1] - y0)
+        assert lo - 1e-6 <= s <= hi + 1e-6
+
+
+def test_a_target_nowhere_inside_has_no_grasp_with_its_reason():
+    with pytest.raises(NoValidGrasp) as info:
+        select_grasp(pixel_disk(50), dented(60, []), center=C, px_per_mm=K)
+    assert info.value.reason == "no_reduction"
+
+
+def test_an_object_larger_than_the_open_hand_is_unreachable():
+    # a 50 px disk at 0.5 px/mm is 100 mm wide: the open fingers (40 mm from their anchors) are inside it
+    with pytest.raises(NoValidGrasp) as info:
+        select_grasp(pixel_disk(50), dented(45, []), center=C, px_per_mm=0.5)
+    assert info.value.reason == "unreachable"
+
+
+@pytest.mark.parametrize("angle", [30.0, 90.0, 200.0])
+def test_rotating_image_and_target_together_rotates_the_grasp(angle):
+    initial = pixel_disk(50)
+    desired = dented(50, [(20, 12), (140, 9), (250, 12)])
+    g = select_grasp(initial, desired, center=C, px_per_mm=K)
+    h = select_grasp(rotate(initial, C, angle), rotate(desired, C, angle), center=C, px_per_mm=K)
+    turn = (h.config["yaw_deg"] - g.config["yaw_deg"] - angle + 180.0) % 360.0 - 180.0
+    assert abs(turn) <= 1.5
+    assert h.config["spread_deg"] == pytest.approx(g.config["spread_deg"], abs=1.5)
+    assert h.predicted_reduction == pytest.approx(g.predicted_reduction, rel=0.1)
+
+
+def test_planted_reachable_grasps_are_recovered():
+    """On the designed cases the tests own (planted grasps, pixel noise, jitter), reach finds >= 95%."""
+    rng = np.random.default_rng(2026)
+    cases = [planted_case(rng) for _ in range(40)]
+    found = [recovered(select_grasp(c.initial, c.desired, center=c.center, px_per_mm=c.px_per_mm,
+                                    palm_center=c.palm), c) for c in cases]
+    assert np.mean(found) >= 0.95, f"recovered {np.mean(found):.0%}"
+
+
+def test_grasp_at_a_given_configuration_and_its_errors():
+    initial, desired = pixel_disk(50), dented(50, [(0, 10), (120, 10), (240, 10)])
+    g = grasp_at(initial, desired, center=C, config={"yaw_deg": 0.0, "spread_deg": 30.0}, px_per_mm=K)
+    assert g.method == "reach" and g.config == {"yaw_deg": 0.0, "spread_deg": 30.0}
+    assert _line_miss_px(g, C, K).max() < 1.0
+    with pytest.raises(InvalidInput, match="config must be a dict with keys yaw_deg, spread_deg"):
+        grasp_at(initial, desired, center=C, config={"yaw": 0.0}, px_per_mm=K)
+    with pytest.raises(InvalidInput, match="spread_deg must be a number in"):
+        grasp_at(initial, desired, center=C, config={"yaw_deg": 0.0, "spread_deg": 400.0}, px_per_mm=K)
+    with pytest.raises(NoValidGrasp) as info:  # 100 mm wide at 0.5 px/mm: the open fingers are inside
+        grasp_at(initial, desired, center=C, config={"yaw_deg": 0.0, "spread_deg": 30.0}, px_per_mm=0.5)
+    assert info.value.reason == "unreachable"
+
+
+def test_without_a_scale_the_radial_model_is_used_and_said():
+    initial, desired = pixel_disk(50), dented(50, [(0, 10), (120, 10), (240, 10)])
+    with pytest.warns(ScaleUnknown, match="radial model"):
+        g = select_grasp(initial, desired, center=C)
+    # every path goes through the palm centre
+    for f in g.fingers:
+        (x1, y1), (x0, y0) = f.path
+        assert (x0, y0) == pytest.approx(C)
+
+
+def test_ranking_and_option_rebuild_the_same_grasps():
+    initial, desired = pixel_disk(50), dented(50, [(20, 12), (140, 12), (260, 12)])
+    g = select_grasp(initial, desired, center=C, px_per_mm=K)
+    assert len(g.ranked) >= 2 and g.ranked[0].config == g.config
+    scores = [o.score for o in g.ranked]
+    assert scores == sorted(scores, reverse=True)
+    second = g.option(1)
+    assert second.config == g.ranked[1].config and second.ranked[0] == g.ranked[1]
+    d = g.to_dict()["grasp"]
+    for key in ("config", "predicted_reduction", "balance", "fingers", "commands", "theta_c_deg", "phi_deg"):
+        assert key in d
+    assert all({"path", "push_px", "push_mm", "contact", "target", "delta_r"} <= set(f) for f in d["fingers"])
+
+
+def test_same_input_same_grasp():
+    initial, desired = pixel_disk(50), dented(50, [(20, 12), (140, 12), (260, 12)])
+    a = select_grasp(initial, desired, center=C, px_per_mm=K).to_dict()
+    b = select_grasp(initial, desired, center=C, px_per_mm=K).to_dict()
+    assert a == b
+
+
+def test_bad_settings_are_clear_errors():
+    with pytest.raises(InvalidInput, match="graze_deg must be in"):
+        ReachSettings(graze_deg=95.0)
+    with pytest.raises(InvalidInput, match="balance_weight must be in"):
+        ReachSettings(balance_weight=1.0)
+    with pytest.raises(InvalidInput, match="px_per_mm must be a positive number"):
+        select_grasp(pixel_disk(50), dented(45, []), center=C, px_per_mm=-1.0)
+
+
+def test_every_hand_in_the_registry_can_be_loaded_and_searched():
+    initial, desired = pixel_disk(50), dented(50, [(0, 10), (180, 10)])
+    for name in hands.names():
+        model = hands.load(name)
+        assert model.name == name and model.finger_names
+        if model.config_names:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                g = select_grasp(initial, desired, center=C, hand=name, px_per_mm=K)
+            assert g.hand == name and set(g.config) == set(model.config_names)
