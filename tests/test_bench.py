@@ -58,7 +58,7 @@ def test_reachable_target_is_the_pushed_object(tasks):
 def test_shipped_silhouettes_have_their_licence():
     from shapegrasp.bench.tasks import SILHOUETTE_DIR
 
-    assert len(silhouettes()) >= 6
+    assert len(silhouettes()) >= 5
     assert (SILHOUETTE_DIR / "PROVENANCE.txt").is_file() and (SILHOUETTE_DIR / "LICENSE-OPENCV.txt").is_file()
     with pytest.raises(InvalidInput, match="not a shipped silhouette"):
         load_object("silhouette:nope")

@@ -137,7 +137,7 @@ def test_ejected_object_raises_simulation_unstable():
 
 
 def test_pushing_through_raises_simulation_unstable():
-    scene = FakeScene("sponge-disk", STICKY, rng=0)
+    scene = FakeScene("sponge-disk", replace(STICKY, closed_mm=-40.0), rng=0)  # a tip that may pass its anchor
     scene.hand.move_fingers([0.0, 0.0, 1.4])
     with pytest.raises(SimulationUnstable, match="F3 pushed through"):
         for _ in range(200):
@@ -148,5 +148,5 @@ def test_pushing_through_raises_simulation_unstable():
 def test_bad_config_is_a_clear_error():
     with pytest.raises(InvalidInput, match="stiffness_n_per_mm"):
         FakeConfig(stiffness_n_per_mm=-1.0)
-    with pytest.raises(InvalidInput, match="config must be a FakeConfig"):
+    with pytest.raises(InvalidInput, match="config must be a FakeConfig or a SimConfig"):
         FakeScene("sponge-disk", config={"frame_rate": 30})

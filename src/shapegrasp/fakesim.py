@@ -15,12 +15,16 @@ a rigid pose ``(x, y, theta)``, plus an elastic displacement of every
 outline point.
 
 * **Fingers.** Each fingertip is a disc of ``tip_radius_mm`` moving along
-  its real top-view line, :meth:`BarrettHand.finger_lines` (F3 through the
-  palm centre, F1 and F2 through pivots 25 mm off it): its centre is at
-  ``s(q) = open_mm - mm_per_rad * q`` along the line's outward direction
-  for a proximal angle ``q``. Joints follow their targets at most at
-  ``finger_speed`` (rad/s); a finger that pushes with ``stall_force_n``
-  stops closing. Yaw and spread follow theirs at ``wrist_speed``.
+  its real top-view line, :func:`shapegrasp.kinematics.bh8.finger_lines`
+  (F3 through the palm centre, F1 and F2 through pivots 25 mm off it): its
+  centre is at ``s(q) = open_mm - mm_per_rad * q`` from the line's anchor,
+  down to ``closed_mm`` (the defaults put the contact surface at
+  ``bh8.TRAVEL``, 40 mm open to 5 mm closed, and move it 140 mm/rad as the
+  loop assumes). Joints follow their targets at most at ``finger_speed``
+  (rad/s) and stop at the closed position; a finger that pushes with
+  ``stall_force_n`` stops closing. Yaw and spread follow theirs at
+  ``wrist_speed``; ``misalign_deg`` turns each finger's line about the
+  palm centre, as the simulation's does.
 * **Indentation.** A finger's indentation ``delta`` is how far its disc's
   leading edge has passed the *undeformed* outline (in its current pose)
   along its line; its force is ``stiffness * delta`` (N), the stiffness
@@ -64,7 +68,7 @@ from . import soft_objects
 from .cameras.sources import Source
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, SimulationUnstable
-from .hands.barrett import BarrettHand
+from .kinematics import bh8
 
 __all__ = ["FakeConfig", "FakeScene", "FakeHand", "FakeCamera"]
 
@@ -96,11 +100,15 @@ class FakeConfig:
         Random offset of the object's initial position, each axis (mm).
     spacing_mm : float
         Arc spacing of the outline points (mm).
-    open_mm : float
-        Fingertip centre along its line at ``q = 0`` (mm).
+    open_mm, closed_mm : float
+        Fingertip centre from its line's anchor, open (``q = 0``) and fully
+        closed (mm).
     mm_per_rad : float
         Fingertip travel per radian of proximal angle (mm/rad).
     tip_radius_mm : float
+    misalign_deg : tuple of 3 float
+        Misalignment of F1, F2, F3 about the palm centre (deg, image
+        convention: clockwise on the image).
     finger_speed, wrist_speed : float
         Largest joint speeds (rad/s).
     stall_force_n : float
@@ -137,9 +145,11 @@ class FakeConfig:
     pixel_noise: float = 2.0
     placement_jitter_mm: float = 1.0
     spacing_mm: float = 1.0
-    open_mm: float = 70.0
-    mm_per_rad: float = 80.0
-    tip_radius_mm: float = 5.0
+    open_mm: float = 1e3 * (bh8.TRAVEL[1] + bh8.TIP_RADIUS)
+    closed_mm: float = 1e3 * (bh8.TRAVEL[0] + bh8.TIP_RADIUS)
+    mm_per_rad: float = 140.0  # as the loop's PX_PER_RAD_MM
+    tip_radius_mm: float = 1e3 * bh8.TIP_RADIUS
+    misalign_deg: tuple = (0.0, 0.0, 0.0)
     finger_speed: float = 1.5
     wrist_speed: float = 3.0
     stall_force_n: float = 20.0
@@ -154,8 +164,16 @@ class FakeConfig:
     max_radius_mm: float = 60.0
 
     def __post_init__(self):
+        if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
+            raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
+        if self.closed_mm >= self.open_mm:
+            raise InvalidInput(f"closed_mm ({self.closed_mm:g}) must be below open_mm ({self.open_mm:g})")
         for name, value in self.__dict__.items():
-            if name in ("pixel_noise", "placement_jitter_mm", "support_friction_n", "support_torque_nmm",
+            if name == "misalign_deg":
+                continue
+            if name == "closed_mm":  # may be <= 0: a tip that closes past its anchor
+                ok = isinstance(value, (int, float)) and np.isfinite(value)
+            elif name in ("pixel_noise", "placement_jitter_mm", "support_friction_n", "support_torque_nmm",
                         "tip_friction"):
                 ok = isinstance(value, (int, float)) and np.isfinite(value) and value >= 0
             else:
@@ -172,6 +190,24 @@ class FakeConfig:
     def dt(self):
         """Model step (s)."""
         return 1.0 / (self.frame_rate * self.substeps)
+
+    @property
+    def timestep(self):
+        """Model step (s), under the name the simulation's settings use."""
+        return self.dt
+
+    @property
+    def closed_rad(self):
+        """Proximal angle of the fully closed finger (rad)."""
+        return (self.open_mm - self.closed_mm) / self.mm_per_rad
+
+    @classmethod
+    def from_sim_config(cls, sim_config):
+        """The fake scene matching a :class:`shapegrasp.simulation.SimConfig`'s camera, noise and misalignment."""
+        return cls(frame_rate=float(sim_config.frame_rate), width=int(sim_config.width),
+                   height=int(sim_config.height), pixel_noise=float(sim_config.pixel_noise),
+                   placement_jitter_mm=1e3 * float(sim_config.placement_jitter),
+                   misalign_deg=tuple(float(a) for a in sim_config.misalign_deg))
 
 
 def _resample(outline, spacing):
@@ -213,9 +249,15 @@ class FakeScene:
     obj : str, Path or SoftObject
         A name from :func:`shapegrasp.soft_objects.names`, a mask image
         path or an object.
-    config : FakeConfig
+    config : FakeConfig or SimConfig
+        A ``SimConfig`` (what :func:`shapegrasp.experiment.run_simulation`
+        passes) takes its camera, noise, jitter and misalignment
+        (:meth:`FakeConfig.from_sim_config`), the model's defaults otherwise.
     rng : None, int or numpy Generator
         Seeds the placement jitter and the camera noise.
+    hand_pose : (float, float), optional
+        ``(yaw, spread)`` (rad, world frame) the hand starts in, fingers
+        open: as if it was turned and spread before the object was put in.
 
     Attributes
     ----------
@@ -225,19 +267,26 @@ class FakeScene:
     palm_center_px : tuple of float
     frame_size : tuple of int
         ``(width, height)``.
+    frame_rate : float
     timers : dict
         Wall seconds spent in ``"physics"`` and ``"render"``.
     """
 
-    def __init__(self, obj, config=FakeConfig(), rng=None):
+    name = "fake"
+
+    def __init__(self, obj, config=FakeConfig(), rng=None, hand_pose=None):
         if not isinstance(config, FakeConfig):
-            raise InvalidInput(f"config must be a FakeConfig, got {type(config).__name__}")
+            if not all(hasattr(config, k) for k in ("frame_rate", "width", "height", "pixel_noise",
+                                                   "placement_jitter", "misalign_deg")):
+                raise InvalidInput(f"config must be a FakeConfig or a SimConfig, got {type(config).__name__}")
+            config = FakeConfig.from_sim_config(config)
         self.obj = soft_objects.load(obj)
         self.config = config
         self.rng = np.random.default_rng(rng)
         self.px_per_mm = float(config.px_per_mm)
         self.palm_center_px = (config.width / 2.0, config.height / 2.0)
         self.frame_size = (config.width, config.height)
+        self.frame_rate = float(config.frame_rate)
         self.rest = _resample(self.obj.outline * 1e3, config.spacing_mm)
         self._next = np.roll(np.arange(len(self.rest)), -1)
         seg = np.hypot(*(self.rest[self._next] - self.rest).T)
@@ -253,11 +302,15 @@ class FakeScene:
         self._deformed = False
         self.time = 0.0
         self.timers = {"physics": 0.0, "render": 0.0}
-        self._geometry = BarrettHand()
+        self._misalign = -np.deg2rad(np.asarray(config.misalign_deg, float))  # image -> world
         self.q = np.zeros(3)
         self.q_target = np.zeros(3)
         self.yaw = self.yaw_target = 0.0
         self.phi = self.phi_target = np.pi / 2
+        if hand_pose is not None:
+            yaw, spread = (float(v) for v in hand_pose)
+            self.yaw = self.yaw_target = yaw
+            self.phi = self.phi_target = np.pi - float(np.clip(spread, 0.0, np.pi))
         self.force = np.zeros(3)
         self.indent = np.zeros(3)
         self._through = None
@@ -280,13 +333,19 @@ class FakeScene:
     # -- geometry -------------------------------------------------------------
     def finger_lines(self):
         """Each finger's ``(point, outward direction)`` in the world (mm)."""
-        lines = self._geometry.finger_lines(self.yaw, self.phi)
-        return {k: (p * 1e3, d) for k, (p, d) in lines.items()}
+        lines = bh8.finger_lines(self.yaw, self.phi)
+        out = {}
+        for (k, (p, d)), turn in zip(lines.items(), self._misalign):
+            if turn:
+                r = _rotation(turn)
+                p, d = r @ p, r @ d
+            out[k] = (p * 1e3, d)
+        return out
 
     def tip_centres(self):
         """Fingertip disc centres, ``(3, 2)`` world mm, in F1, F2, F3 order."""
         lines = self.finger_lines()
-        s = self.config.open_mm - self.config.mm_per_rad * self.q
+        s = np.maximum(self.config.open_mm - self.config.mm_per_rad * self.q, self.config.closed_mm)
         return np.array([lines[f][0] + lines[f][1] * s[i] for i, f in enumerate(Hand.finger_names)])
 
     def _rest_world(self):
@@ -370,7 +429,7 @@ class FakeScene:
         self.phi += float(np.clip(self.phi_target - self.phi, -w, w))
         dq = np.clip(self.q_target - self.q, -cfg.finger_speed * dt, cfg.finger_speed * dt)
         dq = np.where((self.force >= cfg.stall_force_n) & (dq > 0), 0.0, dq)
-        self.q = self.q + dq
+        self.q = np.minimum(self.q + dq, cfg.closed_rad)
         self._update_contacts()
         lines = self.finger_lines()
         closing = -np.array([lines[f][1] for f in Hand.finger_names])  # (3, 2)
@@ -416,6 +475,10 @@ class FakeScene:
             self.displacement[:] = 0.0
         through = self.indent > 0.5 * self._chord
         self._through = Hand.finger_names[int(np.argmax(through))] if through.any() else self._through
+
+    def reset_timers(self):
+        """Zero the wall-clock counters of physics and rendering."""
+        self.timers = {"physics": 0.0, "render": 0.0}
 
     def settle(self, seconds):
         """Advance the model by `seconds` with no frame."""

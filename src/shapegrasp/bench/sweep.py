@@ -150,8 +150,8 @@ def run_sweep(obj="sponge-disk", target=None, *, validate_every=15, coarse=True,
 
     cams = []
 
-    def wrap(camera, sim):
-        cams.append(ProjectedCamera(sim, validate_every))
+    def wrap(camera, scene):
+        cams.append(ProjectedCamera(scene.sim, validate_every))
         return cams[0]
 
     material = dict(kwargs.pop("material", None) or {})

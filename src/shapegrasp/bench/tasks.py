@@ -14,8 +14,13 @@ Targets
     push depths (2-5 mm a finger) applied to the object with the fake
     deformation model (:mod:`shapegrasp.fakesim`), in the scene the trial
     will use; its final contour is the target and the configuration the
-    known answer. Configurations whose fingers miss the object, eject it or
-    let it drift more than 5 mm are redrawn.
+    known answer. Configurations whose fingers miss the object, start
+    inside it, need more than a finger's travel (``bh8.TRAVEL``), eject it
+    or let it drift more than 5 mm are redrawn, and an object for which
+    none of ``TARGET_DRAWS`` works is replaced by another of its family (so
+    family (a) leans to the objects the hand can reach: few of the thin
+    silhouettes, whose width is near the 50 mm between F1's and F2's
+    pivots).
     ``library`` (b): a shape spec of :mod:`shapegrasp.shapes` (ellipse,
     circle, rounded rectangle, flower, star) with random proportions.
     ``drawn`` (c): a polygon of 5-8 jittered vertices inside the object,
@@ -41,11 +46,13 @@ __all__ = ["Task", "make_tasks", "load_object", "silhouettes", "OBJECT_FAMILIES"
 OBJECT_FAMILIES = ("library", "silhouette", "blob")
 TARGET_FAMILIES = ("reachable", "library", "drawn")
 SILHOUETTE_DIR = Path(__file__).resolve().parents[1] / "data" / "silhouettes"
+SILHOUETTE_SIZE_M = 0.06  # longest side: within the open fingers' reach (bh8.TRAVEL)
+BLOB_RADIUS_MM = (26.0, 32.0)  # mean radius; the harmonics add up to about 20%
 PUSH_RANGE_MM = (2.0, 5.0)  # hidden push depth of each finger
 SPREAD_RANGE_DEG = (0.0, 90.0)  # the Barrett's under the default min_spread_deg=90
 MAX_TARGET_DRIFT_MM = 5.0
-SETTLE_S = 0.4  # (s) as the simulation entry point lets the object rest
-ALIGN_S = 1.2  # (s) for the wrist to turn and spread
+TARGET_DRAWS = 150  # hidden configurations tried per object (most miss it or exceed a finger's travel)
+OBJECT_DRAWS = 20
 PUSH_SPEED = 0.15  # (rad/s) the fingers close on the hidden pushes this fast
 
 
@@ -131,11 +138,11 @@ def load_object(spec):
         path = SILHOUETTE_DIR / f"{rest}.png"
         if not path.is_file():
             raise InvalidInput(f"'{rest}' is not a shipped silhouette, must be one of {', '.join(silhouettes())}")
-        return soft_objects.from_mask(path, size=0.07, name=rest)
+        return soft_objects.from_mask(path, size=SILHOUETTE_SIZE_M, name=rest)
     if kind == "blob":
         params = dict(p.split("=", 1) for p in rest.split(",") if "=" in p)
         try:
-            return _blob(int(params["seed"]), float(params.get("radius", 33.0)))
+            return _blob(int(params["seed"]), float(params.get("radius", 30.0)))
         except (KeyError, ValueError):
             raise InvalidInput(f"object spec '{text}' must be blob:seed=S[,radius=R_MM]") from None
     return soft_objects.load(text)
@@ -147,30 +154,35 @@ def _seed_of(*parts):
     return int.from_bytes(digest[:4], "little") & 0x7FFFFFFF
 
 
-def _scene(obj, scene_seed, overrides=None):
+def _scene(obj, scene_seed, overrides=None, hand_pose=None):
+    """The fake scene a trial of this task starts from (as ``run_simulation`` builds it), settled."""
+    from ..experiment import SETTLE_SECONDS
     from ..fakesim import FakeConfig, FakeScene
 
-    scene = FakeScene(obj, FakeConfig(**(overrides or {})), rng=scene_seed)
-    scene.settle(SETTLE_S)
+    scene = FakeScene(obj, FakeConfig(**(overrides or {})), rng=scene_seed, hand_pose=hand_pose)
+    scene.settle(SETTLE_SECONDS)
     return scene
 
 
 def reachable_target(obj, scene_seed, config, push_mm, overrides=None):
     """Apply a hand configuration and pushes with the fake model; the final contour (image px), or None.
 
-    None when a finger's line misses the object, a finger starts inside it,
-    the object is ejected, or it drifts more than ``MAX_TARGET_DRIFT_MM``.
+    The hand is turned and spread before the object is put in, as in
+    ``run_simulation``. None when a finger's line misses the object, a
+    finger starts inside it, the object is ejected, or it drifts more than
+    ``MAX_TARGET_DRIFT_MM``.
     """
     from ..errors import SimulationUnstable
 
-    scene = _scene(obj, scene_seed, overrides)
-    scene.hand.set_yaw(-np.deg2rad(config["yaw_deg"]))  # image angle -> world
-    scene.hand.set_spread(np.deg2rad(config["spread_deg"]))
-    scene.settle(ALIGN_S)
+    pose = (-np.deg2rad(config["yaw_deg"]), np.deg2rad(config["spread_deg"]))  # image angle -> world
+    # no camera noise: the target is the model's contour, and the placement is drawn before the noise
+    scene = _scene(obj, scene_seed, {**(overrides or {}), "pixel_noise": 0.0}, hand_pose=pose)
     q0 = scene.contact_angles()
-    if not np.isfinite(q0).all() or (q0 < 0.05).any():
+    if not np.isfinite(q0).all() or (q0 < 0.01).any():  # each finger touches, none starts inside
         return None
     goal = q0 + np.asarray(push_mm, float) / scene.config.mm_per_rad
+    if (goal > scene.config.closed_rad).any():  # beyond the finger's travel
+        return None
     q = np.zeros(3)
     dt = 1.0 / scene.config.frame_rate
     try:
@@ -234,34 +246,42 @@ def make_tasks(n=100, seed=0):
     library = soft_objects.names()
     shipped = silhouettes()
     tasks = []
+
+    def draw_object(family):
+        if family == "library":
+            return library[int(rng.integers(len(library)))]
+        if family == "silhouette":
+            return f"silhouette:{shipped[int(rng.integers(len(shipped)))]}"
+        return f"blob:seed={int(rng.integers(1 << 30))},radius={rng.uniform(*BLOB_RADIUS_MM):.1f}"
+
     for i in range(int(n)):
         family = OBJECT_FAMILIES[i % 3]
         target_family = TARGET_FAMILIES[(i // 3) % 3]
-        if family == "library":
-            obj_spec = library[int(rng.integers(len(library)))]
-        elif family == "silhouette":
-            obj_spec = f"silhouette:{shipped[int(rng.integers(len(shipped)))]}"
-        else:
-            obj_spec = f"blob:seed={int(rng.integers(1 << 30))},radius={rng.uniform(28.0, 36.0):.1f}"
         scene_seed = _seed_of("scene", seed, i)
-        obj = load_object(obj_spec)
+        obj_spec = draw_object(family)
         hidden = push = None
         if target_family == "reachable":
             target = None
-            for _ in range(40):
-                config = {"yaw_deg": float(np.round(rng.uniform(-180.0, 180.0), 1)),
-                          "spread_deg": float(np.round(rng.uniform(*SPREAD_RANGE_DEG), 1))}
-                depths = tuple(float(np.round(v, 2)) for v in rng.uniform(*PUSH_RANGE_MM, 3))
-                target = reachable_target(obj, scene_seed, config, depths)
+            for _ in range(OBJECT_DRAWS):  # an object no hidden grasp reaches is replaced by another of its family
+                obj = load_object(obj_spec)
+                for _ in range(TARGET_DRAWS):
+                    config = {"yaw_deg": float(np.round(rng.uniform(-180.0, 180.0), 1)),
+                              "spread_deg": float(np.round(rng.uniform(*SPREAD_RANGE_DEG), 1))}
+                    depths = tuple(float(np.round(v, 2)) for v in rng.uniform(*PUSH_RANGE_MM, 3))
+                    target = reachable_target(obj, scene_seed, config, depths)
+                    if target is not None:
+                        hidden, push = config, depths
+                        break
                 if target is not None:
-                    hidden, push = config, depths
                     break
+                obj_spec = draw_object(family)
             if target is None:
-                raise InvalidInput(f"no hand configuration reaches object '{obj_spec}' in 40 draws")
+                raise InvalidInput(f"no hand configuration reaches any of {OBJECT_DRAWS} '{family}' objects")
             target = tuple((float(x), float(y)) for x, y in np.round(target, 3))
         elif target_family == "library":
             target = _library_spec(rng)
         else:
+            obj = load_object(obj_spec)
             target = tuple((float(x), float(y)) for x, y in np.round(_drawn_polygon(obj, scene_seed, rng), 3))
         name = obj_spec.split(":")[-1].split(",")[0].replace("seed=", "blob")
         tasks.append(Task(id=f"t{i:03d}-{name}-{target_family}", object=obj_spec, object_family=family,
