@@ -105,7 +105,7 @@ def make_scene(backend, soft, sim_config, seed, hand_pose=None):
     if backend == "fake":
         from .fakesim import FakeScene
 
-        return FakeScene(soft, rng=seed, hand_pose=hand_pose)
+        return FakeScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
     raise InvalidInput(f"{backend!r} is not a valid backend, must be one of " + ", ".join(f"'{b}'" for b in BACKENDS))
 
 

@@ -10,9 +10,9 @@
 import cv2
 import numpy as np
 
-from .polar import densify, polar_profile
+from .polar import polar_profile
 
-__all__ = ["global_mse", "iou", "chamfer"]
+__all__ = ["global_mse", "iou", "chamfer", "squared_distances", "resample"]
 
 
 def global_mse(contour, desired_profile):
@@ -21,19 +21,18 @@ def global_mse(contour, desired_profile):
     return float(np.mean((current.r - desired_profile.r) ** 2))
 
 
-def iou(a, b):
-    """Intersection over union of two polygons (``(N, 2)`` image px), rasterised at 1/4 px.
+def iou(a, b, scale=2.0):
+    """Intersection over union of two polygons (``(N, 2)`` image px), rasterised at ``1/scale`` px.
 
     Examples
     --------
     >>> square = np.array([[0, 0], [10, 0], [10, 10], [0, 10]], float)
-    >>> round(iou(square, square + (5, 0)), 1)  # exactly 1/3; the raster edges add a little
+    >>> round(iou(square, square + (5, 0), scale=4.0), 1)  # exactly 1/3; the raster edges add a little
     0.3
     """
     a, b = np.asarray(a, float), np.asarray(b, float)
     lo = np.floor(np.minimum(a.min(axis=0), b.min(axis=0))) - 1
     hi = np.ceil(np.maximum(a.max(axis=0), b.max(axis=0))) + 1
-    scale = 4.0
     size = np.ceil((hi - lo) * scale).astype(int) + 1
     if size.prod() > 4e7:  # keep the raster bounded for huge contours
         scale = float(np.sqrt(4e7 / np.prod(hi - lo)))
@@ -48,7 +47,7 @@ def iou(a, b):
     return float(np.logical_and(*masks).sum() / union) if union else 0.0
 
 
-def chamfer(a, b, spacing_px=1.0):
+def chamfer(a, b, spacing_px=2.0):
     """Symmetric mean nearest-point distance between two contours (px).
 
     Examples
@@ -58,10 +57,28 @@ def chamfer(a, b, spacing_px=1.0):
     >>> round(chamfer(10 * c, 12 * c), 1)
     2.0
     """
-    pa = densify(np.asarray(a, float), spacing_px)
-    pb = densify(np.asarray(b, float), spacing_px)
-    # bounded work: at most ~2000 points a side
-    pa = pa[:: max(1, len(pa) // 2000)]
-    pb = pb[:: max(1, len(pb) // 2000)]
-    d2 = ((pa[:, None, :] - pb[None, :, :]) ** 2).sum(axis=2)
+    pa, pb = resample(a, spacing_px), resample(b, spacing_px)
+    d2 = squared_distances(pa, pb)
     return float(0.5 * (np.sqrt(d2.min(axis=1)).mean() + np.sqrt(d2.min(axis=0)).mean()))
+
+
+def resample(contour, spacing_px, max_points=1000):
+    """Points evenly spaced along the closed polygon, every `spacing_px` (at most `max_points`)."""
+    p = np.asarray(contour, float)
+    q = np.vstack([p, p[:1]])
+    seg = np.hypot(*np.diff(q, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    n = int(np.clip(np.ceil(cum[-1] / spacing_px), 3, max_points))
+    s = np.linspace(0.0, cum[-1], n, endpoint=False)
+    return np.column_stack([np.interp(s, cum, q[:, 0]), np.interp(s, cum, q[:, 1])])
+
+
+def squared_distances(a, b):
+    """All squared distances between the rows of ``(N, 2)`` `a` and ``(M, 2)`` `b`: ``(N, M)``.
+
+    Expanded as ``|a|^2 + |b|^2 - 2 a.b`` (one matrix product), clipped at 0.
+    """
+    ca = a - b.mean(axis=0)  # centred: keeps the expansion accurate
+    cb = b - b.mean(axis=0)
+    d2 = (ca * ca).sum(axis=1)[:, None] + (cb * cb).sum(axis=1)[None, :] - 2.0 * ca @ cb.T
+    return np.maximum(d2, 0.0)

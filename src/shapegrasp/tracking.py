@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .polar import densify
+from .metrics import resample, squared_distances
 
 __all__ = ["Pose", "Tracker"]
 
@@ -66,14 +66,9 @@ class Pose:
         return {"dx_px": self.dx, "dy_px": self.dy, "angle_deg": self.angle_deg}
 
 
-def _resample(contour, n):
-    """`n` points evenly spaced along the closed polygon."""
+def _perimeter(contour):
     p = np.asarray(contour, float)
-    q = np.vstack([p, p[:1]])
-    seg = np.hypot(*np.diff(q, axis=0).T)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    s = np.linspace(0.0, cum[-1], n, endpoint=False)
-    return np.column_stack([np.interp(s, cum, q[:, 0]), np.interp(s, cum, q[:, 1])])
+    return float(np.hypot(*(np.roll(p, -1, axis=0) - p).T).sum())
 
 
 def _kabsch(src, dst):
@@ -101,8 +96,8 @@ class Tracker:
     iterations : int
     """
 
-    def __init__(self, initial, origin, n_points=160, trim=0.25, iterations=8):
-        self.reference = _resample(initial, n_points)
+    def __init__(self, initial, origin, n_points=120, trim=0.25, iterations=20):
+        self.reference = resample(initial, _perimeter(initial) / n_points, max_points=n_points)
         self.origin = (float(origin[0]), float(origin[1]))
         self.trim = float(trim)
         self.iterations = int(iterations)
@@ -110,13 +105,13 @@ class Tracker:
 
     def update(self, contour):
         """The pose of `contour` relative to the initial contour (and remember it)."""
-        target = densify(np.asarray(contour, float), 2.0)
+        target = resample(contour, 2.0, max_points=400)
         pose = self.pose
         keep = int(round(len(self.reference) * (1.0 - self.trim)))
         o = np.asarray(self.origin)
         for _ in range(self.iterations):
             moved = pose.apply(self.reference)
-            d2 = ((moved[:, None, :] - target[None, :, :]) ** 2).sum(axis=2)
+            d2 = squared_distances(moved, target)
             nearest = np.argmin(d2, axis=1)
             err = d2[np.arange(len(moved)), nearest]
             best = np.argsort(err)[:keep]
@@ -128,7 +123,7 @@ class Tracker:
             new = Pose(float(t[0]), float(t[1]), float(np.rad2deg(angle)), self.origin)
             step = abs(new.dx - pose.dx) + abs(new.dy - pose.dy) + abs(new.angle_deg - pose.angle_deg)
             pose = new
-            if step < 1e-3:
+            if step < 1e-2:
                 break
         self.pose = pose
         return pose

@@ -1,0 +1,135 @@
+"""The shaping loop on the fast fake scene (no MuJoCo): pose tracking, every stop reason, regrasp."""
+
+import cv2
+import numpy as np
+import pytest
+
+from common import dented, pixel_disk, rotate
+from shapegrasp.errors import EndOfStream, SimulationUnstable
+from shapegrasp.experiment import run_simulation
+from shapegrasp.shaping import LoopConfig, StopReason
+from shapegrasp.tracking import Pose, Tracker
+
+DENTS = "dent:at=30/150/270,depth=12,width=20"
+
+
+def fake(target=DENTS, obj="sponge-disk", duration=6.0, **kwargs):
+    return run_simulation(obj, target, backend="fake", duration=duration, seed=kwargs.pop("seed", 0), video=False,
+                          **kwargs)
+
+
+class Wrapped:
+    """A camera that changes the frames after `after` seconds."""
+
+    def __init__(self, camera, after, change):
+        self.camera, self.after, self.change = camera, after, change
+        self.t0 = None
+
+    def read(self):
+        t, frame = self.camera.read()
+        self.t0 = t if self.t0 is None else self.t0
+        return t, (self.change(frame) if t - self.t0 >= self.after else frame)
+
+    def peek(self):
+        return self.camera.peek()
+
+
+def _raise(exc):
+    def change(frame):
+        raise exc
+
+    return change
+
+
+@pytest.mark.parametrize("dx, dy, angle", [(0.0, 0.0, 0.0), (6.0, -3.0, 0.0), (2.0, 4.0, 7.0), (-5.0, 1.0, -12.0)])
+def test_tracker_recovers_a_rigid_motion_despite_dents(dx, dy, angle):
+    c = np.array([100.0, 100.0])
+    t = np.linspace(0, 2 * np.pi, 600, endpoint=False)
+    initial = c + np.column_stack([55 * np.cos(t), 38 * np.sin(t)])  # not round: the rotation is observable
+    moved = rotate(initial, c, angle) + (dx, dy)
+    moved = np.asarray(moved)
+    # the fingers dent the current contour at one place: trimmed matching ignores it
+    bump = np.exp(-0.5 * (np.hypot(*(moved - moved[0]).T) / 6.0) ** 2)
+    moved = moved - 5.0 * bump[:, None] * (moved - c) / np.hypot(*(moved - c).T)[:, None]
+    tracker = Tracker(initial, c)
+    pose = tracker.pose
+    for _ in range(3):  # a few frames, each from the previous pose
+        pose = tracker.update(moved)
+    assert pose.dx == pytest.approx(dx, abs=0.6) and pose.dy == pytest.approx(dy, abs=0.6)
+    assert pose.angle_deg == pytest.approx(angle, abs=0.8)
+    back = Pose(pose.dx, pose.dy, pose.angle_deg, tuple(c))
+    np.testing.assert_allclose(back.invert(back.apply(initial)), initial, atol=1e-9)
+
+
+def test_demo_task_on_the_fake_scene_halves_the_error_and_tells_the_truth():
+    s = fake()
+    assert s["final_global_mse"] <= 0.5 * s["initial_global_mse"]
+    assert s["stop_reason"] in {r.value for r in StopReason}
+    if s["stop_reason"] == "converged":
+        assert s["final_global_mse"] < s["initial_global_mse"]
+    for key in ("final_iou", "final_chamfer_mm", "final_rotation_deg", "final_drift_px", "thresholds"):
+        assert s[key] is not None, key
+    assert 0.0 < s["final_iou"] <= 1.0
+
+
+@pytest.mark.parametrize("target", ["ellipse:aspect=0.8", "circle:scale=0.85", "rounded-rectangle:aspect=0.8,radius=0.4"])
+def test_converged_never_means_worse(target):
+    for controller in ("pid", "jacobian"):
+        s = fake(target, controller=controller)
+        if s["stop_reason"] == "converged":
+            assert s["final_global_mse"] < s["initial_global_mse"], (target, controller)
+
+
+def test_rotation_and_drift_limits_stop_the_loop():
+    assert fake(loop=LoopConfig(max_rotation_deg=0.05))["stop_reason"] == "rotated"
+    assert fake(loop=LoopConfig(max_drift_px=0.5))["stop_reason"] == "off_centre"
+
+
+def test_a_shape_that_gets_worse_is_diverging_and_the_fingers_go_back_to_the_best_state(tmp_path):
+    # from 2 s on the camera sees the object swell: the global error rises above its best
+    kernel = np.ones((9, 9), np.uint8)
+
+    def swell(frame):
+        return cv2.dilate(frame, kernel)
+
+    s = fake(duration=8.0, out=tmp_path, wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, swell),
+             loop=LoopConfig(diverge_frames=10))
+    assert s["stop_reason"] == "diverging"
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
+    phase = np.array([r[header.index("phase")] for r in rows])
+    mse = np.array([r[header.index("global_mse")] for r in rows], float)
+    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    assert (phase == "restore").any()
+    shaping = np.flatnonzero(phase == "shape")
+    best = shaping[np.argmin(mse[shaping])]
+    np.testing.assert_allclose(cmd[phase == "restore"][-1], cmd[best], atol=1e-6)
+
+
+@pytest.mark.parametrize("change, reason", [
+    (lambda f: np.full_like(f, 235), "object_lost"),
+    (_raise(EndOfStream("no more frames")), "camera_ended"),
+    (_raise(SimulationUnstable("NaN")), "unstable"),
+    (_raise(KeyboardInterrupt()), "interrupted"),
+])
+def test_faults_are_stop_reasons(change, reason):
+    s = fake(duration=4.0, wrap_camera=lambda cam, scene: Wrapped(cam, 1.5, change))
+    assert s["stop_reason"] == reason and s["frames"] > 10
+
+
+def test_time_limit():
+    s = fake(duration=0.5)
+    assert s["stop_reason"] == "time_limit" and s["sim_seconds"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_regrasp_opens_reselects_and_is_logged():
+    # a uniform shrink asks for more than three pushes can give: the fingers settle with the error still high
+    s = fake("circle:scale=0.85", duration=12.0, max_regrasps=1, loop=LoopConfig(regrasp_above=0.3))
+    assert len(s["grasps"]) == 2, s["stop_reason"]
+    assert s["grasps"][1]["config"] != s["grasps"][0]["config"]
+
+
+def test_paper_grasps_run_on_the_real_finger_lines_too():
+    s = fake(method="paper")
+    assert s["method"] == "paper" and s["stop_reason"] in {r.value for r in StopReason}
+    assert "miss_mm" in s["alignment"]
