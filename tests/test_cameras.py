@@ -84,7 +84,7 @@ from shapegrasp.cameras import open_camera
 cam = open_camera("kinect:")
 for _ in range(2):
     t, frame = cam.read()
-    print(frame.shape[0], frame.shape[1], int(frame[0, 0, 0]), int(frame[0, 0, 2]), int(frame[150, 150, 1]))
+    print("ROW", frame.shape[0], frame.shape[1], int(frame[0, 0, 0]), int(frame[0, 0, 2]), int(frame[150, 150, 1]))
 """
 
 
@@ -111,7 +111,8 @@ def test_kinect_through_libfreenect_on_a_fakenect_dump(tmp_path):
     env = dict(os.environ, FAKENECT_PATH=str(tmp_path), LD_PRELOAD=f"{FAKENECT} {REAL_FREENECT}")
     proc = subprocess.run([sys.executable, "-c", KINECT_READER], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
-    rows = [list(map(int, line.split())) for line in proc.stdout.split("\n") if line.strip()]
+    # fakenect prints its own notes ("Warning: ...") on stdout at times: keep our rows only
+    rows = [list(map(int, line.split()[1:])) for line in proc.stdout.split("\n") if line.startswith("ROW ")]
     # BGR out of libfreenect's RGB: red 50, 100 lands in the third channel
     assert rows == [[480, 640, 0, 50, 200], [480, 640, 0, 100, 200]]
 
@@ -175,7 +176,8 @@ def test_rosbag_image_topic(tmp_path):
     log = RunLog(tmp_path / "bag")
     log.setup({"version": 1})
     row = {"finger_rad": [0, 0, 0], "command_rad": [0, 0, 0], "force": [0, 0, 0], "phase": "approach",
-           "error_px": [1, 2, 3], "global_mse": 4.0, "drift_px": [0, 0], "centroid_px": [160, 120]}
+           "error_px": [1, 2, 3], "global_mse": 4.0, "drift_px": [0, 0], "centroid_px": [160, 120],
+           "grasp_index": 0, "global_mse_fixed": 4.0, "iou": 0.9, "chamfer_px": 1.0, "rotation_deg": 0.0}
     for i, f in enumerate(_frames(4)):
         log.frame(i / 30, f, None, row)
     log.close()

@@ -64,7 +64,7 @@ def test_unreachable_target_is_a_clear_error(tmp_path):
     (tmp_path / "big.json").write_text(json.dumps(big.tolist()))
     with pytest.raises(NoValidGrasp) as err:
         run_simulation(target=tmp_path / "big.json", duration=0.5, **FAST)
-    assert err.value.reason == "too_few_peaks"
+    assert err.value.reason == "no_reduction"
     with pytest.raises(InvalidInput, match="target spec"):
         run_simulation(target="dent:depth=3", duration=0.5, **FAST)
 
@@ -96,7 +96,8 @@ def test_same_seed_same_result():
     a = run_simulation(duration=0.6, seed=7, **FAST)
     b = run_simulation(duration=0.6, seed=7, **FAST)
     for s in (a, b):
-        for key in ("wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings"):
+        for key in ("wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings",
+                    "selection_ms"):
             s.pop(key)
     assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
 
@@ -171,7 +172,8 @@ class _Faulty:
 
 @pytest.mark.parametrize("fault, reason", [("nan", "unstable"), ("blind", "object_lost"), ("interrupt", "interrupted")])
 def test_injected_faults_stop_and_save(tmp_path, fault, reason):
-    s = run_simulation(duration=3.0, out=tmp_path, wrap_camera=lambda cam, sim: _Faulty(cam, sim, fault), **FAST)
+    s = run_simulation(duration=3.0, out=tmp_path, wrap_camera=lambda cam, scene: _Faulty(cam, scene.sim, fault),
+                       **FAST)
     assert s["stop_reason"] == reason
     assert s["frames"] >= 4  # the frames before the fault are kept
     assert json.loads((tmp_path / "summary.json").read_text())["stop_reason"] == reason
@@ -212,7 +214,7 @@ def test_shaping_loop_holds_fingers_after_a_stop():
 def test_paper_result_2_stiff_ball_with_a_misaligned_finger():
     # The paper's ball: stiffer foam, F3 not aligned; the ball is pushed off
     # centre and the global error rises instead of falling.
-    s = run_simulation("foam-ball", "dent:at=30/150/270,depth=10,width=20", duration=6.0,
+    s = run_simulation("foam-ball", "dent:at=30/150/270,depth=10,width=20", duration=6.0, method="paper",
                        misalign_deg=(0, 0, 20), material={"friction": 0.1}, video=False)
     assert s["final_global_mse"] > s["initial_global_mse"]
     assert s["final_drift_px"] > 4.0

@@ -295,7 +295,7 @@ def run_simulation(
         "version": SETUP_VERSION,
         "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
                    "friction": soft.friction, "thickness_m": soft.thickness},
-        "target": str(target) if isinstance(target, (str, Path)) else "contour",
+        "target": "setup file" if setup is not None else (str(target) if isinstance(target, (str, Path)) else "contour"),
         "seed": seed,
         "backend": backend,
         "method": method,
@@ -334,6 +334,10 @@ def run_simulation(
     try:
         result = shape(camera, hand, grasp, loop, paths=paths, initial_contour=region.contour,
                        desired_contour=desired, regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -541,6 +545,14 @@ class Recorder:
             if t >= self._next_snapshot:
                 self.snapshots.append((t, annotated))
                 self._next_snapshot += SNAPSHOT_EVERY
+
+    def abort(self):
+        """Close the log and the video after an error (the log keeps its frames; no figures)."""
+        if self.runlog is not None:
+            self.runlog.close()
+        if self._writer is not None:
+            self._writer.close()
+            self._video_tmp.unlink(missing_ok=True)
 
     def finish(self, summary, log, first, names):
         from .plotting import save_figure, plot_errors, plot_profiles, plot_sequence

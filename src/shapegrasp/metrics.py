@@ -54,7 +54,7 @@ def chamfer(a, b, spacing_px=2.0):
     --------
     >>> t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
     >>> c = np.column_stack([np.cos(t), np.sin(t)])
-    >>> round(chamfer(10 * c, 12 * c), 1)
+    >>> round(chamfer(10 * c, 12 * c, spacing_px=0.5), 1)
     2.0
     """
     pa, pb = resample(a, spacing_px), resample(b, spacing_px)
