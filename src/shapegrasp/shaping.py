@@ -10,9 +10,11 @@ turned and spread with its fingers open:
    rigid motion from its initial contour, :mod:`shapegrasp.tracking`),
    carry the desired contour ``Cd`` with it, and measure
 
-   * each finger's error ``E`` *along its real path*: how far the current
-     contour, where the path first meets it, lies outside the carried
-     ``Cd`` on the same path (px; positive: close further);
+   * each finger's error ``E`` *along its real path, in the object's
+     frame*: the path as planned on the initial object is carried with the
+     object's pose, and ``E`` is how far the current contour, where that
+     path first meets it, lies outside the carried ``Cd`` on the same path
+     (px; positive: close further);
    * the global error ``E_g``: the paper's MSE over all angles, in the
      object's frame (the current contour brought back by the pose, around
      the initial centroid), and the same in the fixed image frame;
@@ -145,6 +147,10 @@ class LoopConfig:
         Largest translation of the object (px).
     hold_gain : float
         Weight of the object's drift and rotation in each finger's error.
+    support_px : float
+        A finger the object has moved into by more than this (its drift
+        along the finger's path, px) may not open: backing off would let
+        the object slide further. 0 turns the rule off.
     max_force, contact_force : float or None
         Overload and contact thresholds in the hand's own force unit; None
         takes the hand's (``overload_threshold``, ``contact_threshold``).
@@ -174,6 +180,7 @@ class LoopConfig:
     max_rotation_deg: float = 20.0
     max_drift_px: float = 30.0
     hold_gain: float = 0.5
+    support_px: float = 1.0
     max_force: float = None
     contact_force: float = None
     stall_rad: float = 0.08
@@ -193,7 +200,7 @@ class LoopConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad"):
+        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
@@ -357,8 +364,13 @@ class _Task:
         else:
             eg_fixed = float("nan")
         carried = pose.apply(self.desired)
-        s_now, _ = ray_hits(edges(contour), self.anchor, self.direction)
-        s_goal, _ = ray_hits(edges(carried), self.anchor, self.direction)
+        # each finger's planned path, carried with the object: the error is the shape where the dent is wanted,
+        # even when the object has slid along the finger
+        t = np.deg2rad(pose.angle_deg)
+        rot = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        anchor, direction = pose.apply(self.anchor), self.direction @ rot.T
+        s_now, _ = ray_hits(edges(contour), anchor, direction)
+        s_goal, _ = ray_hits(edges(carried), anchor, direction)
         missed = [p.name for p, s in zip(self.paths, s_now) if not np.isfinite(s)]
         if missed:
             raise _Stop(StopReason.OBJECT_LOST, f"{', '.join(missed)}'s path no longer meets the object")
@@ -596,7 +608,11 @@ def _next_command(state, config, m, q, force, contact_force, dt):
             state.phase = "shape"
         return command
     hold = _hold_terms(state.task, m.pose, config.hold_gain)
-    return state.command + state.controller.speeds(m, hold, state.command, dt) * dt
+    speed = state.controller.speeds(m, hold, state.command, dt)
+    if config.support_px > 0:
+        into = state.task.direction @ np.array([m.pose.dx, m.pose.dy]) > config.support_px
+        speed = np.where(into, np.maximum(speed, 0.0), speed)
+    return state.command + speed * dt
 
 
 def _check_pose(config, state, m, force, max_force, limits):
