@@ -1,6 +1,6 @@
 """Select a grasp on a real photo: pinch one red candy of smarties.png at three places.
 
-Run from the repository root (it reads ../shared/data, as the tests do):
+Run from the repository root (it reads the photo the tests use, tests/data/opencv/photos):
 
     .venv/bin/python examples/select_on_a_photo.py
 """
@@ -11,7 +11,7 @@ import shapegrasp
 from shapegrasp.plotting import write_selection_figures
 from shapegrasp.shapes import make_target
 
-PHOTO = Path(__file__).resolve().parents[2] / "shared" / "data" / "opencv-samples" / "photos" / "smarties.png"
+PHOTO = Path(__file__).resolve().parents[1] / "tests" / "data" / "opencv" / "photos" / "smarties.png"
 
 image = shapegrasp.read_image(PHOTO)
 region = shapegrasp.extract_object(image, (290, 210))  # a click on the red candy right of the orange one

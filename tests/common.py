@@ -7,9 +7,9 @@ import numpy as np
 
 from shapegrasp.contours import mask_contour
 
-SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-PHOTOS = SHARED / "opencv-samples" / "photos"
-SHAPES = SHARED / "opencv-samples" / "shape_sample"
+DATA = Path(__file__).resolve().parent / "data"  # small copies, see data/*/PROVENANCE.txt
+PHOTOS = DATA / "opencv" / "photos"
+SHAPES = DATA / "opencv" / "shape_sample"
 
 
 def radial_contour(r_of_theta, center=(100.0, 100.0), step_deg=0.25, offset_deg=0.1):
