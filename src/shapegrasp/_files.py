@@ -2,22 +2,43 @@
 
 import contextlib
 import os
-import tempfile
+import secrets
 from pathlib import Path
+
+NEW_FILE_MODE = 0o666  # (octal) before the umask, as open() and every other tool create files
+
+
+def _create_beside(path):
+    """Create an empty, uniquely named file beside `path`, with the umask's permissions.
+
+    Unlike ``tempfile.mkstemp`` (always 0600), the mode is ``0o666 & ~umask``
+    (0644 with the usual umask 022), what the output would get from ``open``.
+    """
+    parent = path.parent if str(path.parent) else Path(".")
+    for _ in range(100):
+        tmp = parent / f".tmp-{secrets.token_hex(6)}{path.suffix}"
+        try:
+            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, NEW_FILE_MODE)
+        except FileExistsError:
+            continue
+        os.close(fd)
+        return tmp
+    raise FileExistsError(f"no free temporary name beside '{path}'")
 
 
 @contextlib.contextmanager
 def atomic_path(path):
     """Yield a temporary path beside `path`; on success it replaces `path`, on error it is removed.
 
-    So a reader (or a crash) never sees a half-written output file.
+    So a reader (or a crash) never sees a half-written output file. The
+    file gets the permissions the umask allows (``0o666 & ~umask``), like
+    any other tool's output.
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", prefix=".tmp-", suffix=path.suffix)
-    os.close(fd)
+    tmp = _create_beside(path)
     try:
-        yield Path(tmp)
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
