@@ -10,6 +10,7 @@ from shapegrasp.contours import mask_contour
 DATA = Path(__file__).resolve().parent / "data"  # small copies, see data/*/PROVENANCE.txt
 PHOTOS = DATA / "opencv" / "photos"
 SHAPES = DATA / "opencv" / "shape_sample"
+MASKS = DATA / "opencv" / "masks"  # hand-checked object masks for PHOTOS
 
 
 def radial_contour(r_of_theta, center=(100.0, 100.0), step_deg=0.25, offset_deg=0.1):

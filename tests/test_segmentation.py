@@ -1,9 +1,14 @@
+import json
+import warnings
+
 import cv2
 import numpy as np
 import pytest
 
-from common import PHOTOS, disk_image
+from common import MASKS, PHOTOS, disk_image
+from scenes import KINDS, make_scene
 from shapegrasp import extract_object, read_image
+from shapegrasp.segmentation import track_object
 from shapegrasp.errors import InvalidInput, RegionTouchesBorder, SegmentationError
 
 
@@ -54,17 +59,100 @@ def test_click_on_one_candy_returns_that_candy_only():
     assert abs(other.centroid[0] - r.centroid[0]) > 200
 
 
-@pytest.mark.parametrize("name", ["orange.jpg", "apple.jpg"])
-def test_real_fruit_photos(name):
-    # The fruit fills the frame and reaches its bottom edge: a warning says so.
-    img = read_image(PHOTOS / name)
-    h, w = img.shape[:2]
-    with pytest.warns(RegionTouchesBorder):
-        r = extract_object(img, (w // 2, h // 2))
-    assert 0.3 * h * w < r.area < 0.8 * h * w
-    assert r.mask[h // 2, w // 2] and r.mask[int(r.centroid[1]), int(r.centroid[0])]
-    n_regions, _ = cv2.connectedComponents(r.mask.astype(np.uint8))
+def _labelled():
+    """The photos' hand-checked masks (tests/data/opencv/masks/README.txt says how they were made)."""
+    index = json.loads((MASKS / "index.json").read_text())
+    return [pytest.param(e, id=e["mask"][:-4]) for e in index]
+
+
+def _iou(a, b):
+    return float(np.logical_and(a, b).sum() / np.logical_or(a, b).sum())
+
+
+@pytest.mark.parametrize("entry", _labelled())
+def test_real_photos_against_hand_labelled_masks(entry):
+    img = read_image(PHOTOS / entry["photo"])
+    truth = cv2.imread(str(MASKS / entry["mask"]), cv2.IMREAD_GRAYSCALE) > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RegionTouchesBorder)
+        plain = extract_object(img, entry["click"])
+        refined = extract_object(img, entry["click"], refine=True)
+    n_regions, _ = cv2.connectedComponents(refined.mask.astype(np.uint8))
     assert n_regions == 2  # background and one region
+    # Measured floors, not the goal of 0.97: the candies reach IoU 0.94-0.98 plain and 0.96-0.99
+    # refined (the labels include the anti-aliased rim, one pixel on a 26 px radius); the fruit's
+    # shaded sides (dark, dull orange and red) are as far from the clicked colour as the background.
+    plain_floor, refined_floor = {"orange": (0.6, 0.6), "apple": (0.85, 0.88)}.get(entry["mask"][:-4], (0.93, 0.96))
+    assert _iou(plain.mask, truth) >= plain_floor
+    assert _iou(refined.mask, truth) >= refined_floor
+
+
+def test_generated_scenes_iou():
+    # 210 scenes the tests own (tests/scenes.py): a third each random, same-hue and low-contrast pairs.
+    ious = {kind: [] for kind in KINDS}
+    for i in range(210):
+        scene = make_scene(np.random.default_rng([12, i]), kind=KINDS[i % 3])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RegionTouchesBorder)
+            region = extract_object(scene.image, scene.click)
+        ious[scene.kind].append(_iou(region.mask, scene.truth))
+    worst = {kind: round(min(v), 3) for kind, v in ious.items()}
+    assert all(min(v) >= 0.97 for v in ious.values()), worst
+
+
+def test_same_hue_pair_of_the_issue():
+    # a saturated blue object on a dull dark blue background: hue alone cannot tell them apart
+    img = np.full((240, 320, 3), 0, np.uint8)
+    img[:] = cv2.cvtColor(np.uint8([[[115, 90, 70]]]), cv2.COLOR_HSV2BGR)[0, 0]
+    cv2.circle(img, (160, 120), 60, cv2.cvtColor(np.uint8([[[118, 230, 220]]]), cv2.COLOR_HSV2BGR)[0, 0].tolist(), -1)
+    img = cv2.add(img, np.random.default_rng(0).integers(0, 8, img.shape, dtype=np.uint8))
+    r = extract_object(img, (170, 130))
+    assert r.area == pytest.approx(np.pi * 60**2, rel=0.03)
+    with pytest.raises(SegmentationError, match="roi.*another point.*tolerances"):
+        extract_object(img, (170, 130), hue_tol=10, sat_tol=200, val_tol=200)  # a tolerance that takes all
+
+
+def test_background_click_is_an_error_naming_the_fixes():
+    with pytest.raises(SegmentationError, match="fills 100% of the image.*roi.*another point.*tolerances"):
+        extract_object(disk_image(radius=30), (10, 10))
+    cross = np.full((240, 320, 3), 235, np.uint8)  # a table edge and a wall edge: 30% of the frame
+    cross[100:140, :] = cross[:, 140:180] = (40, 120, 200)
+    with pytest.raises(SegmentationError, match="touches all four borders of the image"):
+        extract_object(cross, (160, 120))
+    with pytest.raises(SegmentationError, match="of the roi"):
+        extract_object(disk_image(), (20, 20), roi=(0, 0, 60, 60))
+
+
+def test_tolerances_override_the_adaptive_rule():
+    img = disk_image(highlight=False)
+    adaptive = extract_object(img, (160, 150))
+    fixed = extract_object(img, (160, 150), hue_tol=10)  # sat_tol, val_tol default to 80
+    assert adaptive.threshold > 0 and fixed.threshold is None
+    assert fixed.area == pytest.approx(adaptive.area, rel=0.02)
+    noisy = cv2.add(img, np.random.default_rng(0).integers(0, 10, img.shape, dtype=np.uint8))
+    with pytest.raises(SegmentationError, match="no region"):  # zero tolerance on a noisy frame
+        extract_object(noisy, (160, 150), hue_tol=0, sat_tol=0, val_tol=0, close_px=0)
+
+
+def test_closing_size_keeps_a_cup_handle_open():
+    img = np.full((240, 320, 3), 235, np.uint8)
+    cv2.rectangle(img, (100, 70), (180, 170), (40, 120, 200), -1)
+    cv2.circle(img, (196, 120), 22, (40, 120, 200), 6)  # a handle ring 3 px from the body
+    truth = np.zeros(img.shape[:2], np.uint8)
+    cv2.rectangle(truth, (100, 70), (180, 170), 1, -1)
+    cv2.circle(truth, (196, 120), 25, 1, -1)
+    small = extract_object(img, (140, 120), close_px=1)
+    assert _iou(small.mask, truth > 0) > 0.99  # the handle hole is inside the outer contour
+    big = extract_object(img, (140, 120), close_px=12)
+    assert big.area >= small.area
+
+
+def test_grabcut_refinement_is_deterministic_and_stays_on_the_object():
+    img = disk_image()
+    a = extract_object(img, (160, 150), refine=True)
+    b = extract_object(img, (160, 150), refine=True)
+    np.testing.assert_array_equal(a.mask, b.mask)
+    assert a.area == pytest.approx(np.pi * 60**2, rel=0.03)
 
 
 def test_region_touching_border_warns():
@@ -124,3 +212,70 @@ def test_unreadable_image_file(tmp_path):
         read_image(tmp_path / "x.png")
     with pytest.raises(InvalidInput, match="does not exist"):
         read_image(tmp_path / "none.png")
+
+
+def _moving_disk(t, size=(240, 320), radius=40, finger=False):
+    img = np.full((*size, 3), 200, np.uint8)
+    center = (100 + 6 * t, 120 + 2 * t)
+    cv2.circle(img, center, radius, (40, 60, 200), -1)
+    if finger:  # a grey finger across the object
+        cv2.rectangle(img, (center[0] - 6, 0), (center[0] + 6, size[0]), (120, 120, 120), -1)
+    img = cv2.add(img, np.random.default_rng(t).integers(0, 6, img.shape, dtype=np.uint8))
+    truth = cv2.circle(np.zeros(size, np.uint8), center, radius, 1, -1) > 0
+    return img, truth
+
+
+def test_track_follows_a_moving_object():
+    img, truth = _moving_disk(0)
+    region = extract_object(img, (100, 120))
+    for t in range(1, 15):
+        img, truth = _moving_disk(t)
+        region = track_object(img, region)
+        assert _iou(region.mask, truth) > 0.97
+        assert region.mask.shape == img.shape[:2] and region.contour.dtype == np.float64
+
+
+def test_track_keeps_the_object_whole_under_a_finger():
+    img, truth = _moving_disk(0)
+    region = extract_object(img, (100, 120))
+    img, _ = _moving_disk(1, finger=True)
+    plain = extract_object(img, (86, 130))  # without a prior, the finger splits the disk: half is lost
+    tracked = track_object(img, region)
+    n_regions, _ = cv2.connectedComponents(tracked.mask.astype(np.uint8))
+    assert n_regions == 2
+    assert plain.area < 0.7 * region.area
+    assert tracked.area == pytest.approx(region.area, rel=0.1)
+
+
+def test_track_is_not_swallowed_by_a_same_coloured_neighbour():
+    img, _ = _moving_disk(0)
+    region = extract_object(img, (100, 120))
+    cv2.circle(img, (100 + 75, 120), 40, (40, 60, 200), -1)  # an identical disk now touches it
+    assert extract_object(img, (100, 120)).area > 1.8 * region.area
+    tracked = track_object(img, region)
+    assert tracked.area < 1.15 * region.area
+
+
+def test_track_works_in_a_window_and_downsamples_large_ones():
+    img = np.full((1080, 1920, 3), 200, np.uint8)
+    cv2.circle(img, (960, 540), 300, (40, 60, 200), -1)
+    first = extract_object(img, (960, 540))
+    tracked = track_object(img, first)  # a 800x800 window, worked at 1/3 resolution
+    assert _iou(tracked.mask, first.mask) > 0.98
+    assert tracked.centroid == pytest.approx(first.centroid, abs=1.0)
+    exact = track_object(img, first, max_window_px=10**7)
+    assert _iou(exact.mask, first.mask) > 0.995
+
+
+def test_track_errors():
+    img, _ = _moving_disk(0)
+    region = extract_object(img, (100, 120))
+    with pytest.raises(InvalidInput, match="previous must be an ObjectRegion"):
+        track_object(img, None)
+    with pytest.raises(InvalidInput, match="frame"):
+        track_object(img[:100], region)
+    with pytest.raises(InvalidInput, match="'hue' is not a segmentation option"):
+        track_object(img, region, hue=3)
+    empty = np.full_like(img, 200)
+    with pytest.raises(SegmentationError):
+        track_object(empty, region)

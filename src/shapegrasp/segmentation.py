@@ -1,9 +1,21 @@
-"""Object segmentation by colour (section III-A of the paper).
+"""Object segmentation by colour (section III-A of the paper), and tracking.
 
-The user gives a point on the object (and optionally a crop). The pixels
-whose HSV colour is close to the colour around that point are selected, the
-connected region containing the point is kept, its holes are filled, and
-its outer contour and centroid are returned.
+The user gives a point on the object (and optionally a crop). By default
+each pixel's distance to the clicked colour is measured in CIE Lab (all
+three channels, lightness weighted by ``l_weight``), and the threshold on
+that distance adapts to the image: Otsu's threshold on the distance
+histogram. The connected region containing the point is kept, its holes are
+filled, and its outer contour and centroid are returned. Fixed HSV
+tolerances (``hue_tol``, ``sat_tol``, ``val_tol``) override the adaptive
+rule when given; an optional GrabCut pass refines the edge.
+
+A region that fills most of the frame (or ROI), or touches all four of its
+borders, is not an object: it is a :class:`SegmentationError` naming the
+fixes. A region that touches some borders warns :class:`RegionTouchesBorder`.
+
+In a loop, :func:`track_object` follows the object from frame to frame,
+using the previous region as a prior and processing only a window around
+it, so its cost does not grow with the frame.
 
 Images are ``(H, W, 3) uint8`` in BGR order by default (OpenCV's); pass
 ``color_order="rgb"`` for RGB. Points and ROIs are full-image pixels
@@ -20,10 +32,15 @@ import numpy as np
 
 from .errors import InvalidInput, RegionTouchesBorder, SegmentationError
 
-__all__ = ["ObjectRegion", "extract_object", "read_image"]
+__all__ = ["ObjectRegion", "extract_object", "track_object", "read_image"]
 
 LOW_SATURATION = 40  # below this saturation, hue is noise and is not compared
-CONVERSIONS = {"bgr": cv2.COLOR_BGR2HSV, "rgb": cv2.COLOR_RGB2HSV}
+HSV_DEFAULTS = {"hue_tol": 10, "sat_tol": 80, "val_tol": 80}  # when only some tolerances are given
+TO_HSV = {"bgr": cv2.COLOR_BGR2HSV, "rgb": cv2.COLOR_RGB2HSV}
+TO_LAB = {"bgr": cv2.COLOR_BGR2Lab, "rgb": cv2.COLOR_RGB2Lab}
+DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop's colours span more than 64)
+L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
+OTSU_RETRIES = 3  # times the near class is split again when the region is too large
 
 
 @dataclass(frozen=True)
@@ -41,9 +58,16 @@ class ObjectRegion:
     area : float
         Pixels in the filled region.
     reference_hsv : tuple of int
-        The colour matched (OpenCV HSV: hue 0-179, saturation and value 0-255).
+        The clicked colour (OpenCV HSV: hue 0-179, saturation and value 0-255).
     touches_border : bool
         Whether the region touches the image or ROI border.
+    reference_lab : tuple of float
+        The clicked colour in CIE Lab (``L*`` 0-100, ``a*``, ``b*``).
+    threshold : float or None
+        The Lab distance (Delta-E, with lightness weighted by ``l_weight``)
+        below which pixels were kept; None when HSV tolerances were used.
+    bbox : tuple of int
+        ``(x, y, w, h)`` of the region, full-image pixels.
     """
 
     contour: np.ndarray = field(repr=False)
@@ -52,6 +76,9 @@ class ObjectRegion:
     area: float
     reference_hsv: tuple
     touches_border: bool
+    reference_lab: tuple = (0.0, 0.0, 0.0)
+    threshold: float = None
+    bbox: tuple = (0, 0, 0, 0)
 
 
 def read_image(path):
@@ -81,24 +108,104 @@ def _check_roi(roi, shape):
     if roi is None:
         return 0, 0, w, h
     try:
-        x, y, rw, rh = (int(round(float(v))) for v in roi)
+        vals = [float(v) for v in roi]
     except (TypeError, ValueError):
         raise InvalidInput(f"roi must be four numbers (x, y, w, h), got {roi!r}") from None
+    if len(vals) != 4 or not np.isfinite(vals).all():
+        raise InvalidInput(f"roi must be four finite numbers (x, y, w, h), got {roi!r}")
+    x, y, rw, rh = (int(round(v)) for v in vals)
     if rw <= 0 or rh <= 0 or x < 0 or y < 0 or x + rw > w or y + rh > h:
         raise InvalidInput(f"roi {(x, y, rw, rh)} must have positive size and lie inside the {w}x{h} image")
     return x, y, rw, rh
 
 
+def _check_int(name, value, lo, hi):
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise InvalidInput(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def _check_number(name, value, lo, hi):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{name} must be a number in [{lo:g}, {hi:g}], got {value!r}") from None
+    if not lo <= v <= hi:  # also refuses NaN
+        raise InvalidInput(f"{name} must be a number in [{lo:g}, {hi:g}], got {value!r}")
+    return v
+
+
+@dataclass(frozen=True)
+class _Options:
+    color_order: str
+    tolerances: tuple  # (hue, sat, val) or None for the adaptive Lab rule
+    neighbourhood: int
+    close_px: int
+    smooth_px: int
+    l_weight: float
+    min_area: float
+    max_fill: float
+    refine: bool
+
+
+def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight, min_area,
+             max_fill, refine):
+    if color_order not in TO_HSV:
+        raise InvalidInput(f"{color_order!r} is not a valid color_order, must be one of 'bgr', 'rgb'")
+    given = {"hue_tol": hue_tol, "sat_tol": sat_tol, "val_tol": val_tol}
+    tolerances = None
+    if any(v is not None for v in given.values()):
+        tops = {"hue_tol": 90, "sat_tol": 255, "val_tol": 255}
+        tolerances = tuple(
+            _check_int(k, HSV_DEFAULTS[k] if v is None else v, 0, tops[k]) for k, v in given.items()
+        )
+    if isinstance(neighbourhood, bool) or not isinstance(neighbourhood, (int, np.integer)) \
+            or not 1 <= neighbourhood <= 101 or neighbourhood % 2 == 0:
+        raise InvalidInput(f"neighbourhood must be a positive odd integer up to 101, got {neighbourhood!r}")
+    if not isinstance(refine, (bool, np.bool_)):
+        raise InvalidInput(f"refine must be True or False, got {refine!r}")
+    return _Options(
+        color_order=color_order,
+        tolerances=tolerances,
+        neighbourhood=int(neighbourhood),
+        close_px=_check_int("close_px", close_px, 0, 20),
+        smooth_px=_check_int("smooth_px", smooth_px, 0, 10),
+        l_weight=_check_number("l_weight", l_weight, 0.0, 4.0),
+        min_area=_check_number("min_area", min_area, 0.0, 1e12),
+        max_fill=_check_number("max_fill", max_fill, 0.01, 1.0),
+        refine=bool(refine),
+    )
+
+
+def _check_point(point, x0, y0, rw, rh, where):
+    try:
+        vals = [float(v) for v in point]
+    except (TypeError, ValueError):
+        raise InvalidInput(f"point must be two numbers (x, y), got {point!r}") from None
+    if len(vals) != 2:
+        raise InvalidInput(f"point must be two numbers (x, y), got {point!r}")
+    px, py = vals
+    if not (np.isfinite(px) and np.isfinite(py)):
+        raise InvalidInput(f"point must be finite, got {point!r}")
+    if not (x0 <= px < x0 + rw and y0 <= py < y0 + rh):
+        raise InvalidInput(f"point ({px:g}, {py:g}) lies outside {where}")
+    return px, py
+
+
+def _patch(img, cx, cy, half):
+    return img[max(cy - half, 0) : cy + half + 1, max(cx - half, 0) : cx + half + 1].reshape(-1, img.shape[2])
+
+
 def _reference_hsv(hsv, px, py, half):
     """Median colour of the neighbourhood, hue taken circularly."""
-    patch = hsv[max(py - half, 0) : py + half + 1, max(px - half, 0) : px + half + 1].reshape(-1, 3).astype(int)
+    patch = _patch(hsv, px, py, half).astype(int)
     h_ref = int(hsv[py, px, 0])
     shifted = (patch[:, 0] - h_ref + 90) % 180  # put the clicked hue mid-range
     hue = int(round(np.median(shifted))) + h_ref - 90
     return hue % 180, int(np.median(patch[:, 1])), int(np.median(patch[:, 2]))
 
 
-def _colour_mask(hsv, ref, hue_tol, sat_tol, val_tol):
+def _hsv_mask(hsv, ref, hue_tol, sat_tol, val_tol):
     h, s, v = ref
     lo_sv = (max(s - sat_tol, 0), max(v - val_tol, 0))
     hi_sv = (min(s + sat_tol, 255), min(v + val_tol, 255))
@@ -113,127 +220,59 @@ def _colour_mask(hsv, ref, hue_tol, sat_tol, val_tol):
     return mask
 
 
-def extract_object(
-    image,
-    point,
-    *,
-    roi=None,
-    color_order="bgr",
-    hue_tol=10,
-    sat_tol=80,
-    val_tol=80,
-    neighbourhood=5,
-    close_px=2,
-    min_area=50.0,
-):
-    """Segment the object under `point` by colour.
+def _lab_distance(lab, ref, l_weight):
+    """The weighted Lab distance to `ref` as ``(H, W) uint8`` levels, and the levels per Lab unit.
 
-    Parameters
-    ----------
-    image : (H, W, 3) uint8 ndarray
-        The camera frame, BGR unless `color_order` says otherwise.
-    point : (2,) array_like
-        ``(x, y)`` on the object, full-image pixels.
-    roi : (4,) array_like, optional
-        ``(x, y, w, h)`` crop in full-image pixels; `point` must lie in it.
-    color_order : {"bgr", "rgb"}
-    hue_tol : int
-        Largest hue difference kept, in OpenCV hue units (0-179; 2 deg each),
-        measured circularly. Hue is ignored when the reference colour's
-        saturation is under ``LOW_SATURATION`` (greys, whites).
-    sat_tol, val_tol : int
-        Largest saturation and value differences kept (0-255).
-    neighbourhood : int
-        Side of the square around `point` whose median colour is the
-        reference (odd; 1 means the pixel alone).
-    close_px : int
-        Radius of a morphological closing applied to the colour mask, which
-        mends one- or two-pixel notches left by highlights on the rim. 0
-        turns it off.
-    min_area : float
-        Smallest plausible object, in pixels.
-
-    Returns
-    -------
-    ObjectRegion
-
-    Raises
-    ------
-    InvalidInput
-        A malformed image, point, ROI or option.
-    SegmentationError
-        No region matches at the point, or it is smaller than `min_area`.
-
-    Warns
-    -----
-    RegionTouchesBorder
-        The region touches the image or ROI border, so it may be cut.
+    The scale is ``DIST_SCALE``, or less so that the farthest colour is level 255:
+    a clipped histogram would pull Otsu's threshold towards the clicked colour.
     """
-    _check_image(image)
-    if color_order not in CONVERSIONS:
-        raise InvalidInput(f"{color_order!r} is not a valid color_order, must be one of 'bgr', 'rgb'")
-    for name, value, top in (("hue_tol", hue_tol, 90), ("sat_tol", sat_tol, 255), ("val_tol", val_tol, 255)):
-        if not isinstance(value, (int, np.integer)) or not 0 <= value <= top:
-            raise InvalidInput(f"{name} must be an integer in [0, {top}], got {value!r}")
-    if not isinstance(neighbourhood, (int, np.integer)) or neighbourhood < 1 or neighbourhood % 2 == 0:
-        raise InvalidInput(f"neighbourhood must be a positive odd integer, got {neighbourhood!r}")
-    x0, y0, rw, rh = _check_roi(roi, image.shape)
-    try:
-        px, py = (float(v) for v in point)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"point must be two numbers (x, y), got {point!r}") from None
-    if not (np.isfinite(px) and np.isfinite(py)):
-        raise InvalidInput(f"point must be finite, got {point!r}")
-    where = "the image" if roi is None else f"the roi {(x0, y0, rw, rh)}"
-    if not (x0 <= px < x0 + rw and y0 <= py < y0 + rh):
-        raise InvalidInput(f"point ({px:g}, {py:g}) lies outside {where}")
-    cx, cy = int(px) - x0, int(py) - y0
+    diff = cv2.absdiff(lab, (float(ref[0]), float(ref[1]), float(ref[2]), 0.0)).astype(np.float32)
+    cv2.multiply(diff, diff, dst=diff)  # in place: fresh large arrays cost more in page faults than the arithmetic
+    weights = np.array([[l_weight * l_weight * L_UNIT * L_UNIT, 1.0, 1.0]], np.float32)
+    d = cv2.transform(diff, weights)
+    cv2.sqrt(d, dst=d)
+    far = cv2.minMaxLoc(d)[1]
+    scale = min(DIST_SCALE, 255.0 / far) if far > 0 else DIST_SCALE
+    return cv2.convertScaleAbs(d, alpha=scale), scale
 
-    crop = image[y0 : y0 + rh, x0 : x0 + rw]
-    hsv = cv2.cvtColor(crop, CONVERSIONS[color_order])
-    ref = _reference_hsv(hsv, cx, cy, neighbourhood // 2)
-    mask = _colour_mask(hsv, ref, int(hue_tol), int(sat_tol), int(val_tol))
+
+def _lab_reference(lab, cx, cy, half):
+    return tuple(float(v) for v in np.median(_patch(lab, cx, cy, half), axis=0))
+
+
+def _lab_units(ref):
+    """8-bit OpenCV Lab to CIE units."""
+    return (ref[0] * L_UNIT, ref[1] - 128.0, ref[2] - 128.0)
+
+
+def _otsu(dist, below=256):
+    """Otsu's threshold on the distance levels under `below` (the near class split again).
+
+    Pixels at levels ``<= t`` are one class, the others the second.
+    """
+    if below >= 256:
+        t, _ = cv2.threshold(dist, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+        return int(t)
+    hist = np.bincount(dist.ravel(), minlength=256)[:below].astype(np.float64)
+    total = hist.sum()
+    if total == 0 or below < 2:
+        return 0
+    levels = np.arange(below, dtype=np.float64)
+    w0 = np.cumsum(hist)
+    m0 = np.cumsum(hist * levels)
+    w1 = total - w0
+    mean_all = m0[-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        between = (mean_all * w0 / total - m0) ** 2 / (w0 * w1)
+    between[~np.isfinite(between)] = -1.0
+    return int(np.argmax(between))
+
+
+def _close(mask, close_px):
     if close_px:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * close_px + 1, 2 * close_px + 1))
         mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
-
-    seed = _seed(mask, cx, cy, neighbourhood // 2)
-    if seed is None:
-        raise SegmentationError(f"no region of the colour HSV {ref} is found at point ({px:g}, {py:g})")
-    flood = np.zeros((rh + 2, rw + 2), np.uint8)
-    cv2.floodFill(mask, flood, seed, 255, 0, 0, 4 | cv2.FLOODFILL_MASK_ONLY | (255 << 8))
-    region = flood[1:-1, 1:-1]
-    found, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    outer = max(found, key=len)
-    bx, by, bw, bh = cv2.boundingRect(outer)
-    filled = np.zeros((bh, bw), np.uint8)  # holes filled, within the bounding box
-    cv2.drawContours(filled, [outer], -1, 255, thickness=cv2.FILLED, offset=(-bx, -by))
-    m = cv2.moments(filled, binaryImage=True)
-    area = float(m["m00"])
-    if area < min_area or len(outer) < 3:
-        raise SegmentationError(
-            f"the region at point ({px:g}, {py:g}) has {area:g} pixels, under min_area={min_area:g}: "
-            "click on the object or widen the colour tolerances"
-        )
-    touches = bx == 0 or by == 0 or bx + bw == rw or by + bh == rh
-    if touches:
-        warnings.warn(
-            f"the object's region touches the border of {where}: its contour may be cut",
-            RegionTouchesBorder,
-            stacklevel=2,
-        )
-    full = np.zeros(image.shape[:2], bool)
-    full[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw] = filled > 0
-    contour = outer[:, 0, :].astype(np.float64) + (x0, y0)
-    centroid = (m["m10"] / area + bx + x0, m["m01"] / area + by + y0)
-    return ObjectRegion(
-        contour=contour,
-        centroid=(float(centroid[0]), float(centroid[1])),
-        mask=full,
-        area=area,
-        reference_hsv=ref,
-        touches_border=bool(touches),
-    )
+    return mask
 
 
 def _seed(mask, cx, cy, half):
@@ -247,3 +286,461 @@ def _seed(mask, cx, cy, half):
     ys = ys + max(cy - half, 0)
     k = np.argmin((xs - cx) ** 2 + (ys - cy) ** 2)
     return int(xs[k]), int(ys[k])
+
+
+@dataclass(frozen=True)
+class _Filled:
+    outer: np.ndarray  # (N, 2) float64 contour, crop pixels
+    bbox: tuple  # (x, y, w, h), crop pixels
+    filled: np.ndarray  # (h, w) uint8, holes filled, within bbox
+    moments: dict
+
+
+def _fill(region):
+    """Outer contour of a binary region and its hole-filled mask within its bounding box."""
+    found, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    outer = max(found, key=len)
+    bx, by, bw, bh = cv2.boundingRect(outer)
+    filled = np.zeros((bh, bw), np.uint8)
+    cv2.drawContours(filled, [outer], -1, 255, thickness=cv2.FILLED, offset=(-bx, -by))
+    return _Filled(outer[:, 0, :].astype(np.float64), (bx, by, bw, bh), filled, cv2.moments(filled, binaryImage=True))
+
+
+def _flood(mask, seed):
+    h, w = mask.shape
+    flood = np.zeros((h + 2, w + 2), np.uint8)
+    cv2.floodFill(mask, flood, seed, 255, 0, 0, 4 | cv2.FLOODFILL_MASK_ONLY | (255 << 8))
+    return flood[1:-1, 1:-1]
+
+
+def _full_bbox(f, offset, scale=1.0):
+    """A crop result's bounding box in full-image pixels (the crop possibly resized by `scale`)."""
+    bx, by, bw, bh = f.bbox
+    if scale != 1.0:
+        bx, by, bw, bh = (int(round(v / scale)) for v in (bx, by, bw, bh))
+    return offset[0] + bx, offset[1] + by, bw, bh
+
+
+def _too_large(f, offset, rect, max_fill, scale=1.0, size=None):
+    """Why a filled region is not an object (fills `rect` or touches all four of its borders), or None.
+
+    `offset` is the crop's corner and `rect` the frame or ROI ``(x, y, w, h)``, full-image pixels;
+    `scale` the crop's resize factor and `size` its full-resolution ``(w, h)``.
+    """
+    fx, fy, fw, fh = rect
+    area = f.moments["m00"] / (scale * scale)
+    if area > max_fill * fw * fh:
+        return f"fills {100.0 * area / (fw * fh):.0f}% of {{where}} (max_fill={max_fill:g})"
+    if all(_touched(f, offset, rect, scale, size)):
+        return "touches all four borders of {where}"
+    return None
+
+
+def _touched(f, offset, rect, scale=1.0, size=None):
+    """Which of the left, top, right, bottom borders of `rect` the region reaches."""
+    bx, by, bw, bh = f.bbox
+    if scale != 1.0:  # edges of the resized crop are edges of the crop
+        cw, ch = size
+        sw, sh = int(round(cw * scale)), int(round(ch * scale))
+        left, top, right, bottom = bx == 0, by == 0, bx + bw >= sw, by + bh >= sh
+        x0, y0 = offset
+        fx, fy, fw, fh = rect
+        return (left and x0 == fx, top and y0 == fy, right and x0 + cw == fx + fw, bottom and y0 + ch == fy + fh)
+    x, y, w, h = _full_bbox(f, offset)
+    fx, fy, fw, fh = rect
+    return x == fx, y == fy, x + w == fx + fw, y + h == fy + fh
+
+
+def _touches(f, offset, rect):
+    return any(_touched(f, offset, rect))
+
+
+def _upscale(f, scale, size):
+    """A result found on a crop resized by `scale`, at the crop's full resolution ``size = (w, h)``."""
+    outer = (f.outer + 0.5) / scale - 0.5
+    outer[:, 0] = np.clip(outer[:, 0], 0, size[0] - 1)
+    outer[:, 1] = np.clip(outer[:, 1], 0, size[1] - 1)
+    pts = np.round(outer).astype(np.int32)
+    bx, by, bw, bh = cv2.boundingRect(pts)
+    filled = np.zeros((bh, bw), np.uint8)
+    cv2.drawContours(filled, [pts[:, None, :]], -1, 255, thickness=cv2.FILLED, offset=(-bx, -by))
+    k = 1.0 / scale  # area and centroid from the resized crop's moments (a full-resolution pass costs more)
+    m00 = f.moments["m00"]
+    sx, sy = f.moments["m10"] / m00 + f.bbox[0], f.moments["m01"] / m00 + f.bbox[1]  # resized-crop pixels
+    cx, cy = (sx + 0.5) * k - 0.5 - bx, (sy + 0.5) * k - 0.5 - by  # relative to the new bounding box
+    moments = {"m00": m00 * k * k, "m10": m00 * k * k * cx, "m01": m00 * k * k * cy}
+    return _Filled(outer, (bx, by, bw, bh), filled, moments)
+
+
+def _grabcut(crop, filled_crop, rng_seed=0):
+    """GrabCut refinement seeded from a mask; returns the refined ``uint8`` mask (same size)."""
+    h, w = filled_crop.shape
+    gc = np.full((h, w), cv2.GC_BGD, np.uint8)
+    size = max(3, int(round(0.15 * np.sqrt(max(cv2.countNonZero(filled_crop), 1)))))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * size + 1, 2 * size + 1))
+    grown = cv2.dilate(filled_crop, kernel)
+    inner = cv2.erode(filled_crop, kernel)
+    gc[grown > 0] = cv2.GC_PR_BGD
+    gc[filled_crop > 0] = cv2.GC_PR_FGD
+    gc[inner > 0] = cv2.GC_FGD
+    if not (gc == cv2.GC_BGD).any() or not (gc == cv2.GC_FGD).any():
+        return filled_crop
+    cv2.setRNGSeed(rng_seed)  # GrabCut's GMM initialisation draws from OpenCV's RNG
+    bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+    cv2.grabCut(crop, gc, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
+    return np.where((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD), 255, 0).astype(np.uint8)
+
+
+def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None):
+    """Segment the crop at crop pixel ``(cx, cy)``.
+
+    Returns ``(filled, hsv_ref, lab_ref, threshold, why_too_large)``; ``filled``
+    is None when no region is found at the point.
+    """
+    half = opts.neighbourhood // 2
+    patch = crop[max(cy - half, 0) : cy + half + 1, max(cx - half, 0) : cx + half + 1]
+    hsv_ref = _reference_hsv(cv2.cvtColor(patch, TO_HSV[opts.color_order]), min(cx, half), min(cy, half), half)
+    if opts.tolerances is not None:
+        candidates = [(_hsv_mask(cv2.cvtColor(crop, TO_HSV[opts.color_order]), hsv_ref, *opts.tolerances), None)]
+        if lab_ref is None:
+            lab_ref = _lab_reference(cv2.cvtColor(patch, TO_LAB[opts.color_order]), min(cx, half), min(cy, half), half)
+    else:
+        smoothed = cv2.GaussianBlur(crop, (2 * opts.smooth_px + 1,) * 2, 0) if opts.smooth_px else crop
+        lab = cv2.cvtColor(smoothed, TO_LAB[opts.color_order])
+        if lab_ref is None:
+            lab_ref = _lab_reference(lab, cx, cy, half)
+        dist, scale = _lab_distance(lab, lab_ref, opts.l_weight)
+        candidates = _adaptive_masks(dist)
+    found = why = level = None
+    for mask, t in candidates:
+        region = _pick(_close(mask if prior is None else cv2.bitwise_and(mask, prior.allowed), opts.close_px),
+                       cx, cy, half, prior)
+        if region is None:
+            break  # a lower threshold will not find more: keep what was found
+        found, level = _fill(region), t
+        why = too_large(found)
+        if why is None:
+            break
+    if found is not None and why is None and opts.refine:
+        bx, by, bw, bh = found.bbox
+        full = np.zeros(crop.shape[:2], np.uint8)
+        full[by : by + bh, bx : bx + bw] = found.filled
+        region = _pick(_grabcut(crop, full), cx, cy, half, prior)
+        if region is not None:
+            found = _fill(region)
+            why = too_large(found)
+    threshold = None if found is None or level is None else level / scale
+    return found, hsv_ref, lab_ref, threshold, why
+
+
+def _pick(mask, cx, cy, half, prior):
+    """The object's part of a colour mask: the component at the point, or the ones the prior says; None if empty."""
+    if prior is not None:
+        return _prior_region(mask, prior)
+    seed = _seed(mask, cx, cy, half)
+    return None if seed is None else _flood(mask, seed)
+
+
+def _adaptive_masks(dist):
+    """Pixels nearer than Otsu's threshold, then nearer than the near class's own Otsu threshold, ...
+
+    Yields ``(mask, level)``; the next mask is computed only if asked for.
+    """
+    below = 256
+    for _ in range(OTSU_RETRIES + 1):
+        t = _otsu(dist, below)
+        if below < 256 and (t < 1 or t >= below - 1):
+            return  # the near class does not split
+        yield cv2.compare(dist, t, cv2.CMP_LE), t
+        below = t + 1  # the near class: levels 0..t
+
+
+def _region(image, offset, rect, found, refs, threshold, point, where, why, opts, stacklevel=3):
+    """The ObjectRegion of a crop's result, or the SegmentationError that says why not."""
+    hsv_ref, lab_ref = refs
+    px, py = point
+    x0, y0 = offset
+    if found is None:
+        raise SegmentationError(f"no region of the clicked colour (HSV {hsv_ref}) is found at point ({px:g}, {py:g})")
+    if why is not None:
+        raise SegmentationError(
+            f"the region at point ({px:g}, {py:g}) {why.format(where=where)}, so it is not one object: "
+            "give a roi around the object, click another point on it, or set the colour tolerances "
+            "(hue_tol, sat_tol, val_tol)"
+        )
+    bx, by, bw, bh = found.bbox
+    area = float(found.moments["m00"])
+    if area < opts.min_area or len(found.outer) < 3:
+        raise SegmentationError(
+            f"the region at point ({px:g}, {py:g}) has {area:g} pixels, under min_area={opts.min_area:g}: "
+            "click on the object or widen the colour tolerances"
+        )
+    touches = _touches(found, offset, rect)
+    if touches:
+        warnings.warn(
+            f"the object's region touches the border of {where}: its contour may be cut",
+            RegionTouchesBorder,
+            stacklevel=stacklevel,
+        )
+    full = np.zeros(image.shape[:2], bool)
+    full[y0 + by : y0 + by + bh, x0 + bx : x0 + bx + bw] = found.filled > 0
+    contour = found.outer + (x0, y0)
+    m = found.moments
+    centroid = (m["m10"] / area + bx + x0, m["m01"] / area + by + y0)
+    return ObjectRegion(
+        contour=contour,
+        centroid=(float(centroid[0]), float(centroid[1])),
+        mask=full,
+        area=area,
+        reference_hsv=hsv_ref,
+        touches_border=bool(touches),
+        reference_lab=tuple(float(v) for v in _lab_units(lab_ref)),
+        threshold=threshold,
+        bbox=(int(x0 + bx), int(y0 + by), int(bw), int(bh)),
+    )
+
+
+def extract_object(
+    image,
+    point,
+    *,
+    roi=None,
+    color_order="bgr",
+    hue_tol=None,
+    sat_tol=None,
+    val_tol=None,
+    neighbourhood=5,
+    close_px=1,
+    smooth_px=1,
+    l_weight=0.5,
+    min_area=50.0,
+    max_fill=0.85,
+    refine=False,
+):
+    """Segment the object under `point` by colour.
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 ndarray
+        The camera frame, BGR unless `color_order` says otherwise.
+    point : (2,) array_like
+        ``(x, y)`` on the object, full-image pixels.
+    roi : (4,) array_like, optional
+        ``(x, y, w, h)`` crop in full-image pixels; `point` must lie in it.
+    color_order : {"bgr", "rgb"}
+    hue_tol, sat_tol, val_tol : int, optional
+        Fixed HSV tolerances that override the adaptive Lab rule when any is
+        given (the others then default to 10, 80, 80). Hue in OpenCV units
+        (0-90; 2 deg each), measured circularly and ignored when the clicked
+        colour's saturation is under ``LOW_SATURATION``; saturation and value
+        0-255.
+    neighbourhood : int
+        Side of the square around `point` whose median colour is the
+        reference (odd; 1 means the pixel alone).
+    close_px : int
+        Radius of a morphological closing of the colour mask (0-20), which
+        mends one-pixel notches left by sensor noise on the rim. Larger
+        values can join parts that are apart (a cup's handle to its body).
+    smooth_px : int
+        Radius of a Gaussian blur applied before the Lab distance (0-10),
+        against sensor noise. Not used with HSV tolerances.
+    l_weight : float
+        Weight of lightness against colour in the Lab distance (0-4); under
+        1 it forgives shading.
+    min_area : float
+        Smallest plausible object, in pixels.
+    max_fill : float
+        Largest fraction of the image (or ROI) an object may fill (0.01-1).
+    refine : bool
+        Refine the edge with OpenCV's GrabCut, seeded from the colour mask
+        (slower: tens of milliseconds).
+
+    Returns
+    -------
+    ObjectRegion
+
+    Raises
+    ------
+    InvalidInput
+        A malformed image, point, ROI or option.
+    SegmentationError
+        No region matches at the point, it is smaller than `min_area`, or it
+        fills more than `max_fill` of the image (ROI) or touches all four of
+        its borders (the background, not an object).
+
+    Warns
+    -----
+    RegionTouchesBorder
+        The region touches the image or ROI border, so it may be cut.
+
+    Notes
+    -----
+    The adaptive rule: the clicked colour is the median of the
+    neighbourhood in CIE Lab; each pixel's distance to it is
+    ``sqrt((l_weight dL*)^2 + da*^2 + db*^2)``; pixels nearer than Otsu's
+    threshold of the distance histogram are kept. If the region at the
+    point is then too large (see Raises), the near class is split again by
+    its own Otsu threshold, up to ``OTSU_RETRIES`` times, before giving up.
+    """
+    _check_image(image)
+    opts = _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight,
+                    min_area, max_fill, refine)
+    x0, y0, rw, rh = _check_roi(roi, image.shape)
+    where = "the image" if roi is None else f"the roi {(x0, y0, rw, rh)}"
+    px, py = _check_point(point, x0, y0, rw, rh, where)
+    cx, cy = int(px) - x0, int(py) - y0
+    crop = image[y0 : y0 + rh, x0 : x0 + rw]
+    rect = (x0, y0, rw, rh)
+    found, hsv_ref, lab_ref, threshold, why = _segment(
+        crop, cx, cy, opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill)
+    )
+    return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
+
+
+@dataclass(frozen=True)
+class _Prior:
+    allowed: np.ndarray  # uint8: where the object may be now (previous mask grown)
+    core: np.ndarray  # uint8: where it surely still is (previous mask shrunk)
+    previous: np.ndarray  # uint8: the previous mask
+
+
+def _prior_region(mask, prior):
+    """The parts of `mask` that overlap the previous object's core, joined through the previous mask."""
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
+    if n <= 1:
+        return None
+    hits = np.bincount(labels[prior.core > 0], minlength=n)
+    hits[0] = 0
+    keep = np.flatnonzero(hits > 0)
+    if len(keep) == 0:
+        return None
+    region = np.isin(labels, keep).astype(np.uint8) * 255 if len(keep) > 1 else (labels == keep[0]).astype(np.uint8) * 255
+    if len(keep) > 1:  # split (by a finger, a shadow): the hidden part keeps its last shape
+        region = cv2.bitwise_or(region, prior.core)
+    return region
+
+
+def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_window_px=100_000, roi=None, **seg):
+    """Segment the object in a new frame, with the previous region as a prior.
+
+    Contract
+    --------
+    * Only a window around ``previous.bbox`` grown by `margin_px` is
+      processed, so the cost depends on the object's size, not the frame's
+      (a 4K frame costs what a small one does).
+    * The clicked colour is ``previous``'s (no new click is needed); the
+      adaptive threshold is recomputed in the window (lighting may change).
+    * The object can move or grow by at most `max_step_px` pixels per frame:
+      pixels farther from the previous mask are never taken, so a
+      same-coloured neighbour or background cannot swallow it.
+    * Every part of the colour mask that overlaps the previous mask shrunk by
+      `max_step_px` belongs to the object. If a finger or a shadow splits it,
+      the parts are joined and the hidden part keeps its previous shape
+      (inside the previous mask), so the object never falls apart.
+    * The result is a full :class:`ObjectRegion` in full-frame pixels, with
+      the same checks as :func:`extract_object` (too small, too large,
+      touching the window's border only warns when the window is cut by the
+      frame or `roi`).
+
+    Parameters
+    ----------
+    frame : (H, W, 3) uint8 ndarray
+    previous : ObjectRegion
+        The region in the previous frame (from :func:`extract_object` or
+        this function), in the same frame size.
+    margin_px : int, optional
+        Window margin around the previous bounding box; default
+        ``max(24, 3 * max_step_px)``.
+    max_step_px : int, optional
+        Largest motion of the edge between frames; default
+        ``max(4, 0.1 * sqrt(previous.area))``.
+    max_window_px : int
+        Largest window processed at full resolution, in pixels; a larger
+        window (a large object in a large frame) is resized down to it
+        first, which bounds the cost (the contour is then accurate to
+        ``1 / scale`` pixels, as on a smaller camera).
+    roi : (4,) array_like, optional
+        Limits the window to this ``(x, y, w, h)``.
+    **seg
+        The options of :func:`extract_object` (tolerances, ``close_px``, ...).
+
+    Returns
+    -------
+    ObjectRegion
+
+    Raises
+    ------
+    InvalidInput
+        A malformed frame or option, or a `previous` of another frame size.
+    SegmentationError
+        The object is not found near its previous place.
+    """
+    _check_image(frame)
+    if not isinstance(previous, ObjectRegion):
+        raise InvalidInput(f"previous must be an ObjectRegion, got {type(previous).__name__}")
+    if previous.mask.shape != frame.shape[:2]:
+        raise InvalidInput(f"previous is a region of a {previous.mask.shape[::-1]} frame, this frame is "
+                           f"{frame.shape[1::-1]}")
+    unknown = set(seg) - _SEG_KEYS
+    if unknown:
+        raise InvalidInput(f"'{sorted(unknown)[0]}' is not a segmentation option, must be one of "
+                           f"{', '.join(sorted(_SEG_KEYS))}")
+    opts = _options(**{**_SEG_DEFAULTS, **seg})
+    step = max(4, int(round(0.1 * np.sqrt(max(previous.area, 1.0))))) if max_step_px is None \
+        else _check_int("max_step_px", max_step_px, 1, 10_000)
+    margin = max(24, 3 * step) if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
+    max_window_px = _check_int("max_window_px", max_window_px, 10_000, 10**9)
+    fx, fy, fw, fh = _check_roi(roi, frame.shape)
+    bx, by, bw, bh = previous.bbox
+    x0, y0 = max(bx - margin, fx), max(by - margin, fy)
+    x1, y1 = min(bx + bw + margin, fx + fw), min(by + bh + margin, fy + fh)
+    if x1 <= x0 or y1 <= y0:
+        raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
+    factor = int(np.ceil(np.sqrt((x1 - x0) * (y1 - y0) / max_window_px)))
+    if factor > 1:  # a large object: work at 1/factor resolution, as on a smaller camera
+        x1 = x0 + max((x1 - x0) // factor, 1) * factor  # whole blocks: OpenCV's fast INTER_AREA path
+        y1 = y0 + max((y1 - y0) // factor, 1) * factor
+    crop = frame[y0:y1, x0:x1]
+    prev = cv2.compare(previous.mask[y0:y1, x0:x1].view(np.uint8), 0, cv2.CMP_GT)
+    size = (x1 - x0, y1 - y0)
+    scale = 1.0 / factor
+    if factor > 1:
+        small = (size[0] // factor, size[1] // factor)
+        crop = cv2.resize(crop, small, interpolation=cv2.INTER_AREA)
+        prev = cv2.resize(prev, small, interpolation=cv2.INTER_NEAREST)
+    step_s = max(1.0, step * scale)
+    # grown and shrunk by `step` px, by distance transforms (a large kernel's erosion costs far more)
+    allowed = cv2.compare(cv2.distanceTransform(cv2.bitwise_not(prev), cv2.DIST_L2, 3), step_s, cv2.CMP_LE)
+    core = cv2.compare(cv2.distanceTransform(prev, cv2.DIST_L2, 3), step_s, cv2.CMP_GT)
+    if not cv2.countNonZero(core):
+        core = prev
+        if not cv2.countNonZero(core):
+            raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
+    prior = _Prior(allowed=allowed, core=core, previous=prev)
+    cx = int(round((previous.centroid[0] - x0 + 0.5) * scale - 0.5))
+    cy = int(round((previous.centroid[1] - y0 + 0.5) * scale - 0.5))
+    if not (0 <= cx < core.shape[1] and 0 <= cy < core.shape[0] and core[cy, cx]):
+        cy, cx = np.unravel_index(int(np.argmax(core)), core.shape)  # any core pixel: only the HSV reference uses it
+    lab_ref = _lab_8bit(previous.reference_lab)
+    rect = (fx, fy, fw, fh)
+    found, _, lab_ref, threshold, why = _segment(
+        crop, int(cx), int(cy), opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill, scale, size),
+        prior=prior, lab_ref=lab_ref,
+    )
+    if found is not None and scale < 1.0:
+        found = _upscale(found, scale, size)
+    where = "the frame" if roi is None else f"the roi {rect}"
+    point = (previous.centroid[0], previous.centroid[1])
+    return _region(frame, (x0, y0), rect, found, (previous.reference_hsv, lab_ref), threshold, point, where, why,
+                   opts)
+
+
+def _lab_8bit(ref):
+    return (ref[0] / L_UNIT, ref[1] + 128.0, ref[2] + 128.0)
+
+
+_SEG_DEFAULTS = {
+    "color_order": "bgr", "hue_tol": None, "sat_tol": None, "val_tol": None, "neighbourhood": 5, "close_px": 1,
+    "smooth_px": 1, "l_weight": 0.5, "min_area": 50.0, "max_fill": 0.85, "refine": False,
+}
+_SEG_KEYS = set(_SEG_DEFAULTS)
