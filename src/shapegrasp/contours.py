@@ -13,6 +13,9 @@ Conventions (the whole project keeps to them)
   the paper's equation (1) applied literally to image coordinates.
 * Images are ``(H, W, 3) uint8`` in BGR order (OpenCV's) unless a function
   says otherwise.
+* Coordinates lie in ``[-COORD_LIMIT, COORD_LIMIT]`` = +-100,000 px (25 times
+  a 4K frame's width), so the work on a contour stays bounded; a contour
+  outside that range is an InvalidInput, not an out-of-memory crash.
 """
 
 import json
@@ -26,6 +29,8 @@ from .errors import InvalidInput
 __all__ = ["as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
+COORD_LIMIT = 1e5  # (px) largest |x| or |y| of a contour point
+MAX_POINTS = 1_000_000  # most points in a contour
 
 
 def as_contour(points, name="contour"):
@@ -47,7 +52,8 @@ def as_contour(points, name="contour"):
     Raises
     ------
     InvalidInput
-        Fewer than 3 points, a wrong shape, non-finite values or zero area.
+        Fewer than 3 or more than ``MAX_POINTS`` points, a wrong shape,
+        non-finite values, coordinates beyond ``COORD_LIMIT`` or zero area.
 
     Examples
     --------
@@ -57,10 +63,14 @@ def as_contour(points, name="contour"):
     Traceback (most recent call last):
     ...
     shapegrasp.errors.InvalidInput: contour has zero area: its points are collinear or repeated
+    >>> as_contour([[0, 0], [1e9, 0], [0, 1e9]])
+    Traceback (most recent call last):
+    ...
+    shapegrasp.errors.InvalidInput: contour has coordinates up to 1e+09 px, must lie within +-100000 px
     """
     try:
         arr = np.array(points, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidInput(f"{name} must be a sequence of [x, y] pairs of numbers") from None
     if arr.ndim == 3 and arr.shape[1] == 1:
         arr = arr[:, 0, :]
@@ -68,8 +78,13 @@ def as_contour(points, name="contour"):
         raise InvalidInput(f"{name} must have shape (N, 2), got {arr.shape}")
     if len(arr) < 3:
         raise InvalidInput(f"{name} needs at least 3 points, got {len(arr)}")
+    if len(arr) > MAX_POINTS:
+        raise InvalidInput(f"{name} has {len(arr)} points, at most {MAX_POINTS} are allowed")
     if not np.isfinite(arr).all():
         raise InvalidInput(f"{name} has non-finite (NaN or infinite) coordinates")
+    top = float(np.abs(arr).max())
+    if top > COORD_LIMIT:
+        raise InvalidInput(f"{name} has coordinates up to {top:g} px, must lie within +-{COORD_LIMIT:g} px")
     if contour_area(arr) <= 1e-9:
         raise InvalidInput(f"{name} has zero area: its points are collinear or repeated")
     return arr

@@ -19,7 +19,8 @@ star-shaped around the centre) make ``r(theta)`` jump; the fraction of grid
 angles where that happens is reported as ``multi_crossing_fraction``.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -42,14 +43,22 @@ class PolarProfile:
         ``(x0, y0)`` in image pixels.
     step_deg : float
     multi_crossing_fraction : float
-        Fraction of grid angles whose ray crosses the contour more than once.
+        Fraction of grid angles whose ray crosses the contour more than once
+        (computed when first read: selection does not need it).
     """
 
     theta_deg: np.ndarray
     r: np.ndarray
     center: tuple
     step_deg: float
-    multi_crossing_fraction: float
+    vertex_bins: np.ndarray = field(repr=False, compare=False)  # (N,) contour vertex angles, in bins
+    _fraction: list = field(default_factory=list, init=False, repr=False, compare=False)  # cache
+
+    @property
+    def multi_crossing_fraction(self):
+        if not self._fraction:
+            self._fraction.append(float(np.mean(_crossings(self.vertex_bins, len(self.r)) > 1)))
+        return self._fraction[0]
 
     def points(self):
         """The profile as an ``(n, 2)`` contour in image pixels."""
@@ -98,19 +107,34 @@ def _next(a):
     return np.concatenate((a[1:], a[:1]))
 
 
+MAX_DENSE_POINTS = 2_000_000  # most points after densification (a perimeter of 2e6 px at 1 px)
+
+
 def _densify(contour, densify_px):
-    """Subdivide the closed polygon's edges to at most `densify_px` long."""
-    nxt = _next(contour)
-    step = nxt - contour
+    """Subdivide the closed polygon's edges to at most `densify_px` long.
+
+    Returns the points and the index of each original vertex among them
+    (None when nothing was subdivided).
+    """
+    step = _next(contour) - contour
     sq = np.einsum("ij,ij->i", step, step)
     if sq.max() <= densify_px * densify_px:
-        return contour
-    counts = np.maximum(np.ceil(np.sqrt(sq) / densify_px).astype(np.intp), 1)
+        return contour, None
+    counts = np.ceil(np.sqrt(sq) * (1.0 / densify_px)).astype(np.intp)
+    np.maximum(counts, 1, out=counts)
+    ends = np.cumsum(counts)
+    total = int(ends[-1])
+    if total > MAX_DENSE_POINTS:
+        raise InvalidInput(
+            f"the contour is {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} px "
+            f"allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
+        )
+    starts = ends - counts
     start = np.repeat(contour, counts, axis=0)
-    delta = np.repeat(nxt - contour, counts, axis=0)
-    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    delta = np.repeat(step, counts, axis=0)
+    offsets = np.arange(total) - np.repeat(starts, counts)
     frac = offsets / np.repeat(counts, counts)
-    return start + delta * frac[:, None]
+    return start + delta * frac[:, None], starts
 
 
 def _crossings(ang, n):
@@ -122,14 +146,18 @@ def _crossings(ang, n):
     ``[lo, hi)`` contains it. Counted with a difference array.
     """
     span = _next(ang) - ang
-    span = (span + n / 2.0) % n - n / 2.0
-    lo = np.minimum(ang, ang + span)
-    hi = np.maximum(ang, ang + span)
-    k_lo = np.ceil(lo).astype(np.intp) + n  # lo > -1.5 n, so these are >= 0
-    k_hi = np.ceil(hi).astype(np.intp) + n
-    diff = np.bincount(k_lo, minlength=3 * n + 1) - np.bincount(k_hi, minlength=3 * n + 1)
-    counts = np.cumsum(diff)[: 3 * n].reshape(3, n).sum(axis=0)
-    return counts
+    span += n / 2.0
+    np.mod(span, n, out=span)
+    span -= n / 2.0
+    ends = np.empty((2, len(ang)))
+    np.add(ang, span, out=ends[1])
+    np.minimum(ang, ends[1], out=ends[0])
+    np.maximum(ang, ends[1], out=ends[1])
+    np.ceil(ends, out=ends)
+    ends += n  # lo > -1.5 n, so these are >= 0
+    k = ends.astype(np.intp)
+    diff = np.bincount(k[0], minlength=3 * n + 1) - np.bincount(k[1], minlength=3 * n + 1)
+    return np.cumsum(diff)[: 3 * n].reshape(3, n).sum(axis=0)
 
 
 def polar_profile(contour, center, step_deg=1.0, *, densify_px=1.0):
@@ -160,29 +188,29 @@ def polar_profile(contour, center, step_deg=1.0, *, densify_px=1.0):
     """
     n = n_bins(step_deg)
     x0, y0 = float(center[0]), float(center[1])
-    pts = np.asarray(contour, dtype=np.float64)
-    dense = _densify(pts, densify_px) if densify_px else pts
-    dx = dense[:, 0] - x0
-    dy = dense[:, 1] - y0
+    rel = np.asarray(contour, dtype=np.float64) - (x0, y0)  # a new array: the input is never modified
+    dense, vertices = _densify(rel, densify_px) if densify_px else (rel, None)
+    dx, dy = dense[:, 0], dense[:, 1]
     r = np.hypot(dx, dy)
-    ang = np.arctan2(dy, dx) * (n / (2.0 * np.pi))  # in bins
-    k = np.floor(ang + 0.5).astype(np.intp) % n
+    ang = np.arctan2(dy, dx)
+    ang *= n / (2.0 * np.pi)  # in bins
+    k = np.floor(ang + 0.5).astype(np.intp)
+    k %= n
     binned = np.full(n, -1.0)
     np.maximum.at(binned, k, r)
     filled = binned >= 0.0
     if not filled.all():
         idx = np.flatnonzero(filled)
         binned = np.interp(np.arange(n), idx, binned[idx], period=n)
-    if dense is not pts:
-        ang = np.arctan2(pts[:, 1] - y0, pts[:, 0] - x0) * (n / (2.0 * np.pi))
-    crossings = _crossings(ang, n)
-    theta = np.arange(n) * (360.0 / n)
     binned.flags.writeable = False
+    vertex_bins = ang if vertices is None else ang[vertices]
+    vertex_bins.flags.writeable = False
+    return PolarProfile(theta_deg=_theta(n), r=binned, center=(x0, y0), step_deg=360.0 / n, vertex_bins=vertex_bins)
+
+
+@lru_cache(maxsize=64)
+def _theta(n):
+    """The read-only grid angles of `n` bins (shared between profiles)."""
+    theta = np.arange(n) * (360.0 / n)
     theta.flags.writeable = False
-    return PolarProfile(
-        theta_deg=theta,
-        r=binned,
-        center=(x0, y0),
-        step_deg=360.0 / n,
-        multi_crossing_fraction=float(np.mean(crossings > 1)),
-    )
+    return theta
