@@ -41,6 +41,7 @@ TO_LAB = {"bgr": cv2.COLOR_BGR2Lab, "rgb": cv2.COLOR_RGB2Lab}
 DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop's colours span more than 64)
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
+SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
 
 
 @dataclass(frozen=True)
@@ -405,7 +406,9 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None):
         if lab_ref is None:
             lab_ref = _lab_reference(cv2.cvtColor(patch, TO_LAB[opts.color_order]), min(cx, half), min(cy, half), half)
     else:
-        smoothed = cv2.GaussianBlur(crop, (2 * opts.smooth_px + 1,) * 2, 0) if opts.smooth_px else crop
+        smoothed = crop
+        if opts.smooth_px:
+            smoothed = cv2.GaussianBlur(crop, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
         lab = cv2.cvtColor(smoothed, TO_LAB[opts.color_order])
         if lab_ref is None:
             lab_ref = _lab_reference(lab, cx, cy, half)
@@ -542,7 +545,7 @@ def extract_object(
         mends one-pixel notches left by sensor noise on the rim. Larger
         values can join parts that are apart (a cup's handle to its body).
     smooth_px : int
-        Radius of a Gaussian blur applied before the Lab distance (0-10),
+        Radius of a Gaussian blur (sigma ``SMOOTH_SIGMA * smooth_px``) applied before the Lab distance (0-10),
         against sensor noise. Not used with HSV tolerances.
     l_weight : float
         Weight of lightness against colour in the Lab distance (0-4); under
