@@ -279,3 +279,16 @@ def test_track_errors():
     empty = np.full_like(img, 200)
     with pytest.raises(SegmentationError):
         track_object(empty, region)
+
+
+def test_large_frames_take_the_coarse_to_fine_path_with_the_same_result(monkeypatch):
+    from shapegrasp import segmentation
+
+    for i in range(6):
+        scene = make_scene(np.random.default_rng([7, i]), kind=KINDS[i % 3], size=(480, 640))
+        fast = extract_object(scene.image, scene.click)
+        monkeypatch.setattr(segmentation, "COARSE_PX", 10**9)  # the whole frame at full resolution
+        whole = extract_object(scene.image, scene.click)
+        monkeypatch.undo()
+        assert _iou(fast.mask, whole.mask) > 0.995
+        assert _iou(fast.mask, scene.truth) >= 0.97

@@ -41,6 +41,7 @@ TO_LAB = {"bgr": cv2.COLOR_BGR2Lab, "rgb": cv2.COLOR_RGB2Lab}
 DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop's colours span more than 64)
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
+COARSE_PX = 80_000  # crops larger than this are first segmented at a lower resolution (fast path)
 SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
 
 
@@ -221,17 +222,23 @@ def _hsv_mask(hsv, ref, hue_tol, sat_tol, val_tol):
     return mask
 
 
+def _lab_distance_units(lab, ref, l_weight):
+    """``(H, W) float32``: the weighted Lab distance of 8-bit Lab pixels to `ref`, in CIE units."""
+    diff = cv2.absdiff(lab, (float(ref[0]), float(ref[1]), float(ref[2]), 0.0)).astype(np.float32)
+    cv2.multiply(diff, diff, dst=diff)  # in place: fresh large arrays cost more in page faults than the arithmetic
+    weights = np.array([[l_weight * l_weight * L_UNIT * L_UNIT, 1.0, 1.0]], np.float32)
+    d = cv2.transform(diff, weights)
+    cv2.sqrt(d, dst=d)
+    return d
+
+
 def _lab_distance(lab, ref, l_weight):
     """The weighted Lab distance to `ref` as ``(H, W) uint8`` levels, and the levels per Lab unit.
 
     The scale is ``DIST_SCALE``, or less so that the farthest colour is level 255:
     a clipped histogram would pull Otsu's threshold towards the clicked colour.
     """
-    diff = cv2.absdiff(lab, (float(ref[0]), float(ref[1]), float(ref[2]), 0.0)).astype(np.float32)
-    cv2.multiply(diff, diff, dst=diff)  # in place: fresh large arrays cost more in page faults than the arithmetic
-    weights = np.array([[l_weight * l_weight * L_UNIT * L_UNIT, 1.0, 1.0]], np.float32)
-    d = cv2.transform(diff, weights)
-    cv2.sqrt(d, dst=d)
+    d = _lab_distance_units(lab, ref, l_weight)
     far = cv2.minMaxLoc(d)[1]
     scale = min(DIST_SCALE, 255.0 / far) if far > 0 else DIST_SCALE
     return cv2.convertScaleAbs(d, alpha=scale), scale
@@ -594,10 +601,66 @@ def extract_object(
     cx, cy = int(px) - x0, int(py) - y0
     crop = image[y0 : y0 + rh, x0 : x0 + rw]
     rect = (x0, y0, rw, rh)
+    fast = _coarse_to_fine(crop, cx, cy, opts, rect)
+    if fast is not None:
+        found, hsv_ref, lab_ref, threshold, why, (wx, wy) = fast
+        return _region(image, (x0 + wx, y0 + wy), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why,
+                       opts)
     found, hsv_ref, lab_ref, threshold, why = _segment(
         crop, cx, cy, opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill)
     )
     return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
+
+
+def _blurred_lab(img, opts):
+    if opts.smooth_px:
+        img = cv2.GaussianBlur(img, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
+    return cv2.cvtColor(img, TO_LAB[opts.color_order])
+
+
+def _coarse_to_fine(crop, cx, cy, opts, rect):
+    """The adaptive rule on a large crop, fast: threshold and region found at a lower resolution,
+    then the region redone at full resolution in a window around it.
+
+    Returns ``_segment``'s results and the window's corner in the crop, or None when the crop is
+    small, the options need the whole crop (HSV tolerances, GrabCut), or the coarse pass is not
+    conclusive (no region, a region too large, or one that reaches the window's edge): the
+    caller then segments the whole crop.
+    """
+    rh, rw = crop.shape[:2]
+    factor = int(np.ceil(np.sqrt(rw * rh / COARSE_PX)))
+    sw, sh = rw // factor, rh // factor
+    if factor < 2 or opts.tolerances is not None or opts.refine or min(sw, sh) < 32:
+        return None
+    half, pad = opts.neighbourhood // 2, opts.neighbourhood // 2 + opts.smooth_px
+    px0, py0 = max(cx - pad, 0), max(cy - pad, 0)
+    patch = crop[py0 : cy + pad + 1, px0 : cx + pad + 1]
+    lab_ref = _lab_reference(_blurred_lab(patch, opts), cx - px0, cy - py0, half)
+    hsv_ref = _reference_hsv(cv2.cvtColor(patch, TO_HSV[opts.color_order]), cx - px0, cy - py0, half)
+    small = cv2.resize(crop[: sh * factor, : sw * factor], (sw, sh), interpolation=cv2.INTER_AREA)
+    scx, scy = min(cx // factor, sw - 1), min(cy // factor, sh - 1)
+    coarse, _, _, threshold, why = _segment(
+        small, scx, scy, opts, lambda f: _too_large(f, (0, 0), (0, 0, sw, sh), opts.max_fill), lab_ref=lab_ref
+    )
+    if coarse is None or why is not None or threshold is None:
+        return None
+    bx, by, bw, bh = coarse.bbox
+    margin = 2 * factor + opts.close_px + opts.smooth_px + 2
+    wx0, wy0 = max(bx * factor - margin, 0), max(by * factor - margin, 0)
+    wx1, wy1 = min((bx + bw) * factor + margin, rw), min((by + bh) * factor + margin, rh)
+    window = crop[wy0:wy1, wx0:wx1]
+    near = cv2.compare(_lab_distance_units(_blurred_lab(window, opts), lab_ref, opts.l_weight), threshold,
+                       cv2.CMP_LE)
+    region = _pick(_close(near, opts.close_px), cx - wx0, cy - wy0, half, None)
+    if region is None:
+        return None
+    found = _fill(region)
+    fx, fy, fw, fh = found.bbox
+    if (fx == 0 and wx0 > 0) or (fy == 0 and wy0 > 0) or (fx + fw == wx1 - wx0 and wx1 < rw) \
+            or (fy + fh == wy1 - wy0 and wy1 < rh):
+        return None  # the region goes on beyond the window
+    why = _too_large(found, (rect[0] + wx0, rect[1] + wy0), rect, opts.max_fill)
+    return found, hsv_ref, lab_ref, threshold, why, (wx0, wy0)
 
 
 @dataclass(frozen=True)
