@@ -14,6 +14,8 @@ import shapegrasp
 from shapegrasp import hands
 from shapegrasp.cli import example_paths
 from shapegrasp.contours import load_contour
+from shapegrasp.polar import polar_profile
+from shapegrasp.segmentation import track_object
 
 
 def median_ms(fn, repeat):
@@ -38,10 +40,31 @@ def contour_700():
     return initial, desired
 
 
+def plain_polar(contour, center, step_deg=1.0):
+    """Equation (1) read plainly: each point's angle and radius, the largest radius per bin, gaps interpolated.
+
+    The baseline for polar_profile, which also densifies long edges and counts multiple crossings.
+    """
+    n = int(round(360.0 / step_deg))
+    d = np.asarray(contour, float) - center
+    r = np.hypot(d[:, 0], d[:, 1])
+    k = np.round(np.degrees(np.arctan2(d[:, 1], d[:, 0])) / step_deg).astype(int) % n
+    out = np.full(n, -1.0)
+    np.maximum.at(out, k, r)
+    hit = np.flatnonzero(out >= 0)
+    return np.interp(np.arange(n), hit, out[hit], period=n)
+
+
 def main():
     initial, desired = contour_700()
     center = (320.0, 240.0)
     print(f"contour: {len(initial)} points; desired: {len(desired)} points")
+    for step in (1.0, 0.1):
+        ours = median_ms(lambda: polar_profile(initial, center, step), 3000)
+        plain = median_ms(lambda: plain_polar(initial, center, step), 3000)
+        err = np.abs(polar_profile(initial, center, step).r - plain_polar(initial, center, step)).max()
+        print(f"polar_profile at {step:g} deg: median {ours:.3f} ms; plain numpy version: {plain:.3f} ms "
+              f"(largest difference {err:.2f} px, from densification)")
     for step, repeat in ((1.0, 2000), (0.1, 500)):
         ms = median_ms(lambda: shapegrasp.select_grasp(initial, desired, center=center, step_deg=step), repeat)
         g = shapegrasp.select_grasp(initial, desired, center=center, step_deg=step)
@@ -76,6 +99,16 @@ def main():
             (r := shapegrasp.extract_object(image, (322, 236), roi=(170, 110, 300, 250))).contour,
             target, center=r.centroid), 300)
     print(f"same frame with a 300x250 ROI: median {roi_ms:.2f} ms")
+    previous = shapegrasp.extract_object(image, (322, 236))
+
+    def tracked_frame():
+        region = track_object(image, previous)
+        return shapegrasp.select_grasp(region.contour, target, center=region.centroid)
+
+    ms = median_ms(tracked_frame, 300)
+    seg_ms = median_ms(lambda: track_object(image, previous), 300)
+    print(f"same frame tracked from the previous region (the loop's case), image to grasp: median {ms:.2f} ms "
+          f"(segmentation {seg_ms:.2f} ms)")
 
 
 if __name__ == "__main__":

@@ -260,7 +260,7 @@ def test_track_works_in_a_window_and_downsamples_large_ones():
     img = np.full((1080, 1920, 3), 200, np.uint8)
     cv2.circle(img, (960, 540), 300, (40, 60, 200), -1)
     first = extract_object(img, (960, 540))
-    tracked = track_object(img, first)  # a 800x800 window, worked at 1/3 resolution
+    tracked = track_object(img, first)  # a 800x800 window, worked at 1/4 resolution
     assert _iou(tracked.mask, first.mask) > 0.98
     assert tracked.centroid == pytest.approx(first.centroid, abs=1.0)
     exact = track_object(img, first, max_window_px=10**7)
@@ -292,3 +292,13 @@ def test_large_frames_take_the_coarse_to_fine_path_with_the_same_result(monkeypa
         monkeypatch.undo()
         assert _iou(fast.mask, whole.mask) > 0.995
         assert _iou(fast.mask, scene.truth) >= 0.97
+
+
+def test_tracking_keeps_the_generated_scenes_accuracy():
+    # the object moved by a few pixels between frames: the scene re-drawn with the same seed, shifted
+    for i in range(30):
+        scene = make_scene(np.random.default_rng([12, i]), kind=KINDS[i % 3])
+        first = extract_object(scene.image, scene.click)
+        shifted = np.roll(scene.image, (2, -3), axis=(0, 1))
+        tracked = track_object(shifted, first)
+        assert _iou(tracked.mask, np.roll(scene.truth, (2, -3), axis=(0, 1))) >= 0.97, i

@@ -628,7 +628,8 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     caller then segments the whole crop.
     """
     rh, rw = crop.shape[:2]
-    factor = int(np.ceil(np.sqrt(rw * rh / COARSE_PX)))
+    need = np.sqrt(rw * rh / COARSE_PX)
+    factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
     sw, sh = rw // factor, rh // factor
     if factor < 2 or opts.tolerances is not None or opts.refine or min(sw, sh) < 32:
         return None
@@ -637,7 +638,9 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     patch = crop[py0 : cy + pad + 1, px0 : cx + pad + 1]
     lab_ref = _lab_reference(_blurred_lab(patch, opts), cx - px0, cy - py0, half)
     hsv_ref = _reference_hsv(cv2.cvtColor(patch, TO_HSV[opts.color_order]), cx - px0, cy - py0, half)
-    small = cv2.resize(crop[: sh * factor, : sw * factor], (sw, sh), interpolation=cv2.INTER_AREA)
+    small = crop[: sh * factor, : sw * factor]
+    for _ in range(factor.bit_length() - 1):  # halve, averaging 2x2 blocks (OpenCV's fast INTER_AREA case)
+        small = cv2.resize(small, (small.shape[1] // 2, small.shape[0] // 2), interpolation=cv2.INTER_AREA)
     scx, scy = min(cx // factor, sw - 1), min(cy // factor, sh - 1)
     coarse, _, _, threshold, why = _segment(
         small, scx, scy, opts, lambda f: _too_large(f, (0, 0), (0, 0, sw, sh), opts.max_fill), lab_ref=lab_ref
@@ -671,19 +674,23 @@ class _Prior:
 
 
 def _prior_region(mask, prior):
-    """The parts of `mask` that overlap the previous object's core, joined through the previous mask."""
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=4)
-    if n <= 1:
+    """The parts of `mask` that overlap the previous object's core, joined through the core.
+
+    One flood fill in the common case (one part); connected components only when the object
+    is split (by a finger, a shadow).
+    """
+    hit = cv2.bitwise_and(mask, prior.core)
+    first = int(np.argmax(hit))  # a pixel of the first part
+    if not hit.flat[first]:
         return None
-    hits = np.bincount(labels[prior.core > 0], minlength=n)
-    hits[0] = 0
-    keep = np.flatnonzero(hits > 0)
-    if len(keep) == 0:
-        return None
-    region = np.isin(labels, keep).astype(np.uint8) * 255 if len(keep) > 1 else (labels == keep[0]).astype(np.uint8) * 255
-    if len(keep) > 1:  # split (by a finger, a shadow): the hidden part keeps its last shape
-        region = cv2.bitwise_or(region, prior.core)
-    return region
+    h, w = mask.shape
+    region = _flood(mask, (first % w, first // w))
+    if not cv2.countNonZero(cv2.bitwise_and(hit, cv2.bitwise_not(region))):
+        return region
+    _, labels = cv2.connectedComponents(mask, connectivity=4)
+    keep = np.unique(labels[hit > 0])
+    region = np.isin(labels, keep[keep > 0]).astype(np.uint8) * 255
+    return cv2.bitwise_or(region, prior.core)  # the hidden part keeps its last shape
 
 
 def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_window_px=100_000, roi=None, **seg):
@@ -696,9 +703,11 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
       (a 4K frame costs what a small one does).
     * The clicked colour is ``previous``'s (no new click is needed); the
       adaptive threshold is recomputed in the window (lighting may change).
-    * The object can move or grow by at most `max_step_px` pixels per frame:
-      pixels farther from the previous mask are never taken, so a
-      same-coloured neighbour or background cannot swallow it.
+    * The object's edge can move by at most `max_step_px` pixels per frame
+      (in x and in y): pixels farther from the previous mask are never
+      taken, so a same-coloured neighbour or background cannot swallow it
+      in one frame (one touching it for many frames still can, a step at a
+      time).
     * Every part of the colour mask that overlaps the previous mask shrunk by
       `max_step_px` belongs to the object. If a finger or a shadow splits it,
       the parts are joined and the hidden part keeps its previous shape
@@ -722,9 +731,9 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         ``max(4, 0.1 * sqrt(previous.area))``.
     max_window_px : int
         Largest window processed at full resolution, in pixels; a larger
-        window (a large object in a large frame) is resized down to it
-        first, which bounds the cost (the contour is then accurate to
-        ``1 / scale`` pixels, as on a smaller camera).
+        window (a large object in a large frame) is first halved, as many
+        times as needed to fit, which bounds the cost (the contour is then
+        accurate to the block size, as on a smaller camera).
     roi : (4,) array_like, optional
         Limits the window to this ``(x, y, w, h)``.
     **seg
@@ -762,22 +771,24 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     x1, y1 = min(bx + bw + margin, fx + fw), min(by + bh + margin, fy + fh)
     if x1 <= x0 or y1 <= y0:
         raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
-    factor = int(np.ceil(np.sqrt((x1 - x0) * (y1 - y0) / max_window_px)))
+    need = np.sqrt((x1 - x0) * (y1 - y0) / max_window_px)
+    factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
     if factor > 1:  # a large object: work at 1/factor resolution, as on a smaller camera
         x1 = x0 + max((x1 - x0) // factor, 1) * factor  # whole blocks: OpenCV's fast INTER_AREA path
         y1 = y0 + max((y1 - y0) // factor, 1) * factor
     crop = frame[y0:y1, x0:x1]
-    prev = cv2.compare(previous.mask[y0:y1, x0:x1].view(np.uint8), 0, cv2.CMP_GT)
     size = (x1 - x0, y1 - y0)
     scale = 1.0 / factor
-    if factor > 1:
-        small = (size[0] // factor, size[1] // factor)
-        crop = cv2.resize(crop, small, interpolation=cv2.INTER_AREA)
-        prev = cv2.resize(prev, small, interpolation=cv2.INTER_NEAREST)
+    c = factor // 2  # the previous mask sampled at block centres (a resize of the full window costs more)
+    prev = np.ascontiguousarray(previous.mask[y0 + c : y1 : factor, x0 + c : x1 : factor]).view(np.uint8)
+    prev = cv2.compare(prev, 0, cv2.CMP_GT)
+    for _ in range(factor.bit_length() - 1):  # halve, averaging 2x2 blocks (OpenCV's fast INTER_AREA case)
+        crop = cv2.resize(crop, (crop.shape[1] // 2, crop.shape[0] // 2), interpolation=cv2.INTER_AREA)
     step_s = max(1.0, step * scale)
-    # grown and shrunk by `step` px, by distance transforms (a large kernel's erosion costs far more)
-    allowed = cv2.compare(cv2.distanceTransform(cv2.bitwise_not(prev), cv2.DIST_L2, 3), step_s, cv2.CMP_LE)
-    core = cv2.compare(cv2.distanceTransform(prev, cv2.DIST_L2, 3), step_s, cv2.CMP_GT)
+    # grown and shrunk by `step` px in x and y (a square kernel: separable, so cheap at any size)
+    kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (2 * int(round(step_s)) + 1,) * 2)
+    allowed = cv2.dilate(prev, kernel)
+    core = cv2.erode(prev, kernel)
     if not cv2.countNonZero(core):
         core = prev
         if not cv2.countNonZero(core):
