@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from common import MASKS, PHOTOS, disk_image
-from scenes import KINDS, make_scene
+from scenes import KINDS, iou, make_scene
 from shapegrasp import extract_object, read_image
 from shapegrasp.segmentation import track_object
 from shapegrasp.errors import InvalidInput, RegionTouchesBorder, SegmentationError
@@ -65,10 +65,6 @@ def _labelled():
     return [pytest.param(e, id=e["mask"][:-4]) for e in index]
 
 
-def _iou(a, b):
-    return float(np.logical_and(a, b).sum() / np.logical_or(a, b).sum())
-
-
 @pytest.mark.parametrize("entry", _labelled())
 def test_real_photos_against_hand_labelled_masks(entry):
     img = read_image(PHOTOS / entry["photo"])
@@ -83,8 +79,8 @@ def test_real_photos_against_hand_labelled_masks(entry):
     # refined (the labels include the anti-aliased rim, one pixel on a 26 px radius); the fruit's
     # shaded sides (dark, dull orange and red) are as far from the clicked colour as the background.
     plain_floor, refined_floor = {"orange": (0.6, 0.6), "apple": (0.85, 0.88)}.get(entry["mask"][:-4], (0.93, 0.96))
-    assert _iou(plain.mask, truth) >= plain_floor
-    assert _iou(refined.mask, truth) >= refined_floor
+    assert iou(plain.mask, truth) >= plain_floor
+    assert iou(refined.mask, truth) >= refined_floor
 
 
 def test_generated_scenes_iou():
@@ -95,7 +91,7 @@ def test_generated_scenes_iou():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RegionTouchesBorder)
             region = extract_object(scene.image, scene.click)
-        ious[scene.kind].append(_iou(region.mask, scene.truth))
+        ious[scene.kind].append(iou(region.mask, scene.truth))
     worst = {kind: round(min(v), 3) for kind, v in ious.items()}
     assert all(min(v) >= 0.97 for v in ious.values()), worst
 
@@ -142,7 +138,7 @@ def test_closing_size_keeps_a_cup_handle_open():
     cv2.rectangle(truth, (100, 70), (180, 170), 1, -1)
     cv2.circle(truth, (196, 120), 25, 1, -1)
     small = extract_object(img, (140, 120), close_px=1)
-    assert _iou(small.mask, truth > 0) > 0.99  # the handle hole is inside the outer contour
+    assert iou(small.mask, truth > 0) > 0.99  # the handle hole is inside the outer contour
     big = extract_object(img, (140, 120), close_px=12)
     assert big.area >= small.area
 
@@ -231,7 +227,7 @@ def test_track_follows_a_moving_object():
     for t in range(1, 15):
         img, truth = _moving_disk(t)
         region = track_object(img, region)
-        assert _iou(region.mask, truth) > 0.97
+        assert iou(region.mask, truth) > 0.97
         assert region.mask.shape == img.shape[:2] and region.contour.dtype == np.float64
 
 
@@ -261,10 +257,10 @@ def test_track_works_in_a_window_and_downsamples_large_ones():
     cv2.circle(img, (960, 540), 300, (40, 60, 200), -1)
     first = extract_object(img, (960, 540))
     tracked = track_object(img, first)  # a 800x800 window, worked at 1/4 resolution
-    assert _iou(tracked.mask, first.mask) > 0.98
+    assert iou(tracked.mask, first.mask) > 0.98
     assert tracked.centroid == pytest.approx(first.centroid, abs=1.0)
     exact = track_object(img, first, max_window_px=10**7)
-    assert _iou(exact.mask, first.mask) > 0.995
+    assert iou(exact.mask, first.mask) > 0.995
 
 
 def test_track_errors():
@@ -290,8 +286,8 @@ def test_large_frames_take_the_coarse_to_fine_path_with_the_same_result(monkeypa
         monkeypatch.setattr(segmentation, "COARSE_PX", 10**9)  # the whole frame at full resolution
         whole = extract_object(scene.image, scene.click)
         monkeypatch.undo()
-        assert _iou(fast.mask, whole.mask) > 0.995
-        assert _iou(fast.mask, scene.truth) >= 0.97
+        assert iou(fast.mask, whole.mask) > 0.995
+        assert iou(fast.mask, scene.truth) >= 0.97
 
 
 def test_tracking_keeps_the_generated_scenes_accuracy():
@@ -301,4 +297,4 @@ def test_tracking_keeps_the_generated_scenes_accuracy():
         first = extract_object(scene.image, scene.click)
         shifted = np.roll(scene.image, (2, -3), axis=(0, 1))
         tracked = track_object(shifted, first)
-        assert _iou(tracked.mask, np.roll(scene.truth, (2, -3), axis=(0, 1))) >= 0.97, i
+        assert iou(tracked.mask, np.roll(scene.truth, (2, -3), axis=(0, 1))) >= 0.97, i

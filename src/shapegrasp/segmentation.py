@@ -399,7 +399,14 @@ def _grabcut(crop, filled_crop, rng_seed=0):
     return np.where((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD), 255, 0).astype(np.uint8)
 
 
-def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None):
+def _blurred_lab(img, opts):
+    """8-bit Lab of `img` after the light blur against sensor noise."""
+    if opts.smooth_px:
+        img = cv2.GaussianBlur(img, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
+    return cv2.cvtColor(img, TO_LAB[opts.color_order])
+
+
+def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=None):
     """Segment the crop at crop pixel ``(cx, cy)``.
 
     Returns ``(filled, hsv_ref, lab_ref, threshold, why_too_large)``; ``filled``
@@ -407,16 +414,14 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None):
     """
     half = opts.neighbourhood // 2
     patch = crop[max(cy - half, 0) : cy + half + 1, max(cx - half, 0) : cx + half + 1]
-    hsv_ref = _reference_hsv(cv2.cvtColor(patch, TO_HSV[opts.color_order]), min(cx, half), min(cy, half), half)
+    if hsv_ref is None:
+        hsv_ref = _reference_hsv(cv2.cvtColor(patch, TO_HSV[opts.color_order]), min(cx, half), min(cy, half), half)
     if opts.tolerances is not None:
         candidates = [(_hsv_mask(cv2.cvtColor(crop, TO_HSV[opts.color_order]), hsv_ref, *opts.tolerances), None)]
         if lab_ref is None:
             lab_ref = _lab_reference(cv2.cvtColor(patch, TO_LAB[opts.color_order]), min(cx, half), min(cy, half), half)
     else:
-        smoothed = crop
-        if opts.smooth_px:
-            smoothed = cv2.GaussianBlur(crop, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
-        lab = cv2.cvtColor(smoothed, TO_LAB[opts.color_order])
+        lab = _blurred_lab(crop, opts)
         if lab_ref is None:
             lab_ref = _lab_reference(lab, cx, cy, half)
         dist, scale = _lab_distance(lab, lab_ref, opts.l_weight)
@@ -612,12 +617,6 @@ def extract_object(
     return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
 
 
-def _blurred_lab(img, opts):
-    if opts.smooth_px:
-        img = cv2.GaussianBlur(img, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
-    return cv2.cvtColor(img, TO_LAB[opts.color_order])
-
-
 def _coarse_to_fine(crop, cx, cy, opts, rect):
     """The adaptive rule on a large crop, fast: threshold and region found at a lower resolution,
     then the region redone at full resolution in a window around it.
@@ -670,7 +669,6 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
 class _Prior:
     allowed: np.ndarray  # uint8: where the object may be now (previous mask grown)
     core: np.ndarray  # uint8: where it surely still is (previous mask shrunk)
-    previous: np.ndarray  # uint8: the previous mask
 
 
 def _prior_region(mask, prior):
@@ -725,7 +723,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         this function), in the same frame size.
     margin_px : int, optional
         Window margin around the previous bounding box; default
-        ``max(24, 3 * max_step_px)``.
+        ``max(16, 2 * max_step_px)``.
     max_step_px : int, optional
         Largest motion of the edge between frames; default
         ``max(4, 0.1 * sqrt(previous.area))``.
@@ -763,7 +761,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     opts = _options(**{**_SEG_DEFAULTS, **seg})
     step = max(4, int(round(0.1 * np.sqrt(max(previous.area, 1.0))))) if max_step_px is None \
         else _check_int("max_step_px", max_step_px, 1, 10_000)
-    margin = max(24, 3 * step) if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
+    margin = max(16, 2 * step) if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
     max_window_px = _check_int("max_window_px", max_window_px, 10_000, 10**9)
     fx, fy, fw, fh = _check_roi(roi, frame.shape)
     bx, by, bw, bh = previous.bbox
@@ -793,7 +791,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         core = prev
         if not cv2.countNonZero(core):
             raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
-    prior = _Prior(allowed=allowed, core=core, previous=prev)
+    prior = _Prior(allowed=allowed, core=core)
     cx = int(round((previous.centroid[0] - x0 + 0.5) * scale - 0.5))
     cy = int(round((previous.centroid[1] - y0 + 0.5) * scale - 0.5))
     if not (0 <= cx < core.shape[1] and 0 <= cy < core.shape[0] and core[cy, cx]):
@@ -802,7 +800,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     rect = (fx, fy, fw, fh)
     found, _, lab_ref, threshold, why = _segment(
         crop, int(cx), int(cy), opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill, scale, size),
-        prior=prior, lab_ref=lab_ref,
+        prior=prior, lab_ref=lab_ref, hsv_ref=previous.reference_hsv,
     )
     if found is not None and scale < 1.0:
         found = _upscale(found, scale, size)
