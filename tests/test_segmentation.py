@@ -83,6 +83,27 @@ def test_real_photos_against_hand_labelled_masks(entry):
     assert iou(refined.mask, truth) >= refined_floor
 
 
+@pytest.mark.parametrize("name, plain_floor, refined_floor", [("apple", 0.96, 0.97), ("orange", 0.72, 0.62)])
+def test_shaded_fruit_with_hue_only(name, plain_floor, refined_floor):
+    # shading=True compares hue alone: the apple's dark bottom matches its lit side (IoU 0.97
+    # measured; 0.88 without); the orange's dark side is too grey to keep its hue (0.75).
+    img = read_image(PHOTOS / f"{name}.jpg")
+    truth = cv2.imread(str(MASKS / f"{name}.png"), cv2.IMREAD_GRAYSCALE) > 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RegionTouchesBorder)
+        assert iou(extract_object(img, (256, 256), shading=True).mask, truth) >= plain_floor
+        assert iou(extract_object(img, (256, 256), shading=True, refine=True).mask, truth) >= refined_floor
+        assert iou(extract_object(img, (256, 256)).mask, truth) < plain_floor  # what shading=True is for
+
+
+def test_shading_needs_a_coloured_click():
+    img = np.full((120, 160, 3), 30, np.uint8)
+    cv2.circle(img, (80, 60), 30, (200, 200, 200), -1)
+    with pytest.raises(SegmentationError, match="grey.*shading=False"):
+        extract_object(img, (80, 60), shading=True)
+    assert extract_object(img, (80, 60)).area == pytest.approx(np.pi * 30**2, rel=0.03)
+
+
 def test_generated_scenes_iou():
     # 210 scenes the tests own (tests/scenes.py): a third each random, same-hue and low-contrast pairs.
     ious = {kind: [] for kind in KINDS}

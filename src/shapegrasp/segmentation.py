@@ -42,6 +42,8 @@ DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
 COARSE_PX = 80_000  # crops larger than this are first segmented at a lower resolution (fast path)
+LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)
+GREY = 1000.0  # the hue distance given to such pixels: they never match
 SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
 
 
@@ -148,10 +150,11 @@ class _Options:
     min_area: float
     max_fill: float
     refine: bool
+    shading: bool
 
 
 def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight, min_area,
-             max_fill, refine):
+             max_fill, refine, shading=False):
     if color_order not in TO_HSV:
         raise InvalidInput(f"{color_order!r} is not a valid color_order, must be one of 'bgr', 'rgb'")
     given = {"hue_tol": hue_tol, "sat_tol": sat_tol, "val_tol": val_tol}
@@ -164,8 +167,9 @@ def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, sm
     if isinstance(neighbourhood, bool) or not isinstance(neighbourhood, (int, np.integer)) \
             or not 1 <= neighbourhood <= 101 or neighbourhood % 2 == 0:
         raise InvalidInput(f"neighbourhood must be a positive odd integer up to 101, got {neighbourhood!r}")
-    if not isinstance(refine, (bool, np.bool_)):
-        raise InvalidInput(f"refine must be True or False, got {refine!r}")
+    for name, value in (("refine", refine), ("shading", shading)):
+        if not isinstance(value, (bool, np.bool_)):
+            raise InvalidInput(f"{name} must be True or False, got {value!r}")
     return _Options(
         color_order=color_order,
         tolerances=tolerances,
@@ -176,6 +180,7 @@ def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, sm
         min_area=_check_number("min_area", min_area, 0.0, 1e12),
         max_fill=_check_number("max_fill", max_fill, 0.01, 1.0),
         refine=bool(refine),
+        shading=bool(shading),
     )
 
 
@@ -222,6 +227,26 @@ def _hsv_mask(hsv, ref, hue_tol, sat_tol, val_tol):
     return mask
 
 
+def _distance_units(lab, ref, opts):
+    """``(H, W) float32``: each 8-bit Lab pixel's distance to `ref`, by the options' rule.
+
+    The weighted Lab distance (CIE units), or with ``shading=True`` the hue difference in
+    degrees (the angle in the a*b* plane), greys (chroma under ``LOW_CHROMA``) at ``GREY``.
+    """
+    if not opts.shading:
+        return _lab_distance_units(lab, ref, opts.l_weight)
+    a = lab[:, :, 1].astype(np.float32)
+    b = lab[:, :, 2].astype(np.float32)
+    a -= 128.0
+    b -= 128.0
+    hue = cv2.phase(a, b, angleInDegrees=True)
+    ref_hue = float(np.degrees(np.arctan2(ref[2] - 128.0, ref[1] - 128.0)) % 360.0)
+    d = cv2.absdiff(hue, ref_hue)
+    np.minimum(d, 360.0 - d, out=d)
+    d[cv2.magnitude(a, b) < LOW_CHROMA] = GREY  # beyond any hue difference
+    return d
+
+
 def _lab_distance_units(lab, ref, l_weight):
     """``(H, W) float32``: the weighted Lab distance of 8-bit Lab pixels to `ref`, in CIE units."""
     diff = cv2.absdiff(lab, (float(ref[0]), float(ref[1]), float(ref[2]), 0.0)).astype(np.float32)
@@ -232,15 +257,15 @@ def _lab_distance_units(lab, ref, l_weight):
     return d
 
 
-def _lab_distance(lab, ref, l_weight):
+def _lab_distance(lab, ref, opts):
     """The weighted Lab distance to `ref` as ``(H, W) uint8`` levels, and the levels per Lab unit.
 
-    The scale is ``DIST_SCALE``, or less so that the farthest colour is level 255:
+    The scale is ``DIST_SCALE``, or less so that the farthest colour is level 254:
     a clipped histogram would pull Otsu's threshold towards the clicked colour.
     """
-    d = _lab_distance_units(lab, ref, l_weight)
-    far = cv2.minMaxLoc(d)[1]
-    scale = min(DIST_SCALE, 255.0 / far) if far > 0 else DIST_SCALE
+    d = _distance_units(lab, ref, opts)
+    far = 180.0 if opts.shading else cv2.minMaxLoc(d)[1]  # greys (GREY) saturate at level 255
+    scale = min(DIST_SCALE, 254.0 / far) if far > 0 else DIST_SCALE
     return cv2.convertScaleAbs(d, alpha=scale), scale
 
 
@@ -253,15 +278,17 @@ def _lab_units(ref):
     return (ref[0] * L_UNIT, ref[1] - 128.0, ref[2] - 128.0)
 
 
-def _otsu(dist, below=256):
+def _otsu(dist, below=256, ignore=None):
     """Otsu's threshold on the distance levels under `below` (the near class split again).
 
-    Pixels at levels ``<= t`` are one class, the others the second.
+    Pixels at levels ``<= t`` are one class, the others the second; pixels where the
+    ``uint8`` mask `ignore` is set are left out of the histogram.
     """
-    if below >= 256:
+    if below >= 256 and ignore is None:
         t, _ = cv2.threshold(dist, 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
         return int(t)
-    hist = np.bincount(dist.ravel(), minlength=256)[:below].astype(np.float64)
+    counted = None if ignore is None else cv2.bitwise_not(ignore)
+    hist = cv2.calcHist([dist], [0], counted, [256], [0, 256]).ravel()[:below].astype(np.float64)
     total = hist.sum()
     if total == 0 or below < 2:
         return 0
@@ -424,8 +451,14 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
         lab = _blurred_lab(crop, opts)
         if lab_ref is None:
             lab_ref = _lab_reference(lab, cx, cy, half)
-        dist, scale = _lab_distance(lab, lab_ref, opts.l_weight)
-        candidates = _adaptive_masks(dist)
+        chroma = float(np.hypot(lab_ref[1] - 128.0, lab_ref[2] - 128.0))
+        if opts.shading and chroma < LOW_CHROMA:
+            raise SegmentationError(
+                f"the clicked colour is grey (chroma {chroma:.0f} < {LOW_CHROMA:g}), so it has no hue to compare: "
+                "use shading=False"
+            )
+        dist, scale = _lab_distance(lab, lab_ref, opts)
+        candidates = _adaptive_masks(dist, cv2.compare(dist, 255, cv2.CMP_EQ) if opts.shading else None)
     found = why = level = None
     for mask, t in candidates:
         region = _pick(_close(mask if prior is None else cv2.bitwise_and(mask, prior.allowed), opts.close_px),
@@ -456,14 +489,15 @@ def _pick(mask, cx, cy, half, prior):
     return None if seed is None else _flood(mask, seed)
 
 
-def _adaptive_masks(dist):
+def _adaptive_masks(dist, ignore=None):
     """Pixels nearer than Otsu's threshold, then nearer than the near class's own Otsu threshold, ...
 
-    Yields ``(mask, level)``; the next mask is computed only if asked for.
+    Yields ``(mask, level)``; the next mask is computed only if asked for. Pixels set in
+    `ignore` (at level 255) are left out of the thresholds.
     """
     below = 256
     for _ in range(OTSU_RETRIES + 1):
-        t = _otsu(dist, below)
+        t = min(_otsu(dist, below, ignore), 254)
         if below < 256 and (t < 1 or t >= below - 1):
             return  # the near class does not split
         yield cv2.compare(dist, t, cv2.CMP_LE), t
@@ -531,6 +565,7 @@ def extract_object(
     min_area=50.0,
     max_fill=0.85,
     refine=False,
+    shading=False,
 ):
     """Segment the object under `point` by colour.
 
@@ -569,6 +604,11 @@ def extract_object(
     refine : bool
         Refine the edge with OpenCV's GrabCut, seeded from the colour mask
         (slower: tens of milliseconds).
+    shading : bool
+        Compare hue only (the angle in Lab's a*b* plane; greys never match),
+        so the shaded side of a round, coloured object matches its lit side.
+        Then a background of the same hue, however dull or dark, matches
+        too: use it for shaded objects on differently coloured backgrounds.
 
     Returns
     -------
@@ -599,7 +639,7 @@ def extract_object(
     """
     _check_image(image)
     opts = _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight,
-                    min_area, max_fill, refine)
+                    min_area, max_fill, refine, shading)
     x0, y0, rw, rh = _check_roi(roi, image.shape)
     where = "the image" if roi is None else f"the roi {(x0, y0, rw, rh)}"
     px, py = _check_point(point, x0, y0, rw, rh, where)
@@ -651,7 +691,7 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     wx0, wy0 = max(bx * factor - margin, 0), max(by * factor - margin, 0)
     wx1, wy1 = min((bx + bw) * factor + margin, rw), min((by + bh) * factor + margin, rh)
     window = crop[wy0:wy1, wx0:wx1]
-    near = cv2.compare(_lab_distance_units(_blurred_lab(window, opts), lab_ref, opts.l_weight), threshold,
+    near = cv2.compare(_distance_units(_blurred_lab(window, opts), lab_ref, opts), threshold,
                        cv2.CMP_LE)
     region = _pick(_close(near, opts.close_px), cx - wx0, cy - wy0, half, None)
     if region is None:
@@ -817,5 +857,6 @@ def _lab_8bit(ref):
 _SEG_DEFAULTS = {
     "color_order": "bgr", "hue_tol": None, "sat_tol": None, "val_tol": None, "neighbourhood": 5, "close_px": 1,
     "smooth_px": 1, "l_weight": 0.5, "min_area": 50.0, "max_fill": 0.85, "refine": False,
+    "shading": False,
 }
 _SEG_KEYS = set(_SEG_DEFAULTS)
