@@ -734,11 +734,16 @@ def _prior_region(mask, prior):
 def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_window_px=100_000, roi=None, **seg):
     """Segment the object in a new frame, with the previous region as a prior.
 
-    Contract
-    --------
+    The loop's call: ``region = track_object(frame, region, **seg)`` each
+    frame, starting from the :func:`extract_object` of the click; after a
+    :class:`SegmentationError` the caller decides (stop, or click again).
+
+    Contract:
+
     * Only a window around ``previous.bbox`` grown by `margin_px` is
       processed, so the cost depends on the object's size, not the frame's
-      (a 4K frame costs what a small one does).
+      (a 4K frame costs what a small one does: ~2 ms, see
+      ``benchmarks/bench_segmentation.py``).
     * The clicked colour is ``previous``'s (no new click is needed); the
       adaptive threshold is recomputed in the window (lighting may change).
     * The object's edge can move by at most `max_step_px` pixels per frame
@@ -751,9 +756,10 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
       the parts are joined and the hidden part keeps its previous shape
       (inside the previous mask), so the object never falls apart.
     * The result is a full :class:`ObjectRegion` in full-frame pixels, with
-      the same checks as :func:`extract_object` (too small, too large,
-      touching the window's border only warns when the window is cut by the
-      frame or `roi`).
+      the checks of :func:`extract_object` (too small, too large for the
+      frame or `roi`); :class:`RegionTouchesBorder` warns only when the
+      region reaches the frame's (or `roi`'s) border, not the window's.
+    * `frame` and `previous` are not modified.
 
     Parameters
     ----------
