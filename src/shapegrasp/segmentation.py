@@ -41,7 +41,7 @@ TO_LAB = {"bgr": cv2.COLOR_BGR2Lab, "rgb": cv2.COLOR_RGB2Lab}
 DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop's colours span more than 64)
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
-COARSE_PX = 80_000  # crops larger than this are first segmented at a lower resolution (fast path)
+COARSE_PX = 40_000  # crops larger than this are first segmented at a lower resolution (fast path)
 LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)
 GREY = 1000.0  # the hue distance given to such pixels: they never match
 SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
