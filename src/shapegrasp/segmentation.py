@@ -769,7 +769,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         this function), in the same frame size.
     margin_px : int, optional
         Window margin around the previous bounding box; default
-        ``max(16, 2 * max_step_px)``.
+        ``max_step_px + 8`` (the farthest the object may reach, and a ring of background).
     max_step_px : int, optional
         Largest motion of the edge between frames; default
         ``max(4, 0.1 * sqrt(previous.area))``.
@@ -807,7 +807,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     opts = _options(**{**_SEG_DEFAULTS, **seg})
     step = max(4, int(round(0.1 * np.sqrt(max(previous.area, 1.0))))) if max_step_px is None \
         else _check_int("max_step_px", max_step_px, 1, 10_000)
-    margin = max(16, 2 * step) if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
+    margin = step + 8 if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
     max_window_px = _check_int("max_window_px", max_window_px, 10_000, 10**9)
     fx, fy, fw, fh = _check_roi(roi, frame.shape)
     bx, by, bw, bh = previous.bbox
