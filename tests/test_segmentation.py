@@ -319,3 +319,25 @@ def test_tracking_keeps_the_generated_scenes_accuracy():
         shifted = np.roll(scene.image, (2, -3), axis=(0, 1))
         tracked = track_object(shifted, first)
         assert iou(tracked.mask, np.roll(scene.truth, (2, -3), axis=(0, 1))) >= 0.97, i
+
+
+@pytest.mark.parametrize("occluder", ["finger", "shadow"])
+def test_tracking_survives_fingers_and_shadows_on_generated_scenes(occluder):
+    kept = 0
+    for i in range(24):
+        scene = make_scene(np.random.default_rng([5, i]), kind=KINDS[i % 2])  # random and same-hue pairs
+        first = extract_object(scene.image, scene.click)
+        img = scene.image.copy()
+        x, y = (int(v) for v in first.centroid)
+        if occluder == "finger":  # a grey bar 10 px wide across the whole object
+            cv2.rectangle(img, (x - 5, 0), (x + 5, img.shape[0]), (128, 128, 128), -1)
+        else:  # the left half of the frame 35% darker
+            img[:, :x] = (img[:, :x] * 0.65).astype(np.uint8)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RegionTouchesBorder)
+            tracked = track_object(img, first)
+        n_regions, _ = cv2.connectedComponents(tracked.mask.astype(np.uint8))
+        kept += n_regions == 2 and abs(tracked.area / first.area - 1.0) < 0.1
+    # measured: every finger; 22 of 24 shadows (on a Delta-E 26 pair and a same-hue pair the shaded
+    # edge moves by up to max_step_px, the area by 24-29%)
+    assert kept >= {"finger": 24, "shadow": 22}[occluder]

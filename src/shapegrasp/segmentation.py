@@ -40,6 +40,8 @@ TO_HSV = {"bgr": cv2.COLOR_BGR2HSV, "rgb": cv2.COLOR_RGB2HSV}
 TO_LAB = {"bgr": cv2.COLOR_BGR2Lab, "rgb": cv2.COLOR_RGB2Lab}
 DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop's colours span more than 64)
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
+MIN_CORE_MATCH = 0.4  # tracking: the object is lost when less of its core than this still matches its colour
+THRESHOLD_DRIFT = 1.5  # tracking: the threshold may change by this factor per frame, at most
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
 COARSE_PX = 40_000  # crops larger than this are first segmented at a lower resolution (fast path)
 LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)
@@ -458,7 +460,12 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
                 "use shading=False"
             )
         dist, scale = _lab_distance(lab, lab_ref, opts)
-        candidates = _adaptive_masks(dist, cv2.compare(dist, 255, cv2.CMP_EQ) if opts.shading else None)
+        ignore = cv2.compare(dist, 255, cv2.CMP_EQ) if opts.shading else None
+        if prior is not None and prior.limits is not None:  # tracking: near the previous threshold
+            t = int(np.clip(_otsu(dist, 256, ignore), prior.limits[0] * scale, min(prior.limits[1] * scale, 254)))
+            candidates = [(cv2.compare(dist, t, cv2.CMP_LE), t)]
+        else:
+            candidates = _adaptive_masks(dist, ignore)
     found = why = level = None
     for mask, t in candidates:
         region = _pick(_close(mask if prior is None else cv2.bitwise_and(mask, prior.allowed), opts.close_px),
@@ -709,26 +716,28 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
 class _Prior:
     allowed: np.ndarray  # uint8: where the object may be now (previous mask grown)
     core: np.ndarray  # uint8: where it surely still is (previous mask shrunk)
+    limits: tuple  # (lo, hi) Lab-distance threshold range around the previous one, or None
 
 
 def _prior_region(mask, prior):
-    """The parts of `mask` that overlap the previous object's core, joined through the core.
+    """The object from a colour mask and the prior: the core, and the parts of `mask` connected to it.
 
-    One flood fill in the common case (one part); connected components only when the object
-    is split (by a finger, a shadow).
+    The core (the previous object shrunk by the largest step) is object whatever its colour
+    now: a finger over the object or a shadow on it hide or darken it, they do not remove it.
+    One flood fill in the common case (a connected core); connected components otherwise.
     """
-    hit = cv2.bitwise_and(mask, prior.core)
-    first = int(np.argmax(hit))  # a pixel of the first part
-    if not hit.flat[first]:
-        return None
+    core_px = cv2.countNonZero(prior.core)
+    if core_px == 0 or cv2.countNonZero(cv2.bitwise_and(mask, prior.core)) < MIN_CORE_MATCH * core_px:
+        return None  # the object is gone (or hidden) rather than covered in part
+    mask = cv2.bitwise_or(mask, prior.core)
+    first = int(np.argmax(prior.core))  # a core pixel
     h, w = mask.shape
     region = _flood(mask, (first % w, first // w))
-    if not cv2.countNonZero(cv2.bitwise_and(hit, cv2.bitwise_not(region))):
+    if not cv2.countNonZero(cv2.bitwise_and(prior.core, cv2.bitwise_not(region))):
         return region
     _, labels = cv2.connectedComponents(mask, connectivity=4)
-    keep = np.unique(labels[hit > 0])
-    region = np.isin(labels, keep[keep > 0]).astype(np.uint8) * 255
-    return cv2.bitwise_or(region, prior.core)  # the hidden part keeps its last shape
+    keep = np.unique(labels[prior.core > 0])
+    return np.isin(labels, keep[keep > 0]).astype(np.uint8) * 255
 
 
 def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_window_px=100_000, roi=None, **seg):
@@ -751,10 +760,17 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
       taken, so a same-coloured neighbour or background cannot swallow it
       in one frame (one touching it for many frames still can, a step at a
       time).
-    * Every part of the colour mask that overlaps the previous mask shrunk by
-      `max_step_px` belongs to the object. If a finger or a shadow splits it,
-      the parts are joined and the hidden part keeps its previous shape
-      (inside the previous mask), so the object never falls apart.
+    * The previous mask shrunk by `max_step_px` (the core) is object whatever
+      its colour now, and so is every part of the colour mask connected to
+      it: a finger over the object or a shadow on it hide or darken it but
+      neither splits nor shrinks it; the edge is found by colour in the band
+      between the shrunk and the grown previous mask. So the object must not
+      move or shrink faster than `max_step_px` a frame. When less than
+      ``MIN_CORE_MATCH`` of the core still matches the colour, the object is
+      lost (a SegmentationError), not kept by the prior alone.
+    * The colour threshold is Otsu's in the window, kept within a factor
+      ``THRESHOLD_DRIFT`` of the previous frame's (a finger or shadow
+      entering the window changes the histogram, not the object).
     * The result is a full :class:`ObjectRegion` in full-frame pixels, with
       the checks of :func:`extract_object` (too small, too large for the
       frame or `roi`); :class:`RegionTouchesBorder` warns only when the
@@ -837,7 +853,9 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         core = prev
         if not cv2.countNonZero(core):
             raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
-    prior = _Prior(allowed=allowed, core=core)
+    limits = None if previous.threshold is None else (previous.threshold / THRESHOLD_DRIFT,
+                                                      previous.threshold * THRESHOLD_DRIFT)
+    prior = _Prior(allowed=allowed, core=core, limits=limits)
     cx = int(round((previous.centroid[0] - x0 + 0.5) * scale - 0.5))
     cy = int(round((previous.centroid[1] - y0 + 0.5) * scale - 0.5))
     if not (0 <= cx < core.shape[1] and 0 <= cy < core.shape[0] and core[cy, cx]):
