@@ -51,8 +51,11 @@ The search
    with each anchor's farthest-crossing profile of ``Ci`` and ``Cd``
    computed once (binning, like :func:`shapegrasp.polar.polar_profile`).
 2. The best ``candidates`` distinct coarse optima are refined by
-   coordinate descent on the ``step_deg`` grid, with exact ray-polygon
-   intersections, until no neighbour improves.
+   coordinate descent on the ``step_deg`` grid (profiles binned at
+   ``step_deg`` around the anchors involved), until no neighbour improves.
+3. The refined optima and the further distinct coarse optima are scored
+   again with exact ray-polygon intersections, which give the ranking and
+   every number of the returned grasps.
 
 Without an image scale (``px_per_mm=None``) the hand's paths are unknown:
 every finger is put on a ray through the palm centre (the paper's radial
@@ -276,18 +279,39 @@ class _Problem:
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
         self._edges = {"initial": edges(initial), "desired": edges(desired)}
         self._dense = {"initial": densify(initial, 1.0), "desired": densify(desired, 1.0)}
+        self._profile_cache = {}
 
     # -- where rays meet the contours ---------------------------------------
     def profiles(self, anchors, n_bins, which):
-        """Farthest crossing of each anchor's rays with a contour, binned: (A, n_bins), NaN if none."""
+        """Farthest crossing of each anchor's rays with a contour, binned: (A, n_bins), NaN if none.
+
+        Rows are cached by anchor: the refinement asks for the same pivots again and again.
+        """
+        cache = self._profile_cache.setdefault((n_bins, which), {})
+        keys = [(round(float(x), 6), round(float(y), 6)) for x, y in anchors]
+        missing = [i for i, k in enumerate(keys) if k not in cache]
+        if missing:
+            rows = self._profiles(anchors[missing], n_bins, which)
+            for i, row in zip(missing, rows):
+                cache[keys[i]] = row
+        return np.array([cache[k] for k in keys])
+
+    def _profiles(self, anchors, n_bins, which):
         pts = self._dense[which]
         dx = pts[None, :, 0] - anchors[:, None, 0]
         dy = pts[None, :, 1] - anchors[:, None, 1]
-        r = np.hypot(dx, dy)
-        k = np.floor(np.arctan2(dy, dx) * (n_bins / (2 * np.pi)) + 0.5).astype(np.intp) % n_bins
-        flat = (np.arange(len(anchors))[:, None] * n_bins + k).ravel()
+        # rays from an anchor off the palm centre (a pivot) only matter in the half-plane facing away from
+        # the palm: the others are never any finger's path (F1/F2 point at most 90 deg from their pivot's side)
+        out_dir = anchors - self.palm
+        norm = np.hypot(out_dir[:, 0], out_dir[:, 1])
+        ahead = (dx * out_dir[:, :1] + dy * out_dir[:, 1:]) >= -1e-9 * norm[:, None]
+        ahead |= (norm < 1e-9)[:, None]
+        rows, cols = np.nonzero(ahead)
+        dxs, dys = dx[rows, cols], dy[rows, cols]
+        r = np.hypot(dxs, dys)
+        k = np.floor(np.arctan2(dys, dxs) * (n_bins / (2 * np.pi)) + 0.5).astype(np.intp) % n_bins
         out = np.full(len(anchors) * n_bins, -1.0)
-        np.maximum.at(out, flat, r.ravel())
+        np.maximum.at(out, rows * n_bins + k, r)
         out = out.reshape(len(anchors), n_bins)
         # a bin between two hit bins that no point fell in: interpolate (one-bin gaps only)
         prev, nxt = np.roll(out, 1, axis=1), np.roll(out, -1, axis=1)
@@ -302,7 +326,8 @@ class _Problem:
 
 
     # -- the model ----------------------------------------------------------
-    def evaluate(self, configs, exact):
+    def evaluate(self, configs, exact, step_deg=None):
+        """The model at `configs`: with exact ray-polygon crossings, or from binned profiles at `step_deg`."""
         model, st = self.model, self.settings
         configs = np.atleast_2d(np.asarray(configs, float))
         rays = model.rays(configs, self.palm, self.px_per_mm)
@@ -316,15 +341,16 @@ class _Problem:
             s_c, s_t = s_c.reshape(q, f), s_t.reshape(q, f)
             cos_inc = np.abs(np.einsum("ij,ij->i", normal, d)).reshape(q, f)
         else:
-            n_bins = int(round(360.0 / st.coarse_step_deg))
+            step = st.coarse_step_deg if step_deg is None else step_deg
+            n_bins = int(round(360.0 / step))
             used, inverse = np.unique(rays.anchor_id, return_inverse=True)
             prof_i = self.profiles(rays.anchors[used], n_bins, "initial")
             prof_d = self.profiles(rays.anchors[used], n_bins, "desired")
             a = inverse.reshape(q, f)
-            b = np.round(rays.direction_deg / st.coarse_step_deg).astype(np.intp) % n_bins
+            b = np.round(rays.direction_deg / step).astype(np.intp) % n_bins
             s_c, s_t = prof_i[a, b], prof_d[a, b]
-            h = 2  # slope over +-2 bins: pixel jaggies make neighbouring bins noisy
-            slope = (prof_i[a, (b + h) % n_bins] - prof_i[a, (b - h) % n_bins]) / np.deg2rad(2 * h * st.coarse_step_deg)
+            h = max(1, int(round(2.0 / step)))  # slope over +-2 deg: pixel jaggies make neighbouring bins noisy
+            slope = (prof_i[a, (b + h) % n_bins] - prof_i[a, (b - h) % n_bins]) / np.deg2rad(2 * h * step)
             cos_inc = s_c / np.sqrt(s_c**2 + slope**2)
         lo, hi = rays.travel_px[:, 0], rays.travel_px[:, 1]
         with np.errstate(invalid="ignore"):
@@ -395,7 +421,7 @@ def _refine(problem, starts, bounds):
     st, model = problem.settings, problem.model
     names, periodic = model.config_names, model.periodic
     best = np.array(starts, float)
-    best_score = problem.evaluate(best, exact=True).score
+    best_score = problem.evaluate(best, exact=False, step_deg=st.step_deg).score
     offsets = np.arange(-4, 5) * st.step_deg
     m = len(offsets)
     for _ in range(4):
@@ -404,7 +430,7 @@ def _refine(problem, starts, bounds):
             trial = np.repeat(best, m, axis=0)
             trial[:, k] += np.tile(offsets, len(best))
             trial = _wrap(trial, bounds, names, periodic)
-            scores = problem.evaluate(trial, exact=True).score.reshape(len(best), m)
+            scores = problem.evaluate(trial, exact=False, step_deg=st.step_deg).score.reshape(len(best), m)
             i = np.argmax(scores, axis=1)
             top = scores[np.arange(len(best)), i]
             better = top > best_score + 1e-12
@@ -447,7 +473,7 @@ def search(model, initial, desired, center, palm, px_per_mm, settings=ReachSetti
             "unreachable",
         )
     order = np.argsort(-coarse.score, kind="stable")
-    order = order[finite[order]]
+    order = order[finite[order]][: 50 * settings.max_grasps]  # enough to find max_grasps distinct optima
     sep = 3 * settings.coarse_step_deg
     starts = _distinct(grid, order, sep, names, periodic, max(settings.candidates, settings.max_grasps))
     refined, _ = _refine(problem, grid[starts[: settings.candidates]], bounds)
