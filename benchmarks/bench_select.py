@@ -66,8 +66,9 @@ def main():
         print(f"polar_profile at {step:g} deg: median {ours:.3f} ms; plain numpy version: {plain:.3f} ms "
               f"(largest difference {err:.2f} px, from densification)")
     for step, repeat in ((1.0, 2000), (0.1, 500)):
-        ms = median_ms(lambda: shapegrasp.select_grasp(initial, desired, center=center, step_deg=step), repeat)
-        g = shapegrasp.select_grasp(initial, desired, center=center, step_deg=step)
+        ms = median_ms(lambda: shapegrasp.select_grasp(initial, desired, center=center, step_deg=step,
+                                                       method="paper"), repeat)
+        g = shapegrasp.select_grasp(initial, desired, center=center, step_deg=step, method="paper")
         print(f"select_grasp at {step:g} deg: median {ms:.3f} ms "
               f"({len(g.candidate_theta_deg)} candidates, {g.valid_grasps} valid grasps)")
 
@@ -90,20 +91,20 @@ def main():
 
     def frame():
         region = shapegrasp.extract_object(image, (322, 236))
-        return shapegrasp.select_grasp(region.contour, target, center=region.centroid)
+        return shapegrasp.select_grasp(region.contour, target, center=region.centroid, method="paper")
 
     ms = median_ms(frame, 300)
     print(f"whole {image.shape[1]}x{image.shape[0]} frame, image to grasp: median {ms:.2f} ms")
     roi_ms = median_ms(
         lambda: shapegrasp.select_grasp(
             (r := shapegrasp.extract_object(image, (322, 236), roi=(170, 110, 300, 250))).contour,
-            target, center=r.centroid), 300)
+            target, center=r.centroid, method="paper"), 300)
     print(f"same frame with a 300x250 ROI: median {roi_ms:.2f} ms")
     previous = shapegrasp.extract_object(image, (322, 236))
 
     def tracked_frame():
         region = track_object(image, previous)
-        return shapegrasp.select_grasp(region.contour, target, center=region.centroid)
+        return shapegrasp.select_grasp(region.contour, target, center=region.centroid, method="paper")
 
     ms = median_ms(tracked_frame, 300)
     seg_ms = median_ms(lambda: track_object(image, previous), 300)

@@ -103,7 +103,7 @@ class ReachSettings:
     """
 
     step_deg: float = 0.5
-    coarse_step_deg: float = 2.0
+    coarse_step_deg: float = 3.0
     min_spread_deg: float = 90.0
     graze_deg: float = 70.0
     spread_mm: float = 1.0

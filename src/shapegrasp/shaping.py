@@ -179,7 +179,7 @@ class LoopConfig:
     diverge_frames: int = 30
     max_rotation_deg: float = 20.0
     max_drift_px: float = 30.0
-    hold_gain: float = 0.5
+    hold_gain: float = 1.5
     support_px: float = 1.0
     max_force: float = None
     contact_force: float = None
