@@ -16,6 +16,8 @@ from shapegrasp.errors import InvalidInput
 from shapegrasp.experiment import replay, run_simulation
 from shapegrasp.recording import MSG_DEFS, RunLog, msg_package_files, read_log, repair, typestore, write_msg_package
 
+pytestmark = pytest.mark.slow  # a MuJoCo run and a killed subprocess; make test runs them
+
 COARSE = {"mesh_size": 0.01}
 LIVE_ONLY = {"wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings", "selection_ms",
              "early_contact", "grasps", "thresholds"}  # regrasps and the stop thresholds are not in the log yet

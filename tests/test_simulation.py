@@ -12,6 +12,8 @@ from shapegrasp.kinematics import bh8
 from shapegrasp.shaping import LoopConfig, shape
 from shapegrasp.simulation import SimCamera, SimHand, Simulation
 
+pytestmark = pytest.mark.slow  # MuJoCo runs: selected out with -m "not slow"; make test runs them
+
 COARSE = {"mesh_size": 0.01}  # about 130 vertices: fast, still stable
 FAST = {"material": COARSE, "video": False}
 
