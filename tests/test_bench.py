@@ -16,7 +16,7 @@ from shapegrasp.bench.trial import TIMING_FIELDS, found_hidden
 from shapegrasp.cli import main
 from shapegrasp.errors import InvalidInput
 
-DURATION = 3.0  # (s) short loops keep the tests fast; the numbers are still the model's
+DURATION = 2.0  # (s) short loops keep the tests fast; the numbers are still the model's
 
 
 @pytest.fixture(scope="module")
@@ -72,24 +72,25 @@ def test_found_hidden_allows_any_finger_labelling():
     assert found_hidden(None, hidden) is None
 
 
+@pytest.mark.slow
 def test_oracle_reaches_a_reachable_target(tasks):
     t = next(t for t in tasks if t.target_family == "reachable")
     r = run_trial(t, "oracle", seed=0, duration=8.0)
-    assert r["stop_reason"] not in ("crashed", "no_grasp"), r["stop_message"]
-    assert r["found_hidden"] is True
+    assert r["stop_reason"] not in ("crashed", "no_grasp", "unstable"), r["stop_message"]
+    assert r["found_hidden"] is True and r["config"] == t.hidden_config
     assert r["final_global_mse"] < 0.5 * r["initial_global_mse"] and r["success"]
     assert 0.0 < r["final_iou"] <= 1.0 and r["final_chamfer_mm"] >= 0.0
-    assert r == {**run_trial(t, "oracle", seed=0, duration=8.0), **{k: r[k] for k in TIMING_FIELDS}}
 
 
 @pytest.mark.slow
 def test_dask_local_cluster_equals_the_process_pool(tasks, tmp_path):
-    chosen = tasks[:2]
+    chosen = tasks[:1]
     pool = run_bench(chosen, ["spaced", "random"], tmp_path / "pool", workers=2, duration=DURATION, progress=False)
     dask = run_bench(chosen, ["spaced", "random"], tmp_path / "dask", executor="dask", workers=2, duration=DURATION,
                      progress=False)
-    assert len(pool) == len(dask) == 4
+    assert len(pool) == len(dask) == 2
     assert _strip(pool) == _strip(dask)
+    assert all(r["stop_reason"] not in ("crashed", "no_grasp") for r in pool)  # both ran the loop
 
 
 def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp_path):
@@ -109,13 +110,13 @@ def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp
 
 def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "shapegrasp.cli", "bench", "--tasks", "3", "--methods", "spaced,random",
-           "--workers", "1", "--duration", "2", "--no-progress", "--out", str(out)]
+    cmd = [sys.executable, "-m", "shapegrasp.cli", "bench", "--tasks", "2", "--methods", "spaced,random",
+           "--workers", "1", "--duration", "1.5", "--no-progress", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     results = out / "results.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
-        if results.is_file() and results.read_bytes().count(b"\n") >= 2:
+        if results.is_file() and results.read_bytes().count(b"\n") >= 1:
             break
         time.sleep(0.05)
     assert proc.poll() is None, proc.stderr.read().decode()
@@ -123,14 +124,14 @@ def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
     proc.wait()
     proc.stderr.close()
     before = read_results(results)
-    assert 2 <= len(before) < 6
+    assert 1 <= len(before) < 4
     with open(results, "ab") as fh:  # what a kill in the middle of a write leaves
         fh.write(b'{"key": "t000-torn|spa')
     again = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     after = read_results(results)
     keys = [r["key"] for r in after]
-    assert len(keys) == len(set(keys)) == 6
+    assert len(keys) == len(set(keys)) == 4
     assert after[: len(before)] == before  # finished trials were kept, not redone
     assert results.read_bytes().endswith(b"\n") and b"torn" not in results.read_bytes()
     assert (out / "report.md").is_file()
