@@ -386,8 +386,11 @@ def cmd_bench(args):
     records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
                         workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
                         progress=not args.no_progress)
-    command = "shapegrasp bench " + " ".join(shlex.quote(a) for a in sys.argv[1:][1:]) if sys.argv[1:2] == ["bench"] \
-        else None
+    where = f"--scheduler {shlex.quote(args.scheduler)}" if args.scheduler else "--dask" if args.dask else ""
+    command = " ".join(filter(None, [
+        f"shapegrasp bench --tasks {args.tasks} --methods {','.join(methods)} --seed {args.seed}",
+        f"--backend {args.backend} --workers {workers}", where, f"--duration {args.duration:g}",
+        f"--out {shlex.quote(str(args.out))}"]))
     report = write_report(records, args.out, command=command)
     print(markdown_table(records))
     print(f"{len(records)} trials in {os.path.join(args.out, 'results.jsonl')}; report: {report}")
