@@ -105,7 +105,7 @@ def make_scene(backend, soft, sim_config, seed, hand_pose=None):
     if backend == "fake":
         from .fakesim import FakeScene
 
-        return FakeScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
+        return FakeScene(soft, rng=seed, hand_pose=hand_pose)
     raise InvalidInput(f"{backend!r} is not a valid backend, must be one of " + ", ".join(f"'{b}'" for b in BACKENDS))
 
 
@@ -480,6 +480,13 @@ def _logged_grasp(record):
     from .selection import grasp_at
 
     sel = record["selection"]
+    if sel["method"] == "reach" and sel.get("config") is None:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return select_grasp(record["initial_contour"], record["desired_contour"], center=record["center"],
+                                hand=sel["hand"], method="reach", px_per_mm=sel.get("px_per_mm"),
+                                palm_center=sel.get("palm_center"), step_deg=sel["step_deg"],
+                                min_spread_deg=sel["min_spread_deg"])
     if sel["method"] == "reach":
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
