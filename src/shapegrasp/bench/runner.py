@@ -77,7 +77,8 @@ class _Appender:
         os.fsync(self._fh.fileno())
 
     def close(self):
-        self._fh.close()
+        if not self._fh.closed:
+            self._fh.close()
 
 
 def _check(methods, executor, workers):
@@ -159,6 +160,7 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
     total = len(tasks) * len(methods)
     bar = _progress(total, total - len(todo), progress)
+    created = not results.exists()
     sink = _Appender(results)
     try:
         if executor == "process":
@@ -166,6 +168,11 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
         else:
             _run_dask(todo, seed, backend, duration, workers, scheduler if executor == "scheduler" else None,
                       trial_fn, sink, bar)
+    except BaseException:
+        sink.close()
+        if created and results.stat().st_size == 0:  # nothing ran: leave no file that would need --resume
+            results.unlink()
+        raise
     finally:
         sink.close()
         if bar is not None:
