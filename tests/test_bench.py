@@ -108,6 +108,7 @@ def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp
     assert (tmp_path / "ratio_by_method.png").is_file()
 
 
+@pytest.mark.slow
 def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "shapegrasp.cli", "bench", "--tasks", "2", "--methods", "spaced,random",

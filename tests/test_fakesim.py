@@ -150,3 +150,27 @@ def test_bad_config_is_a_clear_error():
         FakeConfig(stiffness_n_per_mm=-1.0)
     with pytest.raises(InvalidInput, match="config must be a FakeConfig or a SimConfig"):
         FakeScene("sponge-disk", config={"frame_rate": 30})
+
+
+def test_reconfigure_changes_the_model_not_the_camera():
+    scene = FakeScene("sponge-disk", rng=0)
+    scene.reconfigure(max_radius_mm=0.01, stiffness_n_per_mm=0.8)
+    assert scene.stiffness == pytest.approx(0.8) and scene.config.max_radius_mm == 0.01
+    with pytest.raises(SimulationUnstable, match="ejected"):
+        scene.check()
+    with pytest.raises(InvalidInput, match="'width' is set when the scene is built"):
+        scene.reconfigure(width=320)
+    with pytest.raises(InvalidInput, match="'nope' is not a FakeConfig field"):
+        scene.reconfigure(nope=1)
+
+
+def test_takes_a_simulation_config_and_a_hand_pose():
+    from shapegrasp.simulation import SimConfig
+
+    scene = FakeScene("sponge-disk", SimConfig(width=320, height=240, misalign_deg=(0.0, 0.0, 10.0)), rng=0,
+                      hand_pose=(0.5, 1.0))
+    assert scene.frame_size == (320, 240) and scene.camera.peek()[1].shape == (240, 320, 3)
+    state = scene.hand.read()
+    assert state.spread_rad == pytest.approx(1.0) and scene.yaw == 0.5
+    f3 = scene.finger_lines()["F3"][1]
+    assert np.rad2deg(np.arctan2(f3[1], f3[0])) == pytest.approx(np.rad2deg(0.5) - 10.0)  # image +10 = world -10

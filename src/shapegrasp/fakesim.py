@@ -59,7 +59,7 @@ same seed, same frames.
 """
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -78,6 +78,8 @@ NOISE_SHIFTS = 4096  # offsets into the noise buffer a frame may start at
 REFERENCE_YOUNG = 1.5e4  # (Pa) the sponge the stiffness is set for
 REFERENCE_THICKNESS = 0.02  # (m)
 SUBPIXEL_BITS = 4  # cv2.fillPoly's fixed-point shift
+FIXED_FIELDS = ("frame_rate", "substeps", "width", "height", "px_per_mm", "pixel_noise", "placement_jitter_mm",
+                "spacing_mm", "misalign_deg")  # read when a scene is built
 
 
 @dataclass(frozen=True)
@@ -293,8 +295,6 @@ class FakeScene:
         self._arc = np.concatenate([[0.0], np.cumsum(seg)[:-1]])
         self._seg = seg
         self._perimeter = float(seg.sum())
-        self.stiffness = (config.stiffness_n_per_mm * np.sqrt(self.obj.young / REFERENCE_YOUNG)
-                          * self.obj.thickness / REFERENCE_THICKNESS)
         jitter = self.rng.uniform(-1.0, 1.0, 2) * config.placement_jitter_mm
         self._pose0 = np.array([jitter[0], jitter[1], 0.0])
         self.pose = self._pose0.copy()  # x (mm), y (mm), theta (rad, counter-clockwise)
@@ -329,6 +329,27 @@ class FakeScene:
         self.hand = FakeHand(self)
         self.camera = FakeCamera(self)
         self._update_contacts()
+
+    @property
+    def stiffness(self):
+        """Indentation stiffness of this object (N/mm)."""
+        return (self.config.stiffness_n_per_mm * np.sqrt(self.obj.young / REFERENCE_YOUNG)
+                * self.obj.thickness / REFERENCE_THICKNESS)
+
+    def reconfigure(self, **changes):
+        """Change model parameters of a running scene (``FakeConfig`` fields but those of the camera and mesh).
+
+        For fault injection and parameter sweeps: e.g. ``scene.reconfigure(max_radius_mm=1.0)``.
+        """
+        fixed = set(FIXED_FIELDS) & set(changes)
+        if fixed:
+            raise InvalidInput(f"'{sorted(fixed)[0]}' is set when the scene is built; a running scene can change "
+                               f"any FakeConfig field but {', '.join(FIXED_FIELDS)}")
+        try:
+            self.config = replace(self.config, **changes)
+        except TypeError:
+            unknown = sorted(set(changes) - set(self.config.__dict__))
+            raise InvalidInput(f"'{unknown[0]}' is not a FakeConfig field") from None
 
     # -- geometry -------------------------------------------------------------
     def finger_lines(self):

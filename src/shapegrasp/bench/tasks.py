@@ -77,8 +77,9 @@ class Task:
     hidden_push_mm : tuple of float or None
         Push depth of F1, F2, F3 past contact (reachable targets only).
     scene_overrides : dict
-        :class:`shapegrasp.fakesim.FakeConfig` fields changed for this task
-        (empty for generated tasks).
+        Fake-scene model parameters changed when the loop starts
+        (:meth:`shapegrasp.fakesim.FakeScene.reconfigure`; empty for
+        generated tasks).
     """
 
     id: str

@@ -25,8 +25,9 @@ Back ends: every trial runs through the project's entry point,
 :func:`shapegrasp.experiment.run_simulation` (``backend="fake"`` or
 ``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera and coarse
 flex of :mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
-its ``config``. A task's ``scene_overrides`` become a
-:class:`shapegrasp.fakesim.FakeConfig` (fake back end only).
+its ``config``. A task's ``scene_overrides`` change the fake scene's model
+(:meth:`shapegrasp.fakesim.FakeScene.reconfigure`) when the loop starts
+(fake back end only).
 
 A trial never raises: an exception is recorded with ``stop_reason``
 ``"crashed"``; a simulator instability is the loop's ``"unstable"``.
@@ -89,22 +90,17 @@ class _View:
 
 
 def _scene_inputs(task, backend):
-    """``(object, sim_config, backend, extra run_simulation arguments)`` of a task on a back end."""
+    """``(object, backend)`` of a task on a back end."""
     obj = load_object(task.object)
-    sim_config = None
-    if task.scene_overrides:
-        from ..fakesim import FakeConfig
+    if task.scene_overrides and backend != "fake":
+        from ..errors import InvalidInput
 
-        if backend != "fake":
-            from ..errors import InvalidInput
-
-            raise InvalidInput(f"task '{task.id}' has fake-scene settings; run it with the fake back end")
-        sim_config = FakeConfig(**task.scene_overrides)
+        raise InvalidInput(f"task '{task.id}' has fake-scene settings; run it with the fake back end")
     if backend == "sweep":
         from .sweep import SWEEP_MATERIAL
 
-        return obj.with_material(**SWEEP_MATERIAL), sim_config, "mujoco"
-    return obj, sim_config, backend
+        return obj.with_material(**SWEEP_MATERIAL), "mujoco"
+    return obj, backend
 
 
 def _first_view(task, backend):
@@ -113,8 +109,8 @@ def _first_view(task, backend):
     from ..segmentation import extract_object
     from ..simulation import SimConfig
 
-    obj, sim_config, scene_backend = _scene_inputs(task, backend)
-    scene = make_scene(scene_backend, obj, sim_config or SimConfig(), task.scene_seed)
+    obj, scene_backend = _scene_inputs(task, backend)
+    scene = make_scene(scene_backend, obj, SimConfig(), task.scene_seed)
     scene.settle(SETTLE_SECONDS)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -195,7 +191,7 @@ def _once(task, method, config, backend, duration):
     from ..errors import NoValidGrasp
     from ..experiment import run_simulation
 
-    obj, sim_config, scene_backend = _scene_inputs(task, backend)
+    obj, scene_backend = _scene_inputs(task, backend)
     extra, cams = {}, []
     if backend == "sweep":
         from .sweep import ProjectedCamera
@@ -205,8 +201,13 @@ def _once(task, method, config, backend, duration):
             return cams[-1]
 
         extra["wrap_camera"] = wrap
-    if sim_config is not None:
-        extra["sim_config"] = sim_config
+    elif task.scene_overrides:
+
+        def wrap(camera, scene):  # the fake scene's settings, from the start of the loop
+            scene.reconfigure(**task.scene_overrides)
+            return camera
+
+        extra["wrap_camera"] = wrap
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
