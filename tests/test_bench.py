@@ -82,27 +82,38 @@ def test_oracle_reaches_a_reachable_target(tasks):
     assert 0.0 < r["final_iou"] <= 1.0 and r["final_chamfer_mm"] >= 0.0
 
 
+def _with_failures(task):
+    unstable = Task(**{**task.__dict__, "id": "ejected", "scene_overrides": {"max_radius_mm": 0.1}})
+    broken = Task(**{**task.__dict__, "id": "broken", "object": "no-such-object"})
+    return [unstable, broken, task]
+
+
+def _check_failures(records, good):
+    by_task = {}
+    for r in records:
+        by_task.setdefault(r["task"], []).append(r)
+    assert all(r["stop_reason"] == "unstable" and "ejected" in r["stop_message"] for r in by_task["ejected"])
+    assert all(r["stop_reason"] == "crashed" and "no-such-object" in r["stop_message"] and r["error"]
+               and not r["success"] for r in by_task["broken"])
+    assert all(r["stop_reason"] not in ("crashed", "unstable") for r in by_task[good.id])  # the run went on
+
+
 @pytest.mark.slow
-def test_dask_local_cluster_equals_the_process_pool(tasks, tmp_path):
-    chosen = tasks[:1]
-    pool = run_bench(chosen, ["spaced", "random"], tmp_path / "pool", workers=2, duration=DURATION, progress=False)
-    dask = run_bench(chosen, ["spaced", "random"], tmp_path / "dask", executor="dask", workers=2, duration=DURATION,
+def test_dask_local_cluster_equals_the_process_pool_and_records_crashes(tasks, tmp_path):
+    chosen = _with_failures(tasks[0])
+    methods = ["spaced", "random"]
+    pool = run_bench(chosen, methods, tmp_path / "pool", workers=2, duration=DURATION, progress=False)
+    dask = run_bench(chosen, methods, tmp_path / "dask", executor="dask", workers=2, duration=DURATION,
                      progress=False)
-    assert len(pool) == len(dask) == 2
+    assert len(pool) == len(dask) == 6
     assert _strip(pool) == _strip(dask)
-    assert all(r["stop_reason"] not in ("crashed", "no_grasp") for r in pool)  # both ran the loop
+    for records in (pool, dask):
+        _check_failures(records, tasks[0])
 
 
-def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp_path):
-    good = tasks[0]
-    unstable = Task(**{**good.__dict__, "id": "ejected", "scene_overrides": {"max_radius_mm": 0.1}})
-    broken = Task(**{**good.__dict__, "id": "broken", "object": "no-such-object"})
-    records = run_bench([unstable, broken, good], ["spaced"], tmp_path, duration=DURATION, progress=False)
-    by_task = {r["task"]: r for r in records}
-    assert by_task["ejected"]["stop_reason"] == "unstable" and "ejected" in by_task["ejected"]["stop_message"]
-    assert by_task["broken"]["stop_reason"] == "crashed" and "no-such-object" in by_task["broken"]["stop_message"]
-    assert not by_task["broken"]["success"] and by_task["broken"]["error"]
-    assert by_task[good.id]["stop_reason"] not in ("crashed", "unstable")
+def test_crashed_and_unstable_trials_are_recorded_in_one_process(tasks, tmp_path):
+    records = run_bench(_with_failures(tasks[0]), ["spaced"], tmp_path, duration=DURATION, progress=False)
+    _check_failures(records, tasks[0])
     report = write_report(records, tmp_path)
     assert "| spaced | 3 |" in report.read_text()
     assert (tmp_path / "ratio_by_method.png").is_file()
@@ -112,8 +123,10 @@ def test_crashed_and_unstable_trials_are_recorded_and_the_run_goes_on(tasks, tmp
 def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "shapegrasp.cli", "bench", "--tasks", "2", "--methods", "spaced,random",
-           "--workers", "1", "--duration", "1.5", "--no-progress", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+           "--duration", "1.5", "--no-progress", "--out", str(out)]
+    # killed on a 2-worker Dask LocalCluster (its workers too: one process group), resumed in one process
+    proc = subprocess.Popen(cmd + ["--dask", "--workers", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            start_new_session=True)
     results = out / "results.jsonl"
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
@@ -128,7 +141,7 @@ def test_resume_after_kill_9_finishes_without_duplicates(tmp_path):
     assert 1 <= len(before) < 4
     with open(results, "ab") as fh:  # what a kill in the middle of a write leaves
         fh.write(b'{"key": "t000-torn|spa')
-    again = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=300)
+    again = subprocess.run(cmd + ["--resume", "--workers", "1"], capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     after = read_results(results)
     keys = [r["key"] for r in after]

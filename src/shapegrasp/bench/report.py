@@ -143,9 +143,11 @@ def write_report(records, out, command=None, plots=True):
         text += [f"Command: `{command}`", ""]
     tasks = {r["task"] for r in records}
     backends = sorted({r.get("backend", "?") for r in records})
+    rtf = [r["real_time_factor"] for r in records if r.get("real_time_factor")]
     text += [f"{len(records)} trials, {len(tasks)} tasks, back end {', '.join(backends)}; "
              f"median wall time a trial {np.median(seconds) if seconds else 0:.2f} s "
-             f"(total {sum(seconds):.0f} s of worker time).", "",
+             f"(total {sum(seconds):.0f} s of worker time); real-time factor of a worker's loop: median "
+             f"{np.median(rtf) if rtf else 0:.2f}x (range {min(rtf, default=0):.2f}-{max(rtf, default=0):.2f}).", "",
              f"Success: final global MSE <= {SUCCESS_RATIO:g} x initial. 'found (a)': on reachable targets, every "
              f"finger direction within {FOUND_TOLERANCE_DEG:g} deg of the hidden grasp's. Medians over the trials "
              "that ran the loop; see `shapegrasp.bench.report`.", "",
