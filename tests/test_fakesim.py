@@ -127,7 +127,8 @@ def test_camera_frame_segments_to_the_object():
 
 
 def test_ejected_object_raises_simulation_unstable():
-    scene = FakeScene("sponge-disk", replace(STICKY, support_friction_n=0.0, max_radius_mm=20.0, finger_speed=0.2), rng=0)
+    slippery = replace(STICKY, support_friction_n=0.0, max_radius_mm=20.0, finger_speed=0.2)
+    scene = FakeScene("sponge-disk", slippery, rng=0)
     scene.settle(0.5)
     scene.hand.move_fingers([0.0, 0.0, 1.4])
     with pytest.raises(SimulationUnstable, match="ejected"):
