@@ -175,3 +175,10 @@ def test_takes_a_simulation_config_and_a_hand_pose():
     assert state.spread_rad == pytest.approx(1.0) and scene.yaw == 0.5
     f3 = scene.finger_lines()["F3"][1]
     assert np.rad2deg(np.arctan2(f3[1], f3[0])) == pytest.approx(np.rad2deg(0.5) - 10.0)  # image +10 = world -10
+
+
+def test_fingers_stop_at_the_end_of_their_travel():
+    scene = FakeScene("sponge-disk", STICKY, rng=0)
+    lo, hi = scene.hand.FINGER_RANGE
+    assert lo == 0.0 and hi == pytest.approx((50.0 - 15.0) / 140.0)  # bh8.TRAVEL at 140 mm/rad
+    assert scene.hand.move_fingers([9.0, 9.0, 9.0]).tolist() == [hi, hi, hi]

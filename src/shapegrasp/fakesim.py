@@ -556,6 +556,11 @@ class FakeHand(Hand):
     def __init__(self, scene):
         self.scene = scene
 
+    @property
+    def FINGER_RANGE(self):  # noqa: N802 (the Hand interface's name)
+        """Proximal angles from open to the fully closed finger (rad)."""
+        return (0.0, self.scene.config.closed_rad)
+
     def initialize(self):
         self.scene.q_target = np.zeros(3)
 

@@ -152,6 +152,12 @@ def write_report(records, out, command=None, plots=True):
              f"finger direction within {FOUND_TOLERANCE_DEG:g} deg of the hidden grasp's. Medians over the trials "
              "that ran the loop; see `shapegrasp.bench.report`.", "",
              "## Methods", "", markdown_table(records), ""]
+    swept = [r for r in records if r.get("sweep_chamfer_px") is not None]
+    if swept:
+        text += [f"Sweep mode: the projected contour against the rendered camera, on {len(swept)} trials: Chamfer "
+                 f"mean {np.mean([r['sweep_chamfer_px'] for r in swept]):.2f} px (worst trial "
+                 f"{max(r['sweep_chamfer_px'] for r in swept):.2f} px), IoU at least "
+                 f"{min(r['sweep_iou_min'] for r in swept):.3f}.", ""]
     for fam in sorted({r["target_family"] for r in records}):
         text += [f"## Target family: {fam}", "", markdown_table([r for r in records if r["target_family"] == fam]),
                  ""]
