@@ -143,13 +143,21 @@ def write_report(records, out, command=None, plots=True):
         text += [f"Command: `{command}`", ""]
     tasks = {r["task"] for r in records}
     backends = sorted({r.get("backend", "?") for r in records})
+    rtf = [r["real_time_factor"] for r in records if r.get("real_time_factor")]
     text += [f"{len(records)} trials, {len(tasks)} tasks, back end {', '.join(backends)}; "
              f"median wall time a trial {np.median(seconds) if seconds else 0:.2f} s "
-             f"(total {sum(seconds):.0f} s of worker time).", "",
+             f"(total {sum(seconds):.0f} s of worker time); real-time factor of a worker's loop: median "
+             f"{np.median(rtf) if rtf else 0:.2f}x (range {min(rtf, default=0):.2f}-{max(rtf, default=0):.2f}).", "",
              f"Success: final global MSE <= {SUCCESS_RATIO:g} x initial. 'found (a)': on reachable targets, every "
              f"finger direction within {FOUND_TOLERANCE_DEG:g} deg of the hidden grasp's. Medians over the trials "
              "that ran the loop; see `shapegrasp.bench.report`.", "",
              "## Methods", "", markdown_table(records), ""]
+    swept = [r for r in records if r.get("sweep_chamfer_px") is not None]
+    if swept:
+        text += [f"Sweep mode: the projected contour against the rendered camera, on {len(swept)} trials: Chamfer "
+                 f"mean {np.mean([r['sweep_chamfer_px'] for r in swept]):.2f} px (worst trial "
+                 f"{max(r['sweep_chamfer_px'] for r in swept):.2f} px), IoU at least "
+                 f"{min(r['sweep_iou_min'] for r in swept):.3f}.", ""]
     for fam in sorted({r["target_family"] for r in records}):
         text += [f"## Target family: {fam}", "", markdown_table([r for r in records if r["target_family"] == fam]),
                  ""]
