@@ -67,7 +67,7 @@ def test_length_angle_and_offsets():
 @pytest.mark.parametrize(
     "spec, message",
     [
-        ("hexagon", "not a known target shape"),
+        ("hexagon", "not a valid target shape"),
         ("circle:scale", "not key=value"),
         ("circle:scale=big", "not a number"),
         ("circle:colour=3", "not a parameter of shape 'circle'"),

@@ -413,7 +413,7 @@ def cmd_select(args):
     from .segmentation import extract_object, read_image
     from .selection import select_grasp
 
-    from .experiment import parse_target
+    from .shapes import parse_target
 
     image = read_image(args.image)
     seg = {k: v for k, v in (("hue_tol", args.hue_tol), ("sat_tol", args.sat_tol), ("val_tol", args.val_tol))

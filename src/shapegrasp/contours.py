@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import InvalidInput
 
-__all__ = ["as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
+__all__ = ["resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
 COORD_LIMIT = 1e5  # (px) largest |x| or |y| of a contour point
@@ -196,3 +196,24 @@ def load_contour(source):
         f"contour file '{path}' has an unknown type '{suffix}', must be .json or an image "
         f"({', '.join(sorted(IMAGE_SUFFIXES))})"
     )
+
+
+def resample(contour, n):
+    """`n` points evenly spaced along the closed polygon `contour` (from its first point).
+
+    Examples
+    --------
+    >>> resample(np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 4.0], [0.0, 4.0]]), 8)[:3].tolist()
+    [[0.0, 0.0], [2.0, 0.0], [4.0, 0.0]]
+    """
+    p = np.asarray(contour, float)
+    closed = np.vstack([p, p[:1]])
+    d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
+    s = np.linspace(0.0, d[-1], int(n), endpoint=False)
+    return np.column_stack([np.interp(s, d, closed[:, 0]), np.interp(s, d, closed[:, 1])])
+
+
+def perimeter(contour):
+    """Length of the closed polygon (px)."""
+    p = np.asarray(contour, float)
+    return float(np.hypot(*(np.roll(p, -1, axis=0) - p).T).sum())

@@ -39,6 +39,28 @@ class MissingDependency(ShapeGraspError, ImportError):
     """An optional dependency (an extra) is not installed."""
 
 
+def optional_import(module, purpose, extra, package=None):
+    """Import an optional dependency, or raise MissingDependency naming the extra to install.
+
+    `package` is what the message calls it when it is not the module's top
+    name (``pyserial`` for ``serial``).
+
+    >>> optional_import("json", "parsing", "all").__name__
+    'json'
+    >>> optional_import("no_such_module", "flying", "wings")
+    Traceback (most recent call last):
+    ...
+    shapegrasp.errors.MissingDependency: flying needs no_such_module: pip install 'shapegrasp[wings]'
+    """
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        top = package or module.split(".")[0]
+        raise MissingDependency(f"{purpose} needs {top}: pip install 'shapegrasp[{extra}]'") from None
+
+
 class RegionTouchesBorder(UserWarning):
     """The segmented region touches the image or ROI border.
 
@@ -52,6 +74,23 @@ class SimulationUnstable(ShapeGraspError):
 
 class HandFault(ShapeGraspError):
     """A hand reported a fault or stopped answering; its fingers were stopped."""
+
+
+class HandError(HandFault):
+    """The hand answered ``ERR n`` to a command.
+
+    Attributes
+    ----------
+    code : int
+    command : str
+    meaning : str
+        What the code means (for the BH8-262, Barrett's bitmask decoded by
+        :func:`shapegrasp.drivers.base.err_meaning`).
+    """
+
+    def __init__(self, code, command, meaning="meaning unknown"):
+        self.code, self.command, self.meaning = code, command, meaning
+        super().__init__(f"the hand answered ERR {code} ({meaning}) to '{command}'")
 
 
 class EndOfStream(ShapeGraspError):

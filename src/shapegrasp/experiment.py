@@ -30,6 +30,7 @@ from .errors import InvalidInput, NoValidGrasp
 from .segmentation import extract_object
 from .selection import select_grasp
 from .shaping import LoopConfig, shape
+from .shapes import parse_target  # noqa: F401  (re-exported: experiment.parse_target is public)
 
 __all__ = ["run_simulation", "replay", "summarize", "parse_target", "finger_paths", "make_scene", "Recorder",
            "DEFAULT_TARGET", "SETUP_VERSION"]
@@ -38,19 +39,6 @@ DEFAULT_TARGET = "dent:at=30/150/270,depth=12,width=20"
 SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
 ALIGN_SECONDS = 1.2  # (s) for the yaw and spread to reach their targets
 SNAPSHOT_EVERY = 0.5  # (s) of simulated time between Fig. 5 candidates
-
-
-def parse_target(spec, contour, center):
-    """A desired contour from a contour file, a mask image or a shape spec (:mod:`shapegrasp.shapes`)."""
-    from .contours import load_contour
-    from .shapes import SHAPES, make_target
-
-    if not isinstance(spec, (str, Path)):
-        return load_contour(spec)
-    text = str(spec)
-    if Path(text).is_file() or text.partition(":")[0] not in set(SHAPES) | {"dent"}:
-        return load_contour(spec)
-    return make_target(text, contour, center)
 
 
 def _write_json(path, data):

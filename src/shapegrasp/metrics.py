@@ -10,9 +10,10 @@
 import cv2
 import numpy as np
 
+from .contours import perimeter, resample
 from .polar import polar_profile
 
-__all__ = ["global_mse", "iou", "chamfer", "squared_distances", "resample"]
+__all__ = ["global_mse", "iou", "chamfer", "squared_distances"]
 
 
 def global_mse(contour, desired_profile):
@@ -57,20 +58,14 @@ def chamfer(a, b, spacing_px=2.0):
     >>> round(chamfer(10 * c, 12 * c, spacing_px=0.5), 1)
     2.0
     """
-    pa, pb = resample(a, spacing_px), resample(b, spacing_px)
+    pa, pb = _spaced(a, spacing_px), _spaced(b, spacing_px)
     d2 = squared_distances(pa, pb)
     return float(0.5 * (np.sqrt(d2.min(axis=1)).mean() + np.sqrt(d2.min(axis=0)).mean()))
 
 
-def resample(contour, spacing_px, max_points=1000):
-    """Points evenly spaced along the closed polygon, every `spacing_px` (at most `max_points`)."""
-    p = np.asarray(contour, float)
-    q = np.vstack([p, p[:1]])
-    seg = np.hypot(*np.diff(q, axis=0).T)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    n = int(np.clip(np.ceil(cum[-1] / spacing_px), 3, max_points))
-    s = np.linspace(0.0, cum[-1], n, endpoint=False)
-    return np.column_stack([np.interp(s, cum, q[:, 0]), np.interp(s, cum, q[:, 1])])
+def _spaced(contour, spacing_px, max_points=1000):
+    """Points every `spacing_px` along the closed polygon (at least 3, at most `max_points`)."""
+    return resample(contour, int(np.clip(np.ceil(perimeter(contour) / spacing_px), 3, max_points)))
 
 
 def squared_distances(a, b):

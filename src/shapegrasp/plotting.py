@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_path
-from .errors import InvalidInput, MissingDependency
+from .errors import InvalidInput, optional_import
 
 __all__ = ["FINGER_COLOURS", "CONTOUR_COLOURS", "plot_profiles", "plot_selection", "save_figure"]
 
@@ -20,13 +20,10 @@ CONTOUR_COLOURS = {"Ci": "#4aa3ff", "Cd": "#3fd13f", "CT": "#ff3030"}
 
 
 def _pyplot():
-    try:
-        import matplotlib
+    matplotlib = optional_import("matplotlib", "figures", "plot")
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
 
-        matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise MissingDependency("figures need matplotlib: pip install 'shapegrasp[plot]'") from None
     return plt
 
 

@@ -66,7 +66,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidInput, MissingDependency
+from .errors import InvalidInput, optional_import
 
 __all__ = ["MSG_DEFS", "ERROR_FIELDS", "TOPICS", "RunLog", "read_log", "repair", "LogData", "typestore",
            "write_msg_package", "msg_package_files", "shaping_error_def"]
@@ -125,10 +125,7 @@ _TOPIC_KEY = {topic: key for key, (topic, _) in TOPICS.items()}
 
 
 def _rosbags():
-    try:
-        import rosbags  # noqa: F401
-    except ImportError:
-        raise MissingDependency("run logs need rosbags: pip install 'shapegrasp[logs]'") from None
+    optional_import("rosbags", "run logs", "logs")
 
 
 def typestore(extra=None):
@@ -407,11 +404,9 @@ def _iter_raw(path, schemas=None):
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     if not files:
         raise InvalidInput(f"'{path}' is not a run log: no metadata.yaml and no .mcap file")
-    try:
-        from mcap.exceptions import McapError
-        from mcap.reader import NonSeekingReader
-    except ImportError:
-        raise MissingDependency("recovering an unclosed log needs mcap: pip install 'shapegrasp[logs]'") from None
+    optional_import("mcap", "recovering an unclosed log", "logs")
+    from mcap.exceptions import McapError
+    from mcap.reader import NonSeekingReader
     with open(files[0], "rb") as fh:
         reader = NonSeekingReader(fh, validate_crcs=False)
         try:

@@ -92,7 +92,8 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     confirm, say : callable
         How to ask and tell the user (``input`` and ``print`` by default).
     """
-    from .experiment import SETUP_VERSION, Recorder, finger_paths, parse_target, summarize
+    from .experiment import SETUP_VERSION, Recorder, finger_paths, summarize
+    from .shapes import parse_target
     from .hands import load as load_hand
 
     wall0 = time.perf_counter()

@@ -25,20 +25,42 @@ at image angles, and so always reachable by pushing.
 import cv2
 import numpy as np
 
-from .contours import as_contour, contains, contour_area, mask_contour
-from .errors import InvalidInput
+from dataclasses import dataclass
+from pathlib import Path
 
-__all__ = ["make_target", "dent_target", "names", "parse_spec", "principal_pose", "SHAPES"]
+from .contours import as_contour, contains, contour_area, load_contour, mask_contour, resample
+from .errors import InvalidInput
+from .registry import Registry
+
+__all__ = ["make_target", "parse_target", "dent_target", "names", "parse_spec", "principal_pose", "SHAPES"]
 
 N_POINTS = 720
 
-# name -> (allowed parameters with defaults, builder)
-SHAPES = {}
+
+@dataclass(frozen=True)
+class _LibraryShape:
+    """A unit shape (``build(**params) -> (N, 2)``) fitted onto the object by its pose keys."""
+
+    defaults: dict
+    build: object
+    fitted = True
+
+
+@dataclass(frozen=True)
+class _DentShape:
+    """The object's own contour pushed in (``dent``): not fitted, always reachable by pushing."""
+
+    defaults = {"at": None, "depth": None, "width": 10.0}
+    fitted = False
+
+
+SHAPES = Registry("target shape")
+SHAPES.register("dent")(_DentShape())
 
 
 def _shape(name, **defaults):
     def decorator(fn):
-        SHAPES[name] = (defaults, fn)
+        SHAPES.register(name)(_LibraryShape(defaults, fn))
         return fn
 
     return decorator
@@ -46,7 +68,7 @@ def _shape(name, **defaults):
 
 def names():
     """Shape names a spec can start with."""
-    return sorted(set(SHAPES) | {"dent"})
+    return SHAPES.names()
 
 
 _t = np.linspace(0.0, 2.0 * np.pi, N_POINTS, endpoint=False)
@@ -84,7 +106,7 @@ def _rounded_rectangle(aspect, radius):
     for cx, cy, a0 in corners:
         arc = np.linspace(a0, a0 + 0.5 * np.pi, 60)
         pts.append(np.column_stack([cx + r * np.cos(arc), cy + r * np.sin(arc)]))
-    return _resample(np.vstack(pts), N_POINTS)
+    return resample(np.vstack(pts), N_POINTS)
 
 
 @_shape("flower", lobes=5, depth=0.2)
@@ -101,7 +123,7 @@ def _star(lobes, depth):
     _range("depth", depth, 0.0, 0.9)
     a = np.arange(2 * lobes) * np.pi / lobes
     r = np.where(np.arange(2 * lobes) % 2 == 0, 1.0, 1.0 - depth)
-    return _resample(np.column_stack([r * np.cos(a), r * np.sin(a)]), N_POINTS)
+    return resample(np.column_stack([r * np.cos(a), r * np.sin(a)]), N_POINTS)
 
 
 @_shape("mask", path="")
@@ -149,13 +171,6 @@ def _int_range(name, value, lo, hi):
     return int(value)
 
 
-def _resample(polygon, n):
-    closed = np.vstack([polygon, polygon[:1]])
-    d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(closed, axis=0).T))])
-    s = np.linspace(0.0, d[-1], n, endpoint=False)
-    return np.column_stack([np.interp(s, d, closed[:, 0]), np.interp(s, d, closed[:, 1])])
-
-
 def _rotate(points, angle_rad):
     c, s = np.cos(angle_rad), np.sin(angle_rad)
     return np.column_stack([c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1]])
@@ -176,9 +191,7 @@ def parse_spec(spec):
     text = str(spec).strip()
     name, _, rest = text.partition(":")
     name = name.strip()
-    if name not in names():
-        allowed = ", ".join(names())
-        raise InvalidInput(f"'{name}' is not a known target shape, must be one of {allowed} (or a contour file)")
+    SHAPES.get(name, hint=" (or a contour file)")
     params = {}
     for part in filter(None, (p.strip() for p in rest.split(","))):
         key, eq, value = part.partition("=")
@@ -219,21 +232,20 @@ def make_target(spec, object_contour, center=None):
     obj_center, axis = principal_pose(obj)
     center = obj_center if center is None else np.asarray(center, float)
     name, params = parse_spec(spec)
-    if name == "dent":
-        unknown = set(params) - {"at", "depth", "width"}
-        if unknown or "at" not in params or "depth" not in params:
+    kind = SHAPES.get(name)
+    allowed = set(kind.defaults) | (POSE_KEYS if kind.fitted else set())
+    unknown = set(params) - allowed
+    if unknown:
+        raise InvalidInput(f"'{sorted(unknown)[0]}' is not a parameter of shape '{name}', must be one of "
+                           + ", ".join(sorted(allowed)))
+    if not kind.fitted:
+        if "at" not in params or "depth" not in params:
             raise InvalidInput(f"target spec '{spec}' must be dent:at=A/B/C,depth=D[,width=W]")
         if params["depth"] <= 0 or params.get("width", 10.0) <= 0:
             raise InvalidInput(f"target spec '{spec}': depth and width must be positive")
         out = dent_target(obj, center, params["at"], params["depth"], params.get("width", 10.0))
     else:
-        defaults, builder = SHAPES[name]
-        unknown = set(params) - set(defaults) - POSE_KEYS
-        if unknown:
-            allowed = ", ".join(sorted(set(defaults) | POSE_KEYS))
-            raise InvalidInput(f"'{sorted(unknown)[0]}' is not a parameter of shape '{name}', must be one of {allowed}")
-        shape_params = {k: params.get(k, v) for k, v in defaults.items()}
-        unit = builder(**shape_params)
+        unit = kind.build(**{k: params.get(k, v) for k, v in kind.defaults.items()})
         if "scale" in params and "length" in params:
             raise InvalidInput(f"target spec '{spec}': give scale or length, not both")
         if "length" in params:
@@ -249,3 +261,23 @@ def make_target(spec, object_contour, center=None):
         raise InvalidInput(f"target shape '{spec}' does not contain the centre ({center[0]:.1f}, {center[1]:.1f}): "
                            "the polar transform needs it inside both contours")
     return out
+
+
+def parse_target(spec, contour, center):
+    """A desired contour from a contour file, a mask image, an array or a shape spec.
+
+    Parameters
+    ----------
+    spec : str, Path or (N, 2) array_like
+        A file (:func:`shapegrasp.contours.load_contour`), a contour, or a
+        spec whose name is a registered shape (this module's docstring).
+    contour, center
+        The object's contour and the centre of the polar transform, for
+        specs.
+    """
+    if not isinstance(spec, (str, Path)):
+        return load_contour(spec)
+    text = str(spec)
+    if Path(text).is_file() or text.partition(":")[0].strip() not in SHAPES:
+        return load_contour(spec)
+    return make_target(text, contour, center)

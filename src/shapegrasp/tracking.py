@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .metrics import resample, squared_distances
+from .contours import perimeter, resample
+from .metrics import squared_distances
 
 __all__ = ["Pose", "Tracker"]
 
@@ -66,11 +67,6 @@ class Pose:
         return {"dx_px": self.dx, "dy_px": self.dy, "angle_deg": self.angle_deg}
 
 
-def _perimeter(contour):
-    p = np.asarray(contour, float)
-    return float(np.hypot(*(np.roll(p, -1, axis=0) - p).T).sum())
-
-
 def _kabsch(src, dst):
     """Rotation angle (rad) and translation mapping `src` onto `dst` best in least squares."""
     ms, md = src.mean(axis=0), dst.mean(axis=0)
@@ -97,7 +93,7 @@ class Tracker:
     """
 
     def __init__(self, initial, origin, n_points=120, trim=0.25, iterations=20):
-        self.reference = resample(initial, _perimeter(initial) / n_points, max_points=n_points)
+        self.reference = resample(initial, n_points)
         self.origin = (float(origin[0]), float(origin[1]))
         self.trim = float(trim)
         self.iterations = int(iterations)
@@ -105,7 +101,7 @@ class Tracker:
 
     def update(self, contour):
         """The pose of `contour` relative to the initial contour (and remember it)."""
-        target = resample(contour, 2.0, max_points=400)
+        target = resample(contour, int(np.clip(perimeter(contour) / 2.0, 3, 400)))  # every 2 px
         pose = self.pose
         keep = int(round(len(self.reference) * (1.0 - self.trim)))
         o = np.asarray(self.origin)

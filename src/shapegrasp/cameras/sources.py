@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..errors import InvalidInput, MissingDependency
+from ..errors import InvalidInput, MissingDependency, optional_import
 from . import CameraError, EndOfStream, register
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".ppm", ".pgm"}
@@ -270,10 +270,8 @@ class RosbagImages(Source):
     def __init__(self, target, topic=None):
         path, _, hash_topic = str(target).partition("#")
         self.path, self.topic = Path(path), topic or hash_topic or None
-        try:
-            from rosbags.highlevel import AnyReader
-        except ImportError:
-            raise MissingDependency("reading rosbags needs rosbags: pip install 'shapegrasp[logs]'") from None
+        optional_import("rosbags", "reading rosbags", "logs")
+        from rosbags.highlevel import AnyReader
         from ..recording import typestore
 
         if not (self.path / "metadata.yaml").is_file():

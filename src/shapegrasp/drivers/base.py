@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import HandFault
+from ..errors import HandError, HandFault  # noqa: F401  (HandError: re-exported)
 
 # Barrett's status codes (a bitmask), as the BarrettHand API documents them.
 ERR_MEANINGS = {
@@ -32,20 +32,6 @@ def err_meaning(code):
         return ERR_MEANINGS[code]
     parts = [text for bit, text in ERR_MEANINGS.items() if code & bit]
     return " and ".join(parts) if parts else "meaning unknown (see the BH8-262 manual)"
-
-
-class HandError(HandFault):
-    """The hand answered ``ERR n``.
-
-    Attributes
-    ----------
-    code : int
-    command : str
-    """
-
-    def __init__(self, code, command):
-        self.code, self.command = code, command
-        super().__init__(f"the hand answered ERR {code} ({err_meaning(code)}) to '{command}'")
 
 
 @dataclass

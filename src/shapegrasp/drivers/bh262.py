@@ -44,9 +44,9 @@ import time
 
 import numpy as np
 
-from ..errors import HandFault, InvalidInput, MissingDependency
 from . import register
-from .base import Hand, HandError, HandState
+from ..errors import HandError, HandFault, InvalidInput, optional_import
+from .base import Hand, HandState, err_meaning
 
 __all__ = ["BH262", "FINGER_COUNTS", "SPREAD_COUNTS", "MODES"]
 
@@ -81,11 +81,7 @@ except ImportError:  # not a POSIX system
 
 
 def _serial():
-    try:
-        import serial
-    except ImportError:
-        raise MissingDependency("the BH8-262 driver needs pyserial: pip install 'shapegrasp[hardware]'") from None
-    return serial
+    return optional_import("serial", "the BH8-262 driver", "hardware", package="pyserial")
 
 
 def _check_int(name, value, lo, hi):
@@ -286,7 +282,7 @@ class BH262(Hand):
         for line in lines[1:]:
             m = _ERR.search(line)
             if m:
-                raise HandError(int(m.group(1)), text)
+                raise HandError(int(m.group(1)), text, err_meaning(int(m.group(1))))
         return lines[1:]
 
     def _safe(self, fn, *args, **kwargs):
@@ -518,7 +514,7 @@ class BH262(Hand):
             m = _ERR.search(rest.decode("ascii", "replace"))
             self._try_stop()
             if m:
-                raise HandError(int(m.group(1)), what)
+                raise HandError(int(m.group(1)), what, err_meaning(int(m.group(1))))
             raise HandFault(f"garbled reply from the hand to a {what}: {rest[:40]!r}")
         pos, sg = np.zeros(3), np.zeros(3, int)
         at = 1
