@@ -27,8 +27,8 @@ test: system-deps $(STAMP)
 
 # The paper's two results (section IV), in simulation: out/paper-sponge, out/paper-ball.
 paper: system-deps $(STAMP)
-	$(VENV)/bin/shapegrasp simulate --out $(OUT)/paper-sponge
-	$(VENV)/bin/shapegrasp simulate --object foam-ball --friction 0.1 --misalign 0,0,20 \
+	$(VENV)/bin/shapegrasp simulate --method paper --out $(OUT)/paper-sponge
+	$(VENV)/bin/shapegrasp simulate --method paper --object foam-ball --friction 0.1 --misalign 0,0,20 \
 	    --target dent:at=30/150/270,depth=10,width=20 --out $(OUT)/paper-ball
 
 # make bench: selection, loop and hand figures, then bench_shaping.py: the fake scene's speed beside

@@ -132,11 +132,10 @@ def build_parser():
     p.add_argument("--repair", action="store_true", help="also write a closed copy of a log left by a crash")
     p.set_defaults(run=cmd_replay)
 
-    p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run")
-    p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--duration", type=float, default=8.0, help="loop time limit, simulated seconds (default 8)")
-    p.set_defaults(run=cmd_demo)
+    p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run "
+                                    "(simulate's options, with --out out and --duration 8)")
+    _add_simulation_options(p)
+    p.set_defaults(run=cmd_simulate, out="out", duration=8.0)
 
     p = sub.add_parser("bench", help="the shaping benchmark: tasks x methods -> DIR/results.jsonl and DIR/report.md")
     p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
@@ -363,11 +362,6 @@ def cmd_replay(args):
         if args.out:
             print(f"outputs written to {args.out}")
     return EXIT_OK
-
-
-def cmd_demo(args):
-    argv = ["simulate", "--out", args.out, "--duration", str(args.duration)] + (["--json"] if args.json else [])
-    return cmd_simulate(build_parser().parse_args(argv))
 
 
 def cmd_bench(args):
