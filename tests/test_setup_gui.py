@@ -1,11 +1,9 @@
-"""The interactive setup, driven headless with synthetic mouse and key events (Agg)."""
+"""The setup window, driven headless with synthetic mouse and key events (Agg).
+
+The real Tk window under Xvfb is tested in test_setup_x11.py.
+"""
 
 import json
-import os
-import shutil
-import subprocess
-import sys
-import time
 
 import matplotlib
 import numpy as np
@@ -13,171 +11,426 @@ import pytest
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.backend_bases import KeyEvent, MouseEvent  # noqa: E402
+from matplotlib.backend_bases import KeyEvent, MouseEvent, NavigationToolbar2  # noqa: E402
 from matplotlib.testing.widgets import click_and_drag  # noqa: E402
+from matplotlib.text import Text  # noqa: E402
 
 from common import disk_image  # noqa: E402
+from shapegrasp.contours import contains  # noqa: E402
 from shapegrasp.setup_gui import SetupSession, SetupWindow  # noqa: E402
 from shapegrasp.tasksetup import load_setup  # noqa: E402
 
 
-def _mouse(win, kind, x, y, button=1):
+def _mouse(win, kind, x, y, button=1, ax=None, key=None, step=0):
     canvas = win.fig.canvas
-    px, py = win.ax_img.transData.transform((x, y))
-    canvas.callbacks.process(kind, MouseEvent(kind, canvas, px, py, button=button))
+    px, py = (ax or win.ax_img).transData.transform((x, y))
+    canvas.callbacks.process(kind, MouseEvent(kind, canvas, px, py, button=button, key=key, step=step))
 
 
-def _key(win, key):
+def _click(win, x, y, button=1, ax=None):
+    _mouse(win, "motion_notify_event", x, y, None, ax)  # the pointer gets there first, as with a real mouse
+    _mouse(win, "button_press_event", x, y, button, ax)
+    _mouse(win, "button_release_event", x, y, button, ax)
+
+
+def _drag(win, start, end, button=1, steps=5):
+    _mouse(win, "motion_notify_event", *start, None)
+    _mouse(win, "button_press_event", *start, button)
+    for t in np.linspace(0, 1, steps)[1:]:
+        _mouse(win, "motion_notify_event", *(np.add(start, t * np.subtract(end, start))), button)
+    _mouse(win, "button_release_event", *end, button)
+
+
+def _scroll(win, x, y, up=True, key=None):
+    _mouse(win, "scroll_event", x, y, button="up" if up else "down", key=key, step=1 if up else -1)
+
+
+def _key(win, key, x=None, y=None):
     canvas = win.fig.canvas
-    canvas.callbacks.process("key_press_event", KeyEvent("key_press_event", canvas, key))
+    px, py = win.ax_img.transData.transform((x, y)) if x is not None else (0, 0)
+    canvas.callbacks.process("key_press_event", KeyEvent("key_press_event", canvas, key, px, py))
+
+
+def heptagon(center, seed=1, radius=50.0, n=7):
+    """An irregular polygon inside the disk, graspable in several ways."""
+    rng = np.random.default_rng(seed)
+    t = np.deg2rad(np.arange(n) * 360.0 / n + 10.0)
+    r = radius + rng.uniform(-4, 4, n)
+    return [(float(center[0] + ri * np.cos(ti)), float(center[1] + ri * np.sin(ti))) for ri, ti in zip(r, t)]
+
+
+def _draw_polygon(win, verts):
+    _key(win, "d")
+    for v in verts:
+        _click(win, *v)
+    _click(win, *verts[0])  # clicking the first vertex closes it
+
+
+def _no_rendering(win):
+    """Agg's draw_idle renders at once (0.1-0.3 s); these tests check the state, the layout test renders."""
+    win.fig.canvas.draw_idle = lambda *args, **kwargs: None
+    return win
 
 
 @pytest.fixture
 def window(tmp_path):
-    session = SetupSession(disk_image(), image_ref="frame.png")
-    win = SetupWindow(session, tmp_path / "setup.json")
+    session = SetupSession(disk_image(), image_ref="frames/frame.png")
+    win = _no_rendering(SetupWindow(session, tmp_path / "setup.json"))
     yield win
     plt.close(win.fig)
 
 
-def test_crop_click_draw_undo_and_save(window, tmp_path):
+def _object(win):
+    _key(win, "o")
+    _click(win, 160, 150)
+    assert win.session.region is not None
+
+
+def test_crop_zooms_in_click_draw_polygon_and_save(window, tmp_path):
     s = window.session
     click_and_drag(window.selector, start=(60, 30), end=(260, 210))  # crop
     assert s.roi == (60, 30, 200, 180)
-    _key(window, "o")
-    _mouse(window, "button_press_event", 160, 150)  # click the object
-    assert s.region is not None and s.region.area == pytest.approx(np.pi * 60**2, rel=0.03)
-    _key(window, "d")
-    corners = [(215, 120), (160, 72), (105, 120), (160, 170)]  # a diamond inside the disk
-    for x, y in corners + [(150, 150)]:
-        _mouse(window, "button_press_event", x, y)
-    _key(window, "u")  # undo the stray last vertex
-    assert len(s.vertices) == 4
-    _key(window, "enter")
-    np.testing.assert_allclose(s.desired, corners)
-    assert s.grasp is not None or "not graspable" in s.message
+    x0, x1 = window.ax_img.get_xlim()
+    assert 50 <= x0 < 60 and 260 < x1 <= 270  # the view is the crop, with a small margin
+    _object(window)
+    assert s.region.area == pytest.approx(np.pi * 60**2, rel=0.03)
+    verts = heptagon(s.region.centroid)
+    _draw_polygon(window, verts)
+    np.testing.assert_allclose(s.desired, verts)
+    assert s.grasp is not None
+    np.testing.assert_allclose(s.polygon, verts)
     _key(window, "s")
     saved = load_setup(tmp_path / "setup.json")
     assert saved.point == pytest.approx((160.0, 150.0)) and saved.roi == (60.0, 30.0, 200.0, 180.0)
-    np.testing.assert_allclose(saved.desired, corners)
+    np.testing.assert_allclose(saved.desired, verts)
     data = json.loads((tmp_path / "setup.json").read_text())
-    assert data["version"] == 1 and data["image"] == "frame.png"
+    assert data["version"] == 2 and data["image"] == "frames/frame.png" and data["grasp"]["rank"] == 0
 
 
-def test_library_shape_pose_keys_and_live_panel(window):
+def test_polygon_vertices_move_insert_and_delete(window):
     s = window.session
-    _key(window, "o")
-    _mouse(window, "button_press_event", 160, 150)
-    _key(window, "l")  # library mode: the first shape is fitted at once
-    window.radio.set_active(5)  # star
-    assert s.shape == "star" and s.desired is not None
-    before = s.desired.mean(axis=0)
-    _key(window, "right")
-    _key(window, "down")
-    np.testing.assert_allclose(s.desired.mean(axis=0) - before, (5, 5), atol=0.5)
-    _key(window, "]")
-    _key(window, "-")
-    assert s.pose["angle"] == 5.0 and s.pose["scale"] == pytest.approx(0.76)
-    assert s.grasp is not None and "graspable" in s.message  # the five-pointed star pinches at five places
-    assert window.ax_prof.get_title().startswith("θc")
-    _key(window, "r")
-    assert s.point is None and s.desired is None
-
-
-def test_tolerance_slider_resegments(window):
-    s = window.session
-    _key(window, "o")
-    _mouse(window, "button_press_event", 160, 150)
-    area = s.region.area
-    window.slider.set_val(2)
-    assert s.tolerances["hue_tol"] == 2 and s.region is not None
+    _object(window)
+    verts = heptagon(s.region.centroid)
+    _draw_polygon(window, verts)
+    _drag(window, verts[2], (verts[2][0] - 6, verts[2][1] + 4))  # move a vertex
+    assert s.polygon[2] == pytest.approx((verts[2][0] - 6, verts[2][1] + 4), abs=1e-6)
+    assert len(s.polygon) == 7
+    mid = np.mean([verts[3], verts[4]], axis=0)
+    _key(window, "i", *mid)  # insert one on the edge under the cursor
+    assert len(s.polygon) == 8 and s.polygon[4] == pytest.approx(tuple(mid))
+    _click(window, *verts[5], button=3)  # right-click deletes a vertex
+    assert len(s.polygon) == 7 and not any(np.allclose(v, verts[5]) for v in s.polygon)
     _key(window, "u")
-    assert s.tolerances["hue_tol"] == 10 and s.region.area == area
+    assert len(s.polygon) == 8  # each edit is one undo step
+    assert list(window.poly.verts) == s.polygon  # and the selector shows the undone polygon
 
 
-def test_freehand_stroke(window):
+def test_drag_a_library_shape_and_wheel_scales_and_rotates_it(window):
     s = window.session
-    _key(window, "o")
-    _mouse(window, "button_press_event", 160, 150)
-    _key(window, "f")
-    t = np.linspace(0, 2 * np.pi, 40)
-    pts = np.column_stack([160 + 45 * np.cos(t), 120 + 45 * np.sin(t)])
-    _mouse(window, "button_press_event", *pts[0])
-    for p in pts[1:]:
-        _mouse(window, "motion_notify_event", *p)
-    _mouse(window, "button_release_event", *pts[-1])
-    assert s.desired is not None and len(s.desired) == 40
+    _object(window)
+    _key(window, "l")
+    window.radio.set_active(1)  # ellipse
+    c = np.mean(s.desired, axis=0)
+    _drag(window, tuple(c), (c[0] + 7, c[1] - 4))
+    assert (s.pose["dx"], s.pose["dy"]) == pytest.approx((7, -4), abs=0.11)
+    np.testing.assert_allclose(s.desired.mean(axis=0) - c, (7, -4), atol=0.2)
+    _scroll(window, c[0] + 7, c[1] - 4, up=True)
+    assert s.pose["scale"] == pytest.approx(0.84)
+    _scroll(window, c[0] + 7, c[1] - 4, up=True, key="shift")
+    assert s.pose["angle"] == 5.0
+    assert [window.boxes[k].text for k in ("scale", "angle", "dx", "dy")] == ["0.84", "5", "7", "-4"]
+    window.boxes["angle"].set_val("30")  # a typed pose
+    assert s.pose["angle"] == 30.0
+    window.boxes["scale"].set_val("big")
+    assert "scale must be a number" in s.message and s.pose["scale"] == pytest.approx(0.84)
 
 
-def test_save_without_a_target_says_what_is_missing(window, tmp_path):
+def test_wheel_zooms_in_every_mode_without_adding_a_vertex(window):
+    s = window.session
+    _object(window)
+    _key(window, "d")
+    _scroll(window, 160, 120, up=True)
+    x0, x1 = window.ax_img.get_xlim()
+    assert x1 - x0 == pytest.approx(320 / 1.25)
+    assert window.mode == "draw" and s.polygon is None and len(window.poly.verts) == 0
+    for _ in range(5):
+        _scroll(window, 160, 120, up=False)
+    assert window.ax_img.get_xlim() == pytest.approx((-0.5, 319.5))  # never past the whole image
+
+
+def test_grasps_are_browsed_and_the_one_shown_is_saved(window, tmp_path):
+    s = window.session
+    _object(window)
+    s.set_polygon(heptagon(s.region.centroid))
+    window.redraw()
+    n = s.n_ranked
+    assert n >= 3
+    scores = []
+    for _ in range(n):
+        scores.append(s.grasp.total_delta_r)
+        assert window.ax_prof.get_title().startswith(f"grasp {s.rank + 1}/{n}")
+        _key(window, "n")
+    assert s.rank == 0 and scores == sorted(scores, reverse=True)  # wrapped round, best first
+    _mouse(window, "button_press_event", 0.5, 0.5, ax=window.buttons["prev"].ax)
+    _mouse(window, "button_release_event", 0.5, 0.5, ax=window.buttons["prev"].ax)
+    assert s.rank == n - 1
+    assert "chosen by you" in window.why.get_text()
+    finger_lines = [ln for ln in window.ax_img.lines if ln.get_linewidth() == 2.5]
+    assert len(finger_lines) == 3
+    np.testing.assert_allclose([ln.get_xydata()[1] for ln in finger_lines], [f.contact for f in s.grasp.fingers])
     _key(window, "s")
-    assert "no object point" in window.session.message
+    g = json.loads((tmp_path / "setup.json").read_text())["grasp"]
+    assert g["rank"] == n - 1 and g["theta_c_deg"] == s.grasp.theta_c_deg
+
+
+def test_method_and_selection_tolerances_from_the_window(window, tmp_path):
+    s = window.session
+    _object(window)
+    s.set_polygon(heptagon(s.region.centroid))
+    window.redraw()
+    before = s.best.valid_grasps
+    window.sliders["tolerance_deg"].set_val(6.0)
+    assert s.selection["tolerance_deg"] == 6.0 and s.best.valid_grasps > before
+    window.sliders["min_spread_deg"].set_val(170.0)
+    assert s.grasp is None and "spread" in s.problem
+    window.method_radio.set_active(0)
+    _key(window, "s")
+    _key(window, "s")  # confirmed: saved though not graspable
+    assert json.loads((tmp_path / "setup.json").read_text())["selection"]["min_spread_deg"] == 170.0
+
+
+def test_saving_an_ungraspable_target_warns_first(window, tmp_path):
+    s = window.session
+    _object(window)
+    cx, cy = s.region.centroid
+    _draw_polygon(window, [(cx + 5, cy + 5), (cx + 40, cy + 5), (cx + 40, cy + 40), (cx + 5, cy + 40)])
+    assert "leaves out the object's centre" in s.problem
+    _key(window, "s")
     assert not (tmp_path / "setup.json").exists()
+    assert "not saved" in window.status.get_text() and "press s again" in window.status.get_text().lower()
+    _key(window, "s")
+    assert (tmp_path / "setup.json").exists()
 
 
-SMOKE = r"""
-import sys
-import matplotlib
-matplotlib.use("TkAgg")
-import matplotlib.pyplot as plt
-sys.path.insert(0, sys.argv[2])
-from common import disk_image
-from shapegrasp.setup_gui import SetupSession, SetupWindow
-win = SetupWindow(SetupSession(disk_image()), sys.argv[1] + "/setup.json")
-
-def ready():
-    x, y = win.screen_position(160, 150)
-    print("click", x, y, flush=True)
-
-timer = win.fig.canvas.new_timer(interval=700)
-timer.single_shot = True
-timer.add_callback(ready)
-timer.start()
-plt.show()  # until the test presses q
-print("closed", win.saved, matplotlib.get_backend(), flush=True)
-"""
+def test_saturation_value_sliders_area_and_leak_warning(window):
+    s = window.session
+    image = s.image.copy()
+    image[120:, :][np.all(image[120:, :] == (30, 30, 220), axis=-1)] = (20, 20, 150)  # the disk's lower half is darker
+    s.image = image
+    _key(window, "o")
+    _click(window, 5, 5)  # the background: the whole frame
+    assert s.leak is not None and "100% of the frame" in s.leak and "border" in s.leak
+    assert "warning" in window.status.get_text() and window.status.get_color() == "#c0392b"
+    assert "76,800 px" in window.mode_text.get_text()
+    _click(window, 160, 150)
+    assert s.leak is None
+    assert s.region.area == pytest.approx(np.pi * 60**2, rel=0.03)  # both halves
+    window.sliders["val_tol"].set_val(30)
+    assert s.tolerances == {"hue_tol": 10, "sat_tol": 80, "val_tol": 30}
+    assert s.region.area == pytest.approx(np.pi * 60**2 / 2, rel=0.05)  # the clicked, darker half
+    window.sliders["sat_tol"].set_val(0)
+    assert s.tolerances["sat_tol"] == 0 and window.sliders["sat_tol"].val == 0
 
 
-def test_real_tk_window_under_xvfb_with_real_key_and_mouse_events(tmp_path):
-    # A real display server, the real Tk backend, and X events from xdotool: the keys reach our
-    # handlers and not matplotlib's own (s would open a save dialog, l would set a log scale).
-    xvfb, xdotool = shutil.which("Xvfb"), shutil.which("xdotool")
-    if xvfb is None or xdotool is None:
-        pytest.skip("Xvfb or xdotool is not installed (scripts/system-deps.sh installs both): no display to test on")
-    display = f":{90 + os.getpid() % 50}"
-    server = subprocess.Popen([xvfb, display, "-screen", "0", "1400x900x24", "-nolisten", "tcp"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    env = dict(os.environ, DISPLAY=display)
+def test_window_title_names_the_image(window):
+    assert window.fig.canvas.manager.get_window_title() == "shapegrasp setup: frame.png"
 
-    def x(*args):
-        subprocess.run([xdotool, *args], env=env, check=True, timeout=20)
-        time.sleep(0.4)
 
+# -- the bugs of issue 14, each as its steps ---------------------------------------------------------
+
+
+def test_bug1_a_refused_shape_step_is_said_and_not_counted(window):
+    s = window.session
+    _object(window)
+    _key(window, "l")
+    window.radio.set_active(5)  # star
+    moved = 0
+    while moved < 200:
+        before = s.pose["dy"]
+        _key(window, "up")
+        if s.pose["dy"] == before:
+            break
+        moved += 1
+    assert 0 < moved < 200
+    assert "not moved" in window.status.get_text() and "centre" in window.status.get_text()
+    stuck = s.desired.copy()
+    for _ in range(3):
+        _key(window, "up")  # refused presses are not counted...
+    _key(window, "down")  # ...so one press the other way moves it
+    assert s.desired.mean(axis=0)[1] == pytest.approx(stuck.mean(axis=0)[1] + 5, abs=0.3)
+
+
+def test_bug2_a_missing_folder_is_said_in_the_window(tmp_path):
+    win = _no_rendering(SetupWindow(SetupSession(disk_image()), tmp_path / "nonexistent" / "dir" / "s.json"))
     try:
-        time.sleep(1.0)
-        tests_dir = os.path.dirname(__file__)
-        gui = subprocess.Popen([sys.executable, "-c", SMOKE, str(tmp_path), tests_dir], env=env,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        try:
-            line = gui.stdout.readline().split()
-            assert line[:1] == ["click"], gui.stderr.read()
-            cx, cy = line[1], line[2]
-            x("mousemove", cx, cy)
-            x("key", "o")
-            x("click", "1")
-            x("key", "l")
-            x("key", "s")
-            x("key", "q")
-            out, err = gui.communicate(timeout=20)  # q must have closed the window
-        finally:
-            if gui.poll() is None:
-                gui.kill()
-                gui.communicate()
-        assert gui.returncode == 0, err
-        assert out.split()[-1].lower() == "tkagg"
-        saved = load_setup(tmp_path / "setup.json")
-        assert saved.point == pytest.approx((160, 150), abs=2.0)
-        assert len(saved.desired) > 100  # the library circle, fitted to the disk
+        _object(win)
+        _key(win, "l")
+        _key(win, "s")  # used to raise FileNotFoundError
+        assert "does not exist" in win.status.get_text() and "nonexistent" in win.status.get_text()
+        assert win.saved is None
     finally:
-        server.terminate()
-        server.wait(timeout=10)
+        plt.close(win.fig)
+
+
+def test_bug3_reset_puts_the_window_in_crop_mode(window):
+    s = window.session
+    _object(window)
+    _key(window, "l")
+    assert window.mode == "shape"
+    _key(window, "r")
+    assert window.mode == "crop" and window.mode_text.get_text().startswith("mode: crop")
+    assert "crop" in window.status.get_text()
+    click_and_drag(window.selector, start=(60, 30), end=(260, 210))
+    assert s.roi == (60, 30, 200, 180)
+
+
+def test_bug4_sliders_follow_undo_and_reset_and_a_drag_is_one_step(window, tmp_path):
+    s = window.session
+    _object(window)
+    slider = window.sliders["hue_tol"]
+    for v in range(11, 31):  # one drag: many changed events, one release
+        slider.set_val(v)
+    _mouse(window, "button_release_event", 0.5, 0.5, ax=slider.ax)
+    assert s.tolerances["hue_tol"] == 30
+    _key(window, "u")  # one press undoes the drag
+    assert s.tolerances["hue_tol"] == 10 and slider.val == 10
+    slider.set_val(60)
+    _key(window, "r")
+    assert s.tolerances["hue_tol"] == 10 and slider.val == 10
+    _object(window)
+    slider.set_val(30)
+    _mouse(window, "button_release_event", 0.5, 0.5, ax=slider.ax)
+    _key(window, "u")
+    _key(window, "l")
+    _key(window, "s")
+    assert json.loads((tmp_path / "setup.json").read_text())["segmentation"]["hue_tol"] == slider.val == 10
+
+
+def test_bug5_toolbar_zoom_adds_no_vertex_and_clicks_no_object(window):
+    s = window.session
+    toolbar = NavigationToolbar2(window.fig.canvas)
+    _key(window, "d")
+    toolbar.zoom()  # the zoom tool holds the canvas, as in the real window
+    _drag(window, (100, 80), (200, 160))
+    assert len(window.poly.verts) == 0 and s.polygon is None
+    _key(window, "o")
+    _click(window, 160, 150)
+    assert s.point is None
+    toolbar.zoom()  # off again
+    _click(window, 160, 150)
+    assert s.point == pytest.approx((160.0, 150.0))
+
+
+def test_bug6_the_peak_count_matches_the_peaks_plotted(tmp_path):
+    from shapegrasp.segmentation import read_image
+
+    sponge = read_image(__import__("shapegrasp").__path__[0] + "/data/sponge.png")
+    win = _no_rendering(SetupWindow(SetupSession(sponge), tmp_path / "s.json"))
+    try:
+        s = win.session
+        _key(win, "o")
+        _click(win, 5, 5)  # the background: the region is the whole frame
+        _key(win, "l")  # a circle on a rectangle: D has 4 equal maxima at the corners
+        assert s.grasp is None
+        assert "4 positive local maxima" in s.problem and "keeps 0" in s.problem
+        assert "4 positive local maxima" in win.why.get_text()
+        markers = [ln for ln in win.ax_prof.lines if ln.get_marker() == "o"]
+        kept = sum(len(ln.get_xdata()) for ln in markers)
+        assert kept == 0 == len(s.candidates[0])  # the plot marks the peaks the count speaks of
+    finally:
+        plt.close(win.fig)
+
+
+def test_bug7_a_target_past_the_edge_does_not_shrink_the_view(window):
+    s = window.session
+    _object(window)
+    _key(window, "l")
+    s.set_pose(scale=3.0, dx=80.0)
+    window.redraw()
+    assert s.desired[:, 0].max() > 320  # runs past the image
+    window.fig.canvas.draw()
+    full = ((-0.5, 319.5), (239.5, -0.5))
+    assert (window.ax_img.get_xlim(), window.ax_img.get_ylim()) == (pytest.approx(full[0]), pytest.approx(full[1]))
+    _key(window, "u")
+    _key(window, "r")
+    window.fig.canvas.draw()
+    assert window.ax_img.get_xlim() == pytest.approx(full[0])
+
+
+def test_bug8_panel_and_status_describe_the_same_target(window):
+    s = window.session
+    _object(window)
+    _key(window, "l")  # the circle
+    title = window.ax_prof.get_title()
+    _key(window, "d")
+    hint = window.status.get_text()
+    for v in heptagon(s.region.centroid)[:3]:  # 3 vertices, not closed
+        _click(window, *v)
+    assert s.shape == "circle" and window.ax_prof.get_title() == title  # the panel still shows the circle's grasp
+    assert window.status.get_text() == hint  # and the status says nothing about an unfinished polygon's grasp
+    _key(window, "right")  # the circle is still the target, so the arrows move it
+    assert s.pose["dx"] == 5.0 and "pick a library shape" not in window.status.get_text()
+    assert window.ax_prof.get_title().startswith("grasp") == (s.grasp is not None)
+
+
+def test_bug10_quit_with_unsaved_changes_asks_first(window, tmp_path):
+    s = window.session
+    _object(window)
+    _key(window, "l")
+    _key(window, "s")
+    assert not window.unsaved
+    _key(window, "right")
+    assert window.unsaved
+    _key(window, "q")
+    assert plt.fignum_exists(window.fig.number) and "unsaved changes" in window.status.get_text()
+    _key(window, "q")
+    assert not plt.fignum_exists(window.fig.number)
+
+
+@pytest.mark.parametrize("size_px,image_hw", [((900, 560), (240, 320)), ((900, 560), (480, 512)),
+                                              ((1300, 740), (480, 512)), ((1300, 740), (480, 640))])
+def test_bug11_nothing_is_clipped_or_overlaps(tmp_path, size_px, image_hw):
+    h, w = image_hw
+    session = SetupSession(disk_image(size=(h, w), center=(w // 2, h // 2), radius=min(h, w) // 4))
+    win = SetupWindow(session, tmp_path / "s.json", figsize=(size_px[0] / 100, size_px[1] / 100))
+    try:
+        win.fig.set_dpi(100)
+        _key(win, "o")
+        _click(win, w // 2, h // 2 + 10)
+        session.set_polygon(heptagon(session.region.centroid, radius=min(h, w) // 4 - 8))
+        session.message = "a long status line " * 12
+        win.redraw()
+        win.fig.canvas.draw()
+        renderer = win.fig.canvas.get_renderer()
+        fig_box = win.fig.bbox
+        texts = [t for t in win.fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+        boxes = {}
+        for t in texts:
+            if t.axes is win.ax_img:
+                continue  # finger labels sit on the image, clipped to it
+            b = t.get_window_extent(renderer)
+            assert fig_box.x0 - 1 <= b.x0 and b.x1 <= fig_box.x1 + 1 and fig_box.y0 - 1 <= b.y0 and b.y1 <= fig_box.y1 + 1, (
+                f"{t.get_text()[:40]!r} is clipped: {b} in {fig_box}")
+            boxes[t] = b
+        named = [win.help, win.mode_text, win.status, win.why, *[s.label for s in win.sliders.values()],
+                 *win.radio.labels, win.ax_prof.title]
+        for i, a in enumerate(named):
+            for b in named[i + 1:]:
+                assert not boxes[a].overlaps(boxes[b]), f"{a.get_text()[:30]!r} overlaps {b.get_text()[:30]!r}"
+        img_box = win.ax_img.get_window_extent(renderer)
+        for t in (win.help, win.mode_text, win.status):
+            assert not boxes[t].overlaps(img_box), f"{t.get_text()[:30]!r} overlaps the image"
+        f_lines = [ln for ln in win.ax_prof.lines if ln.get_linewidth() == 1.8]
+        lo, hi = win.ax_prof.get_xlim()
+        assert all(lo < ln.get_xdata()[0] < hi for ln in f_lines) and lo < 0  # a finger at 0 deg is visible
+    finally:
+        plt.close(win.fig)
+
+
+def test_polygon_selector_never_sees_a_click_outside_draw_mode(window):
+    s = window.session
+    _object(window)
+    _key(window, "l")
+    c = np.mean(s.desired, axis=0)
+    _click(window, c[0] + 3, c[1])
+    assert len(window.poly.verts) == 0 and s.polygon is None and contains(s.desired, c)

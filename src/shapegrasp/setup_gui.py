@@ -1,247 +1,88 @@
-"""Interactive task setup: crop, click the object, draw or pick the desired shape.
+"""The interactive setup window: crop, click the object, draw or pick the target, pick a grasp.
 
-:class:`SetupSession` is the core and needs no display: every user action
-is a method (``set_roi``, ``click_object``, ``set_tolerance``,
-``add_vertex``/``close_polygon``, ``freehand``, ``choose_shape``, ``move``,
-``rotate``, ``scale_by``, ``undo``, ``reset``, ``save``), and after each one
-the session holds the segmentation, the desired contour and the grasp
-selected for them (or why there is none). :class:`SetupWindow` maps
-matplotlib widget events onto it and draws a live panel with ``Ci``, ``Cd``,
-``D(theta)``, the candidate peaks and the selected grasp, so the user sees
-at once whether the shape can be grasped.
+:class:`SetupWindow` maps matplotlib events and widgets onto a
+:class:`~shapegrasp.setup_session.SetupSession` (the display-free core) and
+draws, after every action, the object, the target, the grasp shown with its
+fingers and a live panel with ``Ci``, ``Cd``, ``D(theta)``, the candidate
+peaks and why this grasp was picked (or why there is none).
 
-Keys (shown on screen): ``c`` crop, ``o`` click the object, ``d`` draw a
-polygon (click vertices, Enter or right-click closes), ``f`` freehand
-(drag), ``l`` library shape (pick one on the right; arrows move it, ``[``
-``]`` rotate, ``+`` ``-`` scale), ``u`` undo, ``r`` reset, ``s`` save,
+Direct manipulation uses matplotlib's own widgets: a ``RectangleSelector``
+crops (and the view zooms into the crop), a ``PolygonSelector`` draws and
+edits the polygon target (drag a vertex to move it, right-click a vertex to
+delete it, ``i`` inserts one at the cursor, shift-drag moves it all), a
+``LassoSelector`` draws freehand. A library shape is dragged with the mouse;
+the wheel over it scales it, shift+wheel rotates it, and the wheel anywhere
+else zooms, in every mode. The pose is typed in text boxes. Sliders set the
+colour tolerances and the selection's tolerances, radio buttons the library
+shape and the selection method; ``n``/``p`` (or the buttons) browse the
+ranked grasps, and the one shown is saved.
+
+Keys (shown on screen): ``c`` crop, ``o`` object, ``d`` polygon, ``f``
+freehand, ``l`` library shape, arrows move, ``[`` ``]`` rotate, ``+`` ``-``
+scale, ``n`` ``p`` next/previous grasp, ``u`` undo, ``r`` reset, ``s`` save,
 ``q`` quit.
 """
 
-import copy
-import warnings
+from pathlib import Path
 
 import numpy as np
 
-from .errors import InvalidInput, NoValidGrasp, SegmentationError
-from .segmentation import extract_object
-from .selection import select_grasp
-from .shapes import make_target
-from .tasksetup import TaskSetup, save_setup
+from .contours import contains
+from .errors import InvalidInput
+from .selection import METHODS
+from .setup_session import LIBRARY, SELECTION_RANGES, TOLERANCE_RANGES, SetupSession
 
-__all__ = ["SetupSession", "SetupWindow", "LIBRARY"]
+__all__ = ["SetupSession", "SetupWindow", "LIBRARY", "HELP"]
 
-LIBRARY = ("circle", "ellipse", "rounded-rectangle", "superellipse", "flower", "star")
-HELP = ("c crop   o object   d polygon (Enter closes)   f freehand   l library shape\n"
-        "arrows move   [ ] rotate   + - scale   u undo   r reset   s save   q quit")
+HELP = ("c crop  o object  d polygon (Enter closes, drag/right-click vertices, i inserts)  f freehand  "
+        "l library shape (drag; wheel scales, shift+wheel rotates)\n"
+        "arrows move  [ ] rotate  + - scale  n p next/previous grasp  wheel zooms  u undo  r reset  "
+        "s save  q quit")
+MODES = {"c": "crop", "o": "object", "d": "draw", "f": "freehand", "l": "shape"}
+MODE_HINTS = {
+    "crop": "drag a rectangle to crop",
+    "object": "click the object",
+    "draw": "click vertices, Enter (or click the first vertex) closes; drag a vertex to move it, right-click "
+            "deletes it, i inserts one at the cursor, Esc starts again",
+    "freehand": "drag the outline",
+    "shape": "pick a shape on the right; drag it, wheel scales, shift+wheel rotates, or type the pose",
+}
+SLIDER_LABELS = {"hue_tol": "hue ±", "sat_tol": "saturation ±", "val_tol": "value ±",
+                 "tolerance_deg": "tolerance (deg)", "min_spread_deg": "min spread (deg)"}
+POSE_LABELS = {"scale": "scale", "angle": "angle (deg)", "dx": "dx (px)", "dy": "dy (px)"}
+WARN = "#c0392b"
+ZOOM_STEP = 1.25  # view zoom per wheel step
 
 
-class SetupSession:
-    """The state of one interactive setup; no display needed.
+def _insert_vertex(verts, point):
+    """`verts` with `point` inserted into the polygon edge nearest to it."""
+    v = np.asarray(verts, float)
+    a, b = v, np.roll(v, -1, axis=0)
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", np.asarray(point) - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+                0, 1)
+    dist = np.hypot(*(a + t[:, None] * ab - point).T)
+    k = int(np.argmin(dist))
+    return [tuple(p) for p in v[: k + 1]] + [(float(point[0]), float(point[1]))] + [tuple(p) for p in v[k + 1:]]
 
-    Parameters
-    ----------
-    image : (H, W, 3) uint8 ndarray
-        The initial frame, BGR.
-    image_ref, camera : str, optional
-        Where the frame came from, kept in the setup file.
-    selection : dict, optional
-        Selection parameters (``step_deg``, ``tolerance_deg``, ...).
-    """
 
-    def __init__(self, image, *, image_ref=None, camera=None, selection=None):
-        self.image = image
-        self.image_ref, self.camera = image_ref, camera
-        self.selection = dict(selection or {})
-        self._history = []
-        self._clear()
+def _pose_box_class():
+    from matplotlib.widgets import TextBox
 
-    def _clear(self):
-        self.roi = None
-        self.point = None
-        self.tolerances = {"hue_tol": 10, "sat_tol": 80, "val_tol": 80}
-        self.region = None
-        self.vertices = []
-        self.desired = None
-        self.shape = None
-        self.pose = {"scale": 0.8, "angle": 0.0, "dx": 0.0, "dy": 0.0}
-        self.grasp = None
-        self.message = "drag a rectangle to crop, or press o and click the object"
+    class PoseBox(TextBox):
+        """A TextBox that ignores clicks elsewhere unless one is typing in it.
 
-    # -- history ------------------------------------------------------------
-    _STATE = ("roi", "point", "tolerances", "region", "vertices", "desired", "shape", "pose", "grasp", "message")
+        matplotlib's TextBox redraws the whole figure on every click anywhere
+        (to hide its cursor), which made each click in the image cost four
+        full redraws.
+        """
 
-    def _push(self):
-        self._history.append({k: copy.copy(getattr(self, k)) for k in self._STATE})
-        self._history[-1]["tolerances"] = dict(self.tolerances)
-        self._history[-1]["pose"] = dict(self.pose)
-        self._history[-1]["vertices"] = list(self.vertices)
+        def ignore(self, event):
+            elsewhere = (getattr(event, "name", "") == "button_press_event" and not self.capturekeystrokes
+                         and not self.ax.bbox.contains(event.x, event.y))
+            return super().ignore(event) or elsewhere
 
-    def undo(self):
-        """Go back one action; returns False when there is nothing to undo."""
-        if not self._history:
-            self.message = "nothing to undo"
-            return False
-        for k, v in self._history.pop().items():
-            setattr(self, k, v)
-        return True
-
-    def reset(self):
-        self._push()
-        self._clear()
-
-    # -- actions ------------------------------------------------------------
-    def set_roi(self, x0, y0, x1, y1):
-        h, w = self.image.shape[:2]
-        xa, xb = sorted((int(round(np.clip(x0, 0, w))), int(round(np.clip(x1, 0, w)))))
-        ya, yb = sorted((int(round(np.clip(y0, 0, h))), int(round(np.clip(y1, 0, h)))))
-        if xb - xa < 8 or yb - ya < 8:
-            self.message = "the crop is too small: drag a larger rectangle"
-            return
-        self._push()
-        self.roi = (xa, ya, xb - xa, yb - ya)
-        self.message = f"cropped to {self.roi}; press o and click the object"
-        if self.point is not None and not self._in_roi(self.point):
-            self.point, self.region = None, None
-        self._segment()
-
-    def _in_roi(self, p):
-        if self.roi is None:
-            return True
-        x, y, w, h = self.roi
-        return x <= p[0] < x + w and y <= p[1] < y + h
-
-    def click_object(self, x, y):
-        if not self._in_roi((x, y)):
-            self.message = "that point is outside the crop"
-            return
-        self._push()
-        self.point = (float(x), float(y))
-        self._segment()
-
-    def set_tolerance(self, **tolerances):
-        unknown = set(tolerances) - set(self.tolerances)
-        if unknown:
-            raise InvalidInput(f"'{sorted(unknown)[0]}' is not a tolerance, must be one of hue_tol, sat_tol, val_tol")
-        self._push()
-        self.tolerances.update({k: int(v) for k, v in tolerances.items()})
-        self._segment()
-
-    def _segment(self):
-        if self.point is None:
-            self._select()
-            return
-        try:
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always")
-                self.region = extract_object(self.image, self.point, roi=self.roi, **self.tolerances)
-            self.message = f"object: {self.region.area:.0f} px" + (
-                f" ({caught[0].message})" if caught else "; now draw (d, f) or pick (l) the desired shape")
-        except (SegmentationError, InvalidInput) as exc:
-            self.region = None
-            self.message = str(exc)
-        if self.shape is not None:
-            self._fit()
-        self._select()
-
-    def add_vertex(self, x, y):
-        self._push()
-        self.vertices.append((float(x), float(y)))
-        self.shape = None
-        if len(self.vertices) >= 3:  # live: select as if the polygon were closed now
-            self._select(np.array(self.vertices))
-        self.message = f"{len(self.vertices)} vertices; Enter or right-click closes the polygon" + (
-            f" ({self.message})" if len(self.vertices) >= 3 else "")
-
-    def close_polygon(self):
-        if len(self.vertices) < 3:
-            self.message = "a polygon needs at least 3 vertices"
-            return
-        self._push()
-        self.desired = np.array(self.vertices)
-        self.vertices = []
-        self._select()
-
-    def freehand(self, points):
-        pts = np.asarray(points, float)
-        if len(pts) < 3:
-            self.message = "draw a longer stroke"
-            return
-        self._push()
-        self.desired, self.shape, self.vertices = pts, None, []
-        self._select()
-
-    def choose_shape(self, name):
-        """Fit the library shape `name` (or ``"mask:path=..."``) onto the object."""
-        if name not in LIBRARY and not str(name).startswith("mask:"):
-            raise InvalidInput(f"'{name}' is not a library shape, must be one of {', '.join(LIBRARY)}")
-        self._push()
-        self.shape = name
-        self.pose = {"scale": 0.8, "angle": 0.0, "dx": 0.0, "dy": 0.0}
-        self._fit()
-        self._select()
-
-    def move(self, dx, dy):
-        self._adjust(dx=self.pose["dx"] + dx, dy=self.pose["dy"] + dy)
-
-    def rotate(self, degrees):
-        self._adjust(angle=self.pose["angle"] + degrees)
-
-    def scale_by(self, factor):
-        self._adjust(scale=float(np.clip(self.pose["scale"] * factor, 0.05, 3.0)))
-
-    def _adjust(self, **changes):
-        if self.shape is None:
-            self.message = "pick a library shape first (l)"
-            return
-        self._push()
-        self.pose.update(changes)
-        self._fit()
-        self._select()
-
-    def shape_spec(self):
-        if self.shape is None:
-            return None
-        pose = ",".join(f"{k}={v:g}" for k, v in self.pose.items())
-        sep = "," if ":" in self.shape else ":"
-        return f"{self.shape}{sep}{pose}"
-
-    def _fit(self):
-        if self.region is None:
-            self.message = "click the object first (o): a library shape is fitted to it"
-            return
-        try:
-            self.desired = make_target(self.shape_spec(), self.region.contour, self.region.centroid)
-        except InvalidInput as exc:
-            self.message = str(exc)
-
-    def _select(self, desired=None):
-        self.grasp = None
-        desired = self.desired if desired is None else desired
-        if self.region is None or desired is None:
-            return
-        try:
-            self.grasp = select_grasp(self.region.contour, desired, center=self.region.centroid, **self.selection)
-            self.message = (f"graspable: theta_c {self.grasp.theta_c_deg:g} deg, phi {self.grasp.phi_deg:g} deg, "
-                            f"{self.grasp.valid_grasps} valid grasps")
-        except NoValidGrasp as exc:
-            self.message = f"not graspable ({exc.reason}): {exc}"
-        except InvalidInput as exc:
-            self.message = f"not graspable: {exc}"
-
-    # -- result -------------------------------------------------------------
-    def to_setup(self):
-        if self.point is None:
-            raise InvalidInput("the setup has no object point yet: click the object (o)")
-        if self.desired is None:
-            raise InvalidInput("the setup has no desired contour yet: draw (d, f) or pick (l) one")
-        return TaskSetup(point=self.point, desired=np.asarray(self.desired), roi=self.roi,
-                         segmentation=dict(self.tolerances), selection=dict(self.selection),
-                         image=self.image_ref, camera=self.camera)
-
-    def save(self, path):
-        path = save_setup(self.to_setup(), path)
-        self.message = f"saved {path}"
-        return path
+    return PoseBox
 
 
 class SetupWindow:
@@ -252,52 +93,145 @@ class SetupWindow:
     session : SetupSession
     out_path : str or Path
         Where ``s`` saves the setup.
+    figsize : (2,) float
+        Window size in inches.
     """
 
-    def __init__(self, session, out_path):
+    def __init__(self, session, out_path, figsize=(13.0, 7.4)):
         import matplotlib.pyplot as plt
-        from matplotlib.widgets import RadioButtons, RectangleSelector, Slider
+        from matplotlib.widgets import Button, LassoSelector, PolygonSelector, RadioButtons, RectangleSelector, Slider
 
-        self.session, self.out_path = session, out_path
+        from .plotting import CONTOUR_COLOURS
+
+        self.session, self.out_path = session, Path(out_path)
         self.mode = "crop"
         self.saved = None
-        self._stroke = None
-        self.fig = plt.figure(figsize=(13, 6.8))
-        gs = self.fig.add_gridspec(2, 3, width_ratios=[1.3, 1.0, 0.42], height_ratios=[1, 0.06],
-                                   left=0.09, right=0.99, top=0.9, bottom=0.08, wspace=0.18, hspace=0.25)
-        self.ax_img = self.fig.add_subplot(gs[0, 0])
-        self.ax_prof = self.fig.add_subplot(gs[0, 1])
-        self.ax_radio = self.fig.add_subplot(gs[0, 2])
-        self.ax_slider = self.fig.add_subplot(gs[1, 0])
+        self._armed = None  # the key ("s" or "q") whose second press confirms
+        self._drag = None
+        self._shown_roi = "unset"
+        self._poly_done = False  # whether the polygon selector holds a closed polygon
+        self.fig = plt.figure(figsize=figsize)
+        name = session.image_ref or session.camera or "image"
+        self.title = f"shapegrasp setup: {Path(str(name)).name if session.image_ref else name}"
+        manager = getattr(self.fig.canvas, "manager", None)
+        if manager is not None:
+            manager.set_window_title(self.title)
+        fig = self.fig
+        self.ax_img = fig.add_axes([0.01, 0.25, 0.44, 0.62])
+        self.ax_prof = fig.add_axes([0.50, 0.47, 0.29, 0.37])
+        h, w = session.image.shape[:2]
         self.ax_img.imshow(session.image[:, :, ::-1])
+        self.ax_img.set_autoscale_on(False)  # a target past the edge must not shrink the image
         self.ax_img.set_xticks([])
         self.ax_img.set_yticks([])
-        self.help = self.fig.text(0.03, 0.965, HELP, fontsize=9, va="top", family="monospace")
-        self.status = self.fig.text(0.03, 0.015, "", fontsize=9, color="#1f5fd6")
-        self.selector = RectangleSelector(self.ax_img, self._on_rect, useblit=False, button=[1],
-                                          minspanx=5, minspany=5, spancoords="data", interactive=False)
-        self.slider = Slider(self.ax_slider, "hue tolerance", 0, 90, valinit=session.tolerances["hue_tol"],
-                             valstep=1)
-        self.slider.on_changed(lambda v: self._act(self.session.set_tolerance, hue_tol=int(v)))
-        self.radio = RadioButtons(self.ax_radio, LIBRARY, active=0)
-        for label in self.radio.labels:
-            label.set_fontsize(9)
-        self.ax_radio.set_title("library shape (l)", fontsize=9)
-        self.radio.on_clicked(lambda name: (self._set_mode("shape"), self._act(self.session.choose_shape, name)))
+        self.help = fig.text(0.01, 0.99, HELP, fontsize=7.5, va="top", family="monospace", wrap=True)
+        self.mode_text = fig.text(0.01, 0.885, "", fontsize=9, fontweight="bold", va="bottom")
+        self.status = fig.text(0.01, 0.012, "", fontsize=8.5, color="#1f5fd6", va="bottom", wrap=True)
+        self.why = fig.text(0.50, 0.245, "", fontsize=8, va="top", wrap=True)
+        # selectors: crop, polygon, freehand; one active at a time
+        self.selector = RectangleSelector(self.ax_img, self._on_rect, useblit=False, button=[1], minspanx=5,
+                                          minspany=5, spancoords="data", interactive=False)
+        self.poly = PolygonSelector(self.ax_img, self._on_polygon, useblit=False,
+                                    props={"color": CONTOUR_COLOURS["Cd"], "lw": 1.5},
+                                    handle_props={"markersize": 6, "mfc": CONTOUR_COLOURS["Cd"], "mec": "k"})
+        self.lasso = LassoSelector(self.ax_img, self._on_lasso, useblit=False, button=[1])
+        # segmentation sliders
+        self.sliders = {}
+        for i, key in enumerate(("hue_tol", "sat_tol", "val_tol")):
+            ax = fig.add_axes([0.11, 0.185 - 0.045 * i, 0.27, 0.03])
+            lo, hi = TOLERANCE_RANGES[key]
+            self.sliders[key] = Slider(ax, SLIDER_LABELS[key], lo, hi, valinit=session.tolerances[key], valstep=1)
+            self.sliders[key].on_changed(lambda v, k=key: self._act(self.session.set_tolerance, group=f"slider:{k}",
+                                                                    **{k: int(v)}))
+        for i, key in enumerate(("tolerance_deg", "min_spread_deg")):
+            ax = fig.add_axes([0.60, 0.33 - 0.045 * i, 0.15, 0.03])
+            lo, hi = SELECTION_RANGES[key]
+            self.sliders[key] = Slider(ax, SLIDER_LABELS[key], lo, hi, valinit=session.selection[key],
+                                       valstep=0.5 if key == "tolerance_deg" else 5.0)
+            self.sliders[key].on_changed(lambda v, k=key: self._act(self.session.set_selection, group=f"slider:{k}",
+                                                                    **{k: float(v)}))
+        for s in self.sliders.values():
+            s.label.set_fontsize(8)
+            s.valtext.set_fontsize(8)
+        # grasp browsing
+        self.buttons = {}
+        for i, (key, label, step) in enumerate((("prev", "< prev (p)", -1), ("next", "next (n) >", 1))):
+            ax = fig.add_axes([0.50 + 0.075 * i, 0.375, 0.07, 0.04])
+            self.buttons[key] = Button(ax, label)
+            self.buttons[key].label.set_fontsize(8)
+            self.buttons[key].on_clicked(lambda _e, st=step: self._act(self.session.browse, st))
+        # library shapes, method
+        ax = fig.add_axes([0.82, 0.60, 0.17, 0.25])
+        ax.set_title("library shape (l)", fontsize=8.5)
+        self.radio = RadioButtons(ax, LIBRARY, active=0)
+        ax = fig.add_axes([0.82, 0.49, 0.17, 0.06 + 0.025 * max(len(METHODS) - 1, 0)])
+        ax.set_title("selection method", fontsize=8.5)
+        self.method_radio = RadioButtons(ax, METHODS, active=METHODS.index(session.selection["method"]))
+        for r in (self.radio, self.method_radio):
+            for label in r.labels:
+                label.set_fontsize(8)
+        self.radio.on_clicked(self._on_library)
+        self.method_radio.on_clicked(lambda m: self._act(self.session.set_selection, method=m))
+        # typed pose
+        self.boxes = {}
+        for i, key in enumerate(("scale", "angle", "dx", "dy")):
+            ax = fig.add_axes([0.90, 0.40 - 0.05 * i, 0.09, 0.04])
+            self.boxes[key] = _pose_box_class()(ax, POSE_LABELS[key] + " ", initial=f"{session.pose[key]:g}",
+                                      label_pad=0.03)
+            self.boxes[key].label.set_fontsize(8)
+            self.boxes[key].text_disp.set_fontsize(8)
+            self.boxes[key].on_submit(lambda text, k=key: self._on_pose_text(k, text))
+        fig.text(0.82, 0.45, "pose", fontsize=8.5)
         self._overlay = []
-        canvas = self.fig.canvas
+        canvas = fig.canvas
         # matplotlib's own keys (s save, l log scale, o zoom, arrows back/forward, ...) would fight ours
-        manager = getattr(canvas, "manager", None)
         if manager is not None and getattr(manager, "key_press_handler_id", None) is not None:
             canvas.mpl_disconnect(manager.key_press_handler_id)
         canvas.mpl_connect("button_press_event", self._on_press)
         canvas.mpl_connect("motion_notify_event", self._on_motion)
         canvas.mpl_connect("button_release_event", self._on_release)
+        canvas.mpl_connect("scroll_event", self._on_scroll)
         canvas.mpl_connect("key_press_event", self._on_key)
+        self._keep_keys_on_canvas()
+        self._set_mode("crop")
         self.redraw()
+
+    # -- toolkit ------------------------------------------------------------
+    def _keep_keys_on_canvas(self):
+        """Tk: Tab would move the focus to a toolbar button, and every shortcut would go there."""
+        get = getattr(self.fig.canvas, "get_tk_widget", None)
+        if get is None:
+            return
+        widget = get()
+        for seq in ("<Tab>", "<Shift-Tab>", "<ISO_Left_Tab>"):
+            try:
+                widget.bind(seq, lambda _e: "break")
+            except Exception:  # noqa: BLE001 - a keysym this Tk does not know
+                pass
+        toolbar = getattr(self.fig.canvas, "toolbar", None)
+        for child in (toolbar.winfo_children() if toolbar is not None and hasattr(toolbar, "winfo_children") else []):
+            try:
+                child.configure(takefocus=0)
+            except Exception:  # noqa: BLE001 - a label or frame without that option
+                pass
+        widget.focus_set()
+
+    def screen_position(self, x, y, ax=None):
+        """Where data point ``(x, y)`` of `ax` (default the image) is on the screen (Tk only), for GUI tests."""
+        widget = self.fig.canvas.get_tk_widget()
+        widget.update_idletasks()
+        scale = widget.winfo_width() / self.fig.bbox.width
+        dx, dy = (ax or self.ax_img).transData.transform((x, y))
+        return (int(round(widget.winfo_rootx() + dx * scale)),
+                int(round(widget.winfo_rooty() + (self.fig.bbox.height - dy) * scale)))
+
+    def _navigating(self):
+        """Whether the toolbar's zoom or pan holds the canvas (our clicks must then do nothing)."""
+        return self.fig.canvas.widgetlock.locked()
 
     # -- events -------------------------------------------------------------
     def _act(self, fn, *args, **kwargs):
+        self._armed = None
         try:
             fn(*args, **kwargs)
         except InvalidInput as exc:
@@ -307,149 +241,300 @@ class SetupWindow:
     def _set_mode(self, mode):
         self.mode = mode
         self.selector.set_active(mode == "crop")
+        self.poly.set_active(mode == "draw")
+        self.lasso.set_active(mode == "freehand")
 
     def _on_rect(self, press, release):
         if self.mode == "crop":
             self._act(self.session.set_roi, press.xdata, press.ydata, release.xdata, release.ydata)
 
-    def screen_position(self, x, y):
-        """Where image pixel ``(x, y)`` is on the screen (Tk backends only), for GUI tests."""
-        widget = self.fig.canvas.get_tk_widget()
-        widget.update_idletasks()
-        scale = widget.winfo_width() / self.fig.bbox.width
-        dx, dy = self.ax_img.transData.transform((x, y))
-        return (int(round(widget.winfo_rootx() + dx * scale)),
-                int(round(widget.winfo_rooty() + (self.fig.bbox.height - dy) * scale)))
+    def _on_polygon(self, verts):
+        self._poly_done = True
+        if self.mode == "draw":
+            self._act(self.session.set_polygon, verts)
+
+    def _on_lasso(self, verts):
+        if self.mode == "freehand":
+            self._act(self.session.freehand, verts)
+
+    def _on_library(self, name):
+        self._set_mode("shape")
+        self._act(self.session.choose_shape, name)
+
+    def _on_pose_text(self, key, text):
+        try:
+            value = float(text)
+        except ValueError:
+            self.session.message = f"{key} must be a number, got {text!r}"
+            self.redraw()
+            return
+        self._act(self.session.set_pose, **{key: value})
 
     def _on_press(self, event):
-        if event.inaxes is not self.ax_img or event.xdata is None:
+        if event.inaxes is not self.ax_img or event.xdata is None or self._navigating():
             return
         if self.mode == "object" and event.button == 1:
             self._act(self.session.click_object, event.xdata, event.ydata)
-        elif self.mode == "draw":
-            if event.button == 1:
-                self._act(self.session.add_vertex, event.xdata, event.ydata)
-            elif event.button == 3:
-                self._act(self.session.close_polygon)
-        elif self.mode == "freehand" and event.button == 1:
-            self._stroke = [(event.xdata, event.ydata)]
+        elif self.mode == "shape" and event.button == 1 and self.session.desired is not None:
+            self._drag = (event.xdata, event.ydata)
 
     def _on_motion(self, event):
-        if self._stroke is not None and event.inaxes is self.ax_img and event.xdata is not None:
-            self._stroke.append((event.xdata, event.ydata))
+        if self._drag is None or event.inaxes is not self.ax_img or event.xdata is None:
+            return
+        d = self.session.desired + (event.xdata - self._drag[0], event.ydata - self._drag[1])
+        d = np.vstack([d, d[:1]])
+        self._target_line.set_data(d[:, 0], d[:, 1])
+        self.fig.canvas.draw_idle()
 
     def _on_release(self, event):
-        if self._stroke is not None:
-            stroke, self._stroke = self._stroke, None
-            self._act(self.session.freehand, stroke)
+        for key in self.sliders:  # one slider drag is one undo step
+            if event.inaxes is self.sliders[key].ax:
+                self.session.end_group()
+        if self._drag is not None:
+            (x0, y0), self._drag = self._drag, None
+            if event.xdata is not None and event.inaxes is self.ax_img:
+                dx, dy = event.xdata - x0, event.ydata - y0
+                if abs(dx) + abs(dy) > 0.5:
+                    self._act(self.session.move, round(dx, 1), round(dy, 1))
+                    return
+            self.redraw()
+
+    def _on_scroll(self, event):
+        if event.inaxes is not self.ax_img or event.xdata is None:
+            return
+        s = self.session
+        up = event.button == "up"
+        over_shape = (self.mode == "shape" and s.shape is not None and s.desired is not None
+                      and contains(s.desired, (event.xdata, event.ydata)))
+        if over_shape and event.key == "shift":
+            self._act(s.rotate, 5.0 if up else -5.0, group="wheel-rotate")
+        elif over_shape:
+            self._act(s.scale_by, 1.05 if up else 1 / 1.05, group="wheel-scale")
+        else:
+            self.zoom(1 / ZOOM_STEP if up else ZOOM_STEP, (event.xdata, event.ydata))
+
+    def zoom(self, factor, center):
+        """Zoom the image view by `factor` (< 1 zooms in) around `center`, never past the whole image."""
+        h, w = self.session.image.shape[:2]
+        ax = self.ax_img
+        (x0, x1), (y1, y0) = ax.get_xlim(), ax.get_ylim()  # y grows downwards
+        cx, cy = center
+        nx0, nx1 = cx + (x0 - cx) * factor, cx + (x1 - cx) * factor
+        ny0, ny1 = cy + (y0 - cy) * factor, cy + (y1 - cy) * factor
+        fx0, fx1, fy0, fy1 = -0.5, w - 0.5, -0.5, h - 0.5
+        if nx1 - nx0 >= fx1 - fx0 or ny1 - ny0 >= fy1 - fy0:
+            nx0, nx1, ny0, ny1 = fx0, fx1, fy0, fy1
+        else:
+            shift_x = max(fx0 - nx0, 0) - max(nx1 - fx1, 0)
+            shift_y = max(fy0 - ny0, 0) - max(ny1 - fy1, 0)
+            nx0, nx1, ny0, ny1 = nx0 + shift_x, nx1 + shift_x, ny0 + shift_y, ny1 + shift_y
+        ax.set_xlim(nx0, nx1)
+        ax.set_ylim(ny1, ny0)
+        self.fig.canvas.draw_idle()
 
     def _on_key(self, event):
+        if any(box.capturekeystrokes for box in self.boxes.values()):
+            return  # typing a pose value
         key = event.key
-        modes = {"c": "crop", "o": "object", "d": "draw", "f": "freehand", "l": "shape"}
+        s = self.session
         moves = {"left": (-5, 0), "right": (5, 0), "up": (0, -5), "down": (0, 5)}
-        if key in modes:
-            self._set_mode(modes[key])
-            self.session.message = f"mode: {modes[key]}"
-            if key == "l" and self.session.shape is None:
-                self._act(self.session.choose_shape, LIBRARY[0])
+        armed, self._armed = self._armed, None
+        if key in MODES:
+            self._set_mode(MODES[key])
+            s.message = f"mode {MODES[key]}: {MODE_HINTS[MODES[key]]}"
+            if key == "l" and s.shape is None:
+                self.radio.set_active(0)  # fits the first shape
+                return
             self.redraw()
-        elif key == "enter":
-            self._act(self.session.close_polygon)
+        elif key == "enter" and self.mode == "draw":
+            verts = list(self.poly.verts)
+            if len(verts) >= 3:
+                self.poly.verts = verts  # closes it
+                self._poly_done = True
+            self._act(s.set_polygon, verts)
+        elif key == "i" and self.mode == "draw" and s.polygon and event.xdata is not None:
+            self._act(s.set_polygon, _insert_vertex(s.polygon, (event.xdata, event.ydata)))
         elif key in moves:
-            self._act(self.session.move, *moves[key])
+            self._act(s.move, *moves[key])
         elif key in ("[", "]"):
-            self._act(self.session.rotate, -5.0 if key == "[" else 5.0)
+            self._act(s.rotate, -5.0 if key == "[" else 5.0)
         elif key in ("+", "=", "-"):
-            self._act(self.session.scale_by, 0.95 if key == "-" else 1.05)
+            self._act(s.scale_by, 1 / 1.05 if key == "-" else 1.05)
+        elif key in ("n", "p"):
+            self._act(s.browse, 1 if key == "n" else -1)
         elif key == "u":
-            self.session.undo()
-            self.redraw()
+            self._act(s.undo)
         elif key == "r":
-            self.session.reset()
+            self._act(s.reset)
+            self._set_mode("crop")
             self.redraw()
         elif key == "s":
-            try:
-                self.saved = self.session.save(self.out_path)
-            except InvalidInput as exc:
-                self.session.message = str(exc)
-            self.redraw()
+            self._save(confirmed=armed == "s")
         elif key == "q":
-            import matplotlib.pyplot as plt
+            self._quit(confirmed=armed == "q")
 
-            plt.close(self.fig)
+    def _save(self, confirmed=False):
+        s = self.session
+        problem = s.save_problem()
+        if problem and not confirmed:
+            s.message = f"not saved: {problem}. Press s again to save anyway"
+            self._armed = "s"
+            self.redraw()
+            return
+        try:
+            self.saved = s.save(self.out_path)
+        except InvalidInput as exc:
+            s.message = f"not saved: {exc}"
+        self.redraw()
+
+    def _quit(self, confirmed=False):
+        import matplotlib.pyplot as plt
+
+        if self.session.unsaved and not confirmed:
+            self.session.message = ("there are unsaved changes" + (f" since {self.saved}" if self.saved else "")
+                                    + ": press s to save, or q again to quit without saving")
+            self._armed = "q"
+            self.redraw()
+            return
+        plt.close(self.fig)
+
+    @property
+    def unsaved(self):
+        """Whether the window holds choices not in a saved file (quitting then is an exit code 1)."""
+        return self.session.unsaved
 
     # -- drawing ------------------------------------------------------------
+    def _sync_widgets(self):
+        """Put every widget in the session's state (after undo, reset, a refused step)."""
+        s = self.session
+        values = {**s.tolerances, **{k: s.selection[k] for k in SELECTION_RANGES}}
+        for key, slider in self.sliders.items():
+            if slider.val != values[key]:
+                slider.eventson = False
+                slider.set_val(values[key])
+                slider.eventson = True
+        for key, box in self.boxes.items():
+            if not box.capturekeystrokes:
+                box.eventson = False
+                box.set_val(f"{s.pose[key]:g}")
+                box.eventson = True
+        for radio, value in ((self.radio, s.shape), (self.method_radio, s.selection["method"])):
+            labels = [t.get_text() for t in radio.labels]
+            if value in labels and radio.value_selected != value:
+                radio.eventson = False
+                radio.set_active(labels.index(value))
+                radio.eventson = True
+        if s.polygon is not None:
+            if list(self.poly.verts) != s.polygon:
+                self.poly.verts = s.polygon
+                self._poly_done = True
+        elif self._poly_done:
+            self.poly.clear()
+            self._poly_done = False
+        self.poly.set_visible(self.mode == "draw")
+
+    def _sync_view(self):
+        """Show the crop (or the whole image) when it changes; keep the user's zoom otherwise."""
+        s = self.session
+        if s.roi == self._shown_roi:
+            return
+        self._shown_roi = s.roi
+        h, w = s.image.shape[:2]
+        if s.roi is None:
+            x0, x1, y0, y1 = -0.5, w - 0.5, -0.5, h - 0.5
+        else:
+            x, y, rw, rh = s.roi
+            m = 0.04 * max(rw, rh)
+            x0, x1 = max(x - m, -0.5), min(x + rw + m, w - 0.5)
+            y0, y1 = max(y - m, -0.5), min(y + rh + m, h - 0.5)
+        self.ax_img.set_xlim(x0, x1)
+        self.ax_img.set_ylim(y1, y0)
+        toolbar = getattr(self.fig.canvas, "toolbar", None)
+        if toolbar is not None and hasattr(toolbar, "update"):
+            toolbar.update()  # Home goes back to this view
+
     def redraw(self):
+        import matplotlib.patches as patches
+
         from .plotting import CONTOUR_COLOURS, FINGER_COLOURS
 
         s = self.session
+        self._sync_widgets()
+        self._sync_view()
         for artist in self._overlay:
             artist.remove()
         self._overlay = []
         ax = self.ax_img
         add = self._overlay.extend
         if s.roi is not None:
-            import matplotlib.patches as patches
-
             x, y, w, h = s.roi
             rect = patches.Rectangle((x, y), w, h, fill=False, ec="white", ls="--", lw=1.2)
             ax.add_patch(rect)
             self._overlay.append(rect)
         if s.region is not None:
             c = np.vstack([s.region.contour, s.region.contour[:1]])
-            add(ax.plot(c[:, 0], c[:, 1], color=CONTOUR_COLOURS["Ci"], lw=1.5))
+            add(ax.plot(c[:, 0], c[:, 1], color=WARN if s.leak else CONTOUR_COLOURS["Ci"], lw=1.5))
             add(ax.plot(*s.region.centroid, "+", color="magenta", ms=12, mew=2))
         if s.point is not None:
             add(ax.plot(*s.point, "x", color="yellow", ms=8, mew=2))
-        if s.vertices:
-            v = np.array(s.vertices)
-            add(ax.plot(v[:, 0], v[:, 1], "o-", color=CONTOUR_COLOURS["Cd"], ms=4, lw=1.2))
-        if s.desired is not None:
-            d = np.vstack([s.desired, s.desired[:1]])
-            add(ax.plot(d[:, 0], d[:, 1], color=CONTOUR_COLOURS["Cd"], lw=1.5))
-        if s.grasp is not None:
-            x0, y0 = s.grasp.center
-            for f in s.grasp.fingers:
+        d = np.zeros((0, 2)) if s.desired is None else np.vstack([s.desired, s.desired[:1]])
+        self._target_line = ax.plot(d[:, 0], d[:, 1], color=CONTOUR_COLOURS["Cd"], lw=1.5)[0]
+        self._overlay.append(self._target_line)
+        g = s.grasp
+        if g is not None:
+            x0, y0 = g.center
+            for f in g.fingers:
                 add(ax.plot([x0, f.contact[0]], [y0, f.contact[1]], color=FINGER_COLOURS[f.name], lw=2.5))
-                add([ax.text(*f.contact, f.name, color="white", fontsize=9, fontweight="bold",
+                add([ax.text(*f.contact, f.name, color="white", fontsize=8, fontweight="bold", clip_on=True,
                              bbox={"fc": FINGER_COLOURS[f.name], "ec": "none", "pad": 1})])
-        ax.set_title(f"mode: {self.mode}", fontsize=10)
+        self.mode_text.set_text(f"mode: {self.mode}  ({MODE_HINTS[self.mode].split(';')[0]})")
+        area = f"object {s.region.area:,.0f} px" if s.region is not None else "no object yet"
+        self.mode_text.set_text(self.mode_text.get_text() + f"   {area}")
         self._draw_profiles()
+        self.why.set_text("\n".join(s.explanation()))
+        self.why.set_color("black" if g is not None else WARN)
         self.status.set_text(s.message)
+        self.status.set_color(WARN if (s.leak or s.problem or s.message.startswith("not ")) else "#1f5fd6")
         self.fig.canvas.draw_idle()
 
     def _draw_profiles(self):
         from .plotting import CONTOUR_COLOURS, FINGER_COLOURS
+        from .polar import polar_profile
 
         ax = self.ax_prof
         ax.clear()
-        g = self.session.grasp
         s = self.session
+        g = s.grasp
         if g is not None:
             theta = g.initial.theta_deg
             ax.plot(theta, g.initial.r, color=CONTOUR_COLOURS["Ci"], label="$C_i$")
             ax.plot(theta, g.desired.r, color=CONTOUR_COLOURS["Cd"], label="$C_d$")
             ax.plot(theta, g.difference, color="black", lw=1, label="D")
             ax.plot(g.candidate_theta_deg, g.candidate_delta_r, "o", mfc="none", mec="0.3", ms=4, label="peaks")
-            for f in g.fingers:
-                ax.axvline(f.theta_deg, color=FINGER_COLOURS[f.name], lw=1.8)
-            ax.set_title(f"θc = {g.theta_c_deg:g}°, φ = {g.phi_deg:g}°", fontsize=10)
-            ax.legend(fontsize=7, loc="upper right")
+            for f in g.fingers:  # clip_on False: a finger at 0 deg must not hide on the axis edge
+                ax.axvline(f.theta_deg, color=FINGER_COLOURS[f.name], lw=1.8, clip_on=False)
+                ax.annotate(f.name, (f.theta_deg, 1.0), xycoords=("data", "axes fraction"), ha="center",
+                            va="bottom", fontsize=7, color=FINGER_COLOURS[f.name], annotation_clip=False)
+            ax.set_title(f"grasp {s.rank + 1}/{s.n_ranked}: θc = {g.theta_c_deg:g}°, φ = {g.phi_deg:g}°, "
+                         f"score {g.total_delta_r:.1f} px", fontsize=9, pad=12)
+            ax.legend(fontsize=7, loc="lower right", ncol=4)
         elif s.region is not None and s.desired is not None:
-            from .polar import polar_profile
-
             try:
-                pi = polar_profile(s.region.contour, s.region.centroid)
-                pd = polar_profile(s.desired, s.region.centroid)
+                step = s.selection.get("step_deg", 1.0)
+                pi = polar_profile(s.region.contour, s.region.centroid, step)
+                pd = polar_profile(s.desired, s.region.centroid, step)
                 ax.plot(pi.theta_deg, pi.r, color=CONTOUR_COLOURS["Ci"])
                 ax.plot(pd.theta_deg, pd.r, color=CONTOUR_COLOURS["Cd"])
                 ax.plot(pi.theta_deg, pi.r - pd.r, color="black", lw=1)
             except InvalidInput:
                 pass
-            ax.set_title("no valid grasp", fontsize=10, color="#d62728")
+            if s.candidates is not None:  # the peaks the selection kept, so the plot and the count agree
+                ax.plot(*s.candidates, "o", mfc="none", mec="0.3", ms=4)
+            ax.set_title("no valid grasp", fontsize=9, color=WARN, pad=12)
         else:
-            ax.set_title("profiles appear here", fontsize=10, color="0.5")
-        ax.set_xlim(0, 360)
+            ax.set_title("profiles appear here", fontsize=9, color="0.5", pad=12)
+        ax.set_xlim(-6, 366)
+        ax.set_xticks(range(0, 361, 60))
         ax.axhline(0, color="0.6", lw=0.8)
-        ax.set_xlabel("θ (deg)", fontsize=9)
-        ax.tick_params(labelsize=8)
+        ax.set_xlabel("θ (deg)", fontsize=8, labelpad=1)
+        ax.tick_params(labelsize=7)

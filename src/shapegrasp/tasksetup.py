@@ -5,7 +5,7 @@ click on the object, the segmentation parameters, the desired contour in
 image pixels and the selection parameters::
 
     {
-      "version": 1,
+      "version": 2,
       "image": "frame.png",           # or null
       "camera": null,                  # or a camera spec, e.g. "device:0"
       "roi": [x, y, w, h],             # or null
@@ -13,8 +13,15 @@ image pixels and the selection parameters::
       "segmentation": {"hue_tol": 10, "sat_tol": 80, "val_tol": 80},
       "desired": [[x, y], ...],
       "selection": {"step_deg": 1.0, "tolerance_deg": 2.0, "min_spread_deg": 90.0,
-                    "method": "paper", "hand": "barrett"}
+                    "method": "paper", "hand": "barrett"},
+      "grasp": {"rank": 0, "theta_c_deg": 20.0, "phi_deg": 120.0,   # or null: the best one
+                "finger_theta_deg": [140.0, 260.0, 20.0], "total_delta_r": 29.5}
     }
+
+``grasp`` (new in version 2) is the ranked grasp the user picked in the
+setup window: its rank among ``select_grasp``'s ranked grasps and what it
+was, so a reader can check that the same grasp is found again
+(:func:`chosen_grasp`). Version 1 files (no ``grasp``) are still read.
 
 ``select``, ``run`` and (for the selection part) ``simulate`` accept it
 through ``--setup``. A malformed or older file is a clear error naming the
@@ -31,9 +38,11 @@ from ._files import atomic_path
 from .contours import as_contour
 from .errors import InvalidInput
 
-__all__ = ["TaskSetup", "load_setup", "save_setup", "SETUP_FILE_VERSION"]
+__all__ = ["TaskSetup", "load_setup", "save_setup", "chosen_grasp", "SETUP_FILE_VERSION"]
 
-SETUP_FILE_VERSION = 1
+SETUP_FILE_VERSION = 2
+READABLE_VERSIONS = (1, 2)
+GRASP_KEYS = ("rank", "theta_c_deg", "phi_deg", "finger_theta_deg", "total_delta_r")
 SEGMENTATION_KEYS = {"hue_tol", "sat_tol", "val_tol", "neighbourhood", "close_px", "min_area"}
 SELECTION_KEYS = {"step_deg", "tolerance_deg", "min_spread_deg", "method", "hand"}
 
@@ -49,6 +58,7 @@ class TaskSetup:
     selection: dict = field(default_factory=dict)
     image: str = None
     camera: str = None
+    grasp: dict = None
 
     def to_dict(self):
         return {
@@ -60,6 +70,7 @@ class TaskSetup:
             "segmentation": dict(self.segmentation),
             "desired": np.asarray(self.desired).tolist(),
             "selection": dict(self.selection),
+            "grasp": None if self.grasp is None else dict(self.grasp),
         }
 
 
@@ -77,11 +88,12 @@ def from_dict(data, where="setup"):
     version = data.get("version")
     if version is None:
         raise InvalidInput(f"{where}: field 'version' is missing (this shapegrasp reads version {SETUP_FILE_VERSION})")
-    if version != SETUP_FILE_VERSION:
-        age = "older" if isinstance(version, int) and version < SETUP_FILE_VERSION else "not"
+    if version not in READABLE_VERSIONS or isinstance(version, bool):
+        age = "older than" if isinstance(version, int) and version < min(READABLE_VERSIONS) else "not"
         raise InvalidInput(f"{where}: field 'version' is {version!r}, {age} a version this shapegrasp reads "
-                           f"({SETUP_FILE_VERSION})")
-    unknown = set(data) - {"version", "image", "camera", "roi", "point", "segmentation", "desired", "selection"}
+                           f"({', '.join(map(str, READABLE_VERSIONS))})")
+    fields = {"version", "image", "camera", "roi", "point", "segmentation", "desired", "selection"}
+    unknown = set(data) - fields - ({"grasp"} if version >= 2 else set())
     if unknown:
         raise InvalidInput(f"{where}: unknown field '{sorted(unknown)[0]}'")
     if "point" not in data:
@@ -109,7 +121,57 @@ def from_dict(data, where="setup"):
         if data.get(key) is not None and not isinstance(data[key], str):
             raise InvalidInput(f"{where}: field '{key}' must be a string or null")
     return TaskSetup(point=point, desired=desired, roi=roi, segmentation=out["segmentation"],
-                     selection=out["selection"], image=data.get("image"), camera=data.get("camera"))
+                     selection=out["selection"], image=data.get("image"), camera=data.get("camera"),
+                     grasp=_grasp(data.get("grasp"), where))
+
+
+def _grasp(value, where):
+    if value is None:
+        return None
+    if not isinstance(value, dict) or set(value) != set(GRASP_KEYS):
+        raise InvalidInput(f"{where}: field 'grasp' must be null or an object with {', '.join(GRASP_KEYS)}")
+    rank = value["rank"]
+    if not isinstance(rank, int) or isinstance(rank, bool) or rank < 0:
+        raise InvalidInput(f"{where}: field 'grasp.rank' must be an integer >= 0, got {rank!r}")
+    out = {"rank": rank}
+    for key in ("theta_c_deg", "phi_deg", "total_delta_r"):
+        out[key] = _numbers([value[key]], 1, f"grasp.{key}", where)[0]
+    fingers = value["finger_theta_deg"]
+    out["finger_theta_deg"] = list(_numbers(fingers, len(fingers) if isinstance(fingers, list) else -1,
+                                            "grasp.finger_theta_deg", where))
+    return out
+
+
+def chosen_grasp(setup, best):
+    """The grasp the setup's user picked, from `best` (what ``select_grasp`` returns for its target).
+
+    Parameters
+    ----------
+    setup : TaskSetup
+    best : Grasp
+
+    Returns
+    -------
+    Grasp
+        ``best`` itself when the setup picked none (or the best one), else
+        ``best.option(rank)``.
+
+    Raises
+    ------
+    InvalidInput
+        The picked grasp is no longer at its rank (other settings, another image).
+    """
+    if setup.grasp is None or setup.grasp["rank"] == 0:
+        return best
+    g = setup.grasp
+    rank = g["rank"]
+    if rank < len(best.ranked):
+        opt = best.ranked[rank]
+        if (abs(opt.theta_c_deg - g["theta_c_deg"]) < 1e-6 and abs(opt.phi_deg - g["phi_deg"]) < 1e-6):
+            return best.option(rank)
+    raise InvalidInput(f"the setup's grasp {rank + 1} (theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg) "
+                       f"is not at that rank among the {len(best.ranked)} grasps found now: "
+                       "set it up again on this image")
 
 
 def load_setup(path):
@@ -125,7 +187,7 @@ def load_setup(path):
 
 
 def save_setup(setup, path):
-    """Write a setup file atomically."""
+    """Write a setup file atomically, with the mode the umask gives a new file."""
     path = Path(path)
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(setup.to_dict(), indent=1))
