@@ -60,3 +60,11 @@ def rotate(contour, center, angle_deg):
     c, s = np.cos(t), np.sin(t)
     d = contour - center
     return np.column_stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1]]) + center
+
+
+def heptagon(center, seed=1, radius=50.0, n=7):
+    """An irregular polygon inside the disk, graspable in several ways."""
+    rng = np.random.default_rng(seed)
+    t = np.deg2rad(np.arange(n) * 360.0 / n + 10.0)
+    r = radius + rng.uniform(-4, 4, n)
+    return [(float(center[0] + ri * np.cos(ti)), float(center[1] + ri * np.sin(ti))) for ri, ti in zip(r, t)]

@@ -15,7 +15,7 @@ from matplotlib.backend_bases import KeyEvent, MouseEvent, NavigationToolbar2  #
 from matplotlib.testing.widgets import click_and_drag  # noqa: E402
 from matplotlib.text import Text  # noqa: E402
 
-from common import disk_image  # noqa: E402
+from common import disk_image, heptagon  # noqa: E402
 from shapegrasp.contours import contains  # noqa: E402
 from shapegrasp.setup_gui import SetupSession, SetupWindow  # noqa: E402
 from shapegrasp.tasksetup import load_setup  # noqa: E402
@@ -49,14 +49,6 @@ def _key(win, key, x=None, y=None):
     canvas = win.fig.canvas
     px, py = win.ax_img.transData.transform((x, y)) if x is not None else (0, 0)
     canvas.callbacks.process("key_press_event", KeyEvent("key_press_event", canvas, key, px, py))
-
-
-def heptagon(center, seed=1, radius=50.0, n=7):
-    """An irregular polygon inside the disk, graspable in several ways."""
-    rng = np.random.default_rng(seed)
-    t = np.deg2rad(np.arange(n) * 360.0 / n + 10.0)
-    r = radius + rng.uniform(-4, 4, n)
-    return [(float(center[0] + ri * np.cos(ti)), float(center[1] + ri * np.sin(ti))) for ri, ti in zip(r, t)]
 
 
 def _draw_polygon(win, verts):

@@ -1,7 +1,8 @@
 """The ``shapegrasp`` command line.
 
 Exit codes: 0 success, 2 bad input or usage (one line on stderr), 3 no
-valid grasp (with the reason), 1 an internal error (a bug: please report).
+valid grasp (with the reason), 4 the setup window closed with its work
+unsaved, 1 an internal error (a bug: please report).
 """
 
 import argparse
@@ -13,7 +14,7 @@ from . import __version__, hands
 from .errors import InvalidInput, NoValidGrasp, ShapeGraspError
 from .selection import METHODS
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -242,11 +243,15 @@ def cmd_setup(args):
     session = SetupSession(image, image_ref=args.image, camera=args.camera)
     window = SetupWindow(session, args.output)
     plt.show()
-    if window.saved:
+    if window.saved and not window.unsaved:
         print(f"setup written to {window.saved}")
+        return EXIT_OK
+    if window.saved:
+        print(f"setup written to {window.saved}, but the window was closed with later changes unsaved",
+              file=sys.stderr)
     else:
         print("closed without saving (press s to save)", file=sys.stderr)
-    return EXIT_OK
+    return EXIT_NOT_SAVED
 
 
 def cmd_hand_emulator(args):

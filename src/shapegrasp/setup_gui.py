@@ -414,10 +414,11 @@ class SetupWindow:
                 slider.set_val(values[key])
                 slider.eventson = True
         for key, box in self.boxes.items():
-            if not box.capturekeystrokes:
+            if not box.capturekeystrokes:  # blank while the target is not a library shape
                 box.eventson = False
-                box.set_val(f"{s.pose[key]:g}")
+                box.set_val(f"{s.pose[key]:g}" if s.shape is not None else "")
                 box.eventson = True
+                box.cursor.set_visible(False)
         for radio, value in ((self.radio, s.shape), (self.method_radio, s.selection["method"])):
             labels = [t.get_text() for t in radio.labels]
             if value in labels and radio.value_selected != value:
