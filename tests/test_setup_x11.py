@@ -172,3 +172,43 @@ def test_real_tk_window_drag_edit_browse_and_screenshot(display, tmp_path):
     assert saved.point == pytest.approx((160, 150), abs=2.0)
     assert saved.grasp["rank"] == st["rank"]
     assert tuple(saved.desired[2]) == pytest.approx(pos["moved_data"], abs=1.5)
+
+
+TAB = r"""
+import sys
+import matplotlib
+matplotlib.use("TkAgg")
+import matplotlib.pyplot as plt
+sys.path.insert(0, sys.argv[2])
+from common import disk_image
+from shapegrasp.setup_gui import SetupSession, SetupWindow
+win = SetupWindow(SetupSession(disk_image()), sys.argv[1] + "/setup.json")
+timer = win.fig.canvas.new_timer(interval=800)
+timer.single_shot = True
+timer.add_callback(lambda: print("ready", *win.screen_position(160, 150), flush=True))
+timer.start()
+plt.show()
+print("closed", win.session.point, flush=True)
+"""
+
+
+def test_bug9_tab_does_not_take_the_keys_away(display, tmp_path):
+    env = dict(os.environ, DISPLAY=display)
+    proc = subprocess.Popen([sys.executable, "-c", TAB, str(tmp_path), str(Path(__file__).parent)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline().split()
+        assert line[:1] == ["ready"], proc.stderr.read()
+        for args in (["mousemove", line[1], line[2]], ["key", "Tab"], ["key", "Tab"], ["key", "o"], ["click", "1"],
+                     ["key", "q"], ["key", "q"]):  # q twice: the first asks about the unsaved click
+            subprocess.run(["xdotool", *args], env=env, check=True, timeout=20)
+            time.sleep(0.4)
+        try:
+            out, err = proc.communicate(timeout=8)
+        except subprocess.TimeoutExpired:
+            pytest.fail("after Tab the window took no more keys (q did not close it)")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert "closed (160" in out, err

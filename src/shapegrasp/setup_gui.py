@@ -451,8 +451,9 @@ class SetupWindow:
         self.ax_img.set_xlim(x0, x1)
         self.ax_img.set_ylim(y1, y0)
         toolbar = getattr(self.fig.canvas, "toolbar", None)
-        if toolbar is not None and hasattr(toolbar, "update"):
-            toolbar.update()  # Home goes back to this view
+        if toolbar is not None and hasattr(toolbar, "push_current"):
+            toolbar.update()  # Home goes back to this view, also after a wheel zoom
+            toolbar.push_current()
 
     def redraw(self):
         import matplotlib.patches as patches

@@ -1,0 +1,88 @@
+"""SetupSession on generated cases: random objects, targets and actions, with invariants checked after each."""
+
+import numpy as np
+import pytest
+
+from common import disk_image
+from shapegrasp.contours import contains
+from shapegrasp.selection import select_grasp
+from shapegrasp.setup_session import LIBRARY, SetupSession
+from shapegrasp.tasksetup import chosen_grasp, load_setup
+
+ACTIONS = ("move", "rotate", "scale", "browse", "tolerance", "selection", "shape", "undo")
+
+
+def _case(rng):
+    h, w = 240, 320
+    center = (int(rng.integers(110, 210)), int(rng.integers(90, 150)))
+    radius = int(rng.integers(40, 80))
+    colour = tuple(int(c) for c in rng.integers(0, 256, 3))
+    colour = (colour[0] // 4, colour[1] // 4, 150 + colour[2] // 3)  # saturated enough to stand out from the grey
+    return disk_image(colour_bgr=colour, size=(h, w), center=center, radius=radius), center
+
+
+def _check(s):
+    """What the window shows is derived from the state, and is consistent."""
+    if s.region is not None and s.desired is not None:
+        assert (s.grasp is None) == (s.problem is not None)
+    if s.grasp is not None:
+        assert contains(s.desired, s.region.centroid)
+        assert 0 <= s.rank < s.n_ranked
+        assert s.grasp.theta_c_deg == s.best.ranked[s.rank].theta_c_deg
+    if s.shape is not None and s.desired is not None:
+        assert contains(s.desired, s.region.centroid)  # a refused step never leaves the centre out
+
+
+@pytest.mark.slow
+def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_path):
+    rng = np.random.default_rng(2026)
+    n_cases, n_actions, graspable, round_trips, refused = 30, 12, 0, 0, 0
+    for case in range(n_cases):
+        image, center = _case(rng)
+        s = SetupSession(image)
+        assert s.click_object(center[0] + 0.5, center[1] + 0.5)
+        s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
+        _check(s)
+        for _ in range(n_actions):
+            before = s._snapshot()
+            action = ACTIONS[int(rng.integers(len(ACTIONS)))]
+            if action == "move":
+                done = s.move(*rng.normal(0, 15, 2).round(1))
+            elif action == "rotate":
+                done = s.rotate(float(rng.integers(-30, 31)))
+            elif action == "scale":
+                done = s.scale_by(float(rng.uniform(0.7, 1.4)))
+            elif action == "browse":
+                done = s.browse(int(rng.choice([-1, 1])))
+            elif action == "tolerance":
+                done = s.set_tolerance(hue_tol=int(rng.integers(0, 40)))
+            elif action == "selection":
+                done = s.set_selection(tolerance_deg=float(rng.choice([1.0, 2.0, 4.0])))
+            elif action == "shape":
+                done = s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
+            else:
+                done = s.undo()
+            if action in ("move", "rotate", "scale") and not done and "not moved" in s.message:
+                refused += 1
+                assert s._snapshot() == before  # refused: nothing changed, nothing to undo
+            _check(s)
+            if done and action != "undo":
+                after = s._snapshot()
+                s.undo()
+                assert s._snapshot() == before  # one undo restores the state before the action
+                s._push()
+                for k, v in after.items():
+                    setattr(s, k, v)
+                s._update()
+        if s.grasp is None:
+            continue
+        graspable += 1
+        path = s.save(tmp_path / f"s{case}.json")
+        setup = load_setup(path)
+        best = select_grasp(s.region.contour, setup.desired, center=s.region.centroid, **setup.selection)
+        again = chosen_grasp(setup, best)
+        if (again.theta_c_deg, again.phi_deg) == (s.grasp.theta_c_deg, s.grasp.phi_deg):
+            round_trips += 1
+    print(f"{graspable}/{n_cases} graspable, {round_trips}/{graspable} saved grasps found again, "
+          f"{refused} refused pose steps")
+    assert graspable >= n_cases // 3 and round_trips == graspable
