@@ -60,6 +60,7 @@ def _draw_polygon(win, verts):
 
 def _no_rendering(win):
     """Agg's draw_idle renders at once (0.1-0.3 s); these tests check the state, the layout test renders."""
+    win.fig.canvas.draw()  # once, so widgets that need a renderer (TextBox's cursor) have one
     win.fig.canvas.draw_idle = lambda *args, **kwargs: None
     return win
 
@@ -426,3 +427,45 @@ def test_polygon_selector_never_sees_a_click_outside_draw_mode(window):
     c = np.mean(s.desired, axis=0)
     _click(window, c[0] + 3, c[1])
     assert len(window.poly.verts) == 0 and s.polygon is None and contains(s.desired, c)
+
+
+def test_freehand_stroke_with_the_lasso(window):
+    s = window.session
+    _object(window)
+    _key(window, "f")
+    t = np.linspace(0, 2 * np.pi, 40)
+    pts = np.column_stack([160 + 45 * np.cos(t), 120 + 45 * np.sin(t)])
+    _mouse(window, "button_press_event", *pts[0])
+    for p in pts[1:]:
+        _mouse(window, "motion_notify_event", *p)
+    _mouse(window, "button_release_event", *pts[-1])
+    assert s.stroke is not None and len(s.desired) >= 39 and s.polygon is None
+    _key(window, "right")
+    assert "freehand stroke" in s.message
+
+
+def test_undo_puts_the_radio_buttons_back(window):
+    s = window.session
+    _object(window)
+    window.radio.set_active(2)
+    window.radio.set_active(5)
+    assert s.shape == "star"
+    _key(window, "u")
+    assert s.shape == "rounded-rectangle" and window.radio.value_selected == "rounded-rectangle"
+
+
+def test_the_window_says_how_far_each_finger_is_from_a_dent(window):
+    # The issue's three-dent target (dents at 1, 154 and 206 deg): the window must say which grasp and why.
+    from shapegrasp.shapes import dent_target
+
+    s = window.session
+    _object(window)
+    s.set_polygon(dent_target(s.region.contour, s.region.centroid, [1, 154, 206], 10.0))
+    window.redraw()
+    text = window.why.get_text()
+    assert s.grasp is not None and "method 'paper'" in text and "within 2 deg" in text
+    for f in s.grasp.fingers:
+        assert f"{f.name} {f.theta_deg:g} deg (" in text
+    window.sliders["tolerance_deg"].set_val(0.5)  # stricter: some finger may now sit off its dent, and it says so
+    text = window.why.get_text()
+    assert "within 0.5 deg" in text or "no valid grasp" in text

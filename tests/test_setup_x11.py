@@ -82,7 +82,7 @@ class Gui:
         self.proc = subprocess.Popen([sys.executable, "-c", GUI, str(tmp_path), str(Path(__file__).parent)],
                                      env=self.env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
-    def x(self, *args, pause=0.35):
+    def x(self, *args, pause=0.12):
         out = subprocess.run(["xdotool", *map(str, args)], env=self.env, check=True, timeout=20,
                              capture_output=True, text=True).stdout
         time.sleep(pause)
@@ -94,11 +94,11 @@ class Gui:
         return json.loads(line[len(tag):]) if line[len(tag):].strip() else None
 
     def state(self):
-        self.x("key", "w", pause=0.6)
+        self.x("key", "w", pause=0)
         return self.read("state")
 
     def move(self, p):
-        self.x("mousemove", *p, pause=0.2)
+        self.x("mousemove", *p, pause=0.05)
 
     def click(self, p, button=1):
         self.move(p)
@@ -106,10 +106,10 @@ class Gui:
 
     def drag(self, a, b, steps=6):
         self.move(a)
-        self.x("mousedown", 1, pause=0.2)
+        self.x("mousedown", 1, pause=0.1)
         for t in range(1, steps + 1):
             self.move([round(a[i] + (b[i] - a[i]) * t / steps) for i in (0, 1)])
-        self.x("mouseup", 1, pause=0.6)
+        self.x("mouseup", 1, pause=0.3)
 
     def screenshot(self, title, path):
         from PIL import ImageGrab
