@@ -45,6 +45,7 @@ def ready():
 
 def report():
     s = win.session
+    win.fig.canvas.draw()  # what the state says is on the screen
     print("state", json.dumps({"pose": s.pose, "polygon": s.polygon, "rank": s.rank, "n_ranked": s.n_ranked,
                                "shape": s.shape, "message": s.message, "saved": str(win.saved)}), flush=True)
 
@@ -151,10 +152,10 @@ def test_real_tk_window_drag_edit_browse_and_screenshot(display, tmp_path):
         assert st["polygon"][2] == pytest.approx(pos["moved_data"], abs=1.5)
         assert st["n_ranked"] >= 3
         gui.x("key", "n")
-        gui.x("key", "n")
         gui.click(pos["next"])
         st = gui.state()
-        assert st["rank"] == 3 % st["n_ranked"]
+        assert st["rank"] == 2 and "grasp 3 of" in st["message"]
+        time.sleep(0.8)  # let Tk show the last draw
         size = gui.screenshot(title, tmp_path / "setup_window.png")
         assert size[0] >= 1000
         if os.environ.get("SHAPEGRASP_SCREENSHOT"):

@@ -425,6 +425,9 @@ class SetupWindow:
                 radio.eventson = False
                 radio.set_active(labels.index(value))
                 radio.eventson = True
+        shown = "#1f5fd6" if s.shape is not None else "0.85"  # greyed while the target is drawn, not picked
+        if self.radio.activecolor != shown:
+            self.radio.activecolor = shown
         if s.polygon is not None:
             if list(self.poly.verts) != s.polygon:
                 self.poly.verts = s.polygon

@@ -434,7 +434,8 @@ class SetupSession:
         if self.rank == 0:
             why = f"the highest score (total push {g.total_delta_r:.1f} px) of {best.valid_grasps} valid grasps"
         else:
-            why = f"chosen by you; the best scores {best.total_delta_r:.1f} px"
+            why = (f"grasp {self.rank + 1} of {self.n_ranked}, chosen by you: total push {g.total_delta_r:.1f} px "
+                   f"(the best is {best.total_delta_r:.1f} px)")
         lines = [f"method '{method}': {why}",
                  f"side angles equal within {tol:g} deg, spread phi {g.phi_deg:g} >= {spread:g} deg"]
         peaks = np.asarray(best.candidate_theta_deg, float)
