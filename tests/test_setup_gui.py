@@ -402,8 +402,8 @@ def test_bug11_nothing_is_clipped_or_overlaps(tmp_path, size_px, image_hw):
             if t.axes is win.ax_img:
                 continue  # finger labels sit on the image, clipped to it
             b = t.get_window_extent(renderer)
-            assert fig_box.x0 - 1 <= b.x0 and b.x1 <= fig_box.x1 + 1 and fig_box.y0 - 1 <= b.y0 and b.y1 <= fig_box.y1 + 1, (
-                f"{t.get_text()[:40]!r} is clipped: {b} in {fig_box}")
+            inside = fig_box.x0 - 1 <= b.x0 and b.x1 <= fig_box.x1 + 1 and fig_box.y0 - 1 <= b.y0 and b.y1 <= fig_box.y1 + 1
+            assert inside, f"{t.get_text()[:40]!r} is clipped: {b} in {fig_box}"
             boxes[t] = b
         named = [win.help, win.mode_text, win.status, win.why, *[s.label for s in win.sliders.values()],
                  *win.radio.labels, win.ax_prof.title]

@@ -86,3 +86,20 @@ def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_pa
     print(f"{graspable}/{n_cases} graspable, {round_trips}/{graspable} saved grasps found again, "
           f"{refused} refused pose steps")
     assert graspable >= n_cases // 3 and round_trips == graspable
+
+
+def test_a_segmentation_warning_other_than_the_border_is_shown(monkeypatch):
+    import warnings
+
+    import shapegrasp.setup_session as ss
+
+    real = ss.extract_object
+
+    def warns(*args, **kwargs):
+        warnings.warn("the colour is close to the background's", UserWarning, stacklevel=2)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ss, "extract_object", warns)
+    s = SetupSession(disk_image())
+    s.click_object(160, 150)
+    assert s.leak is None and "segmentation: the colour is close to the background's" in s.message

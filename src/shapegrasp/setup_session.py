@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .contours import contains
-from .errors import InvalidInput, NoValidGrasp, SegmentationError
+from .errors import InvalidInput, NoValidGrasp, RegionTouchesBorder, SegmentationError
 from .segmentation import extract_object
 from .selection import METHODS, find_peaks, select_grasp
 from .shapes import make_target
@@ -77,7 +77,7 @@ class SetupSession:
         self._initial_selection = {**DEFAULT_SELECTION, **dict(selection or {})}
         self._history = []
         self._group = None
-        self._seg_key, self._seg = None, (None, None)
+        self._seg_key, self._seg, self._seg_warnings = None, (None, None), []
         self._set_defaults()
         self._saved_state = None
         self._update("drag a rectangle to crop, or press o and click the object")
@@ -255,8 +255,8 @@ class SetupSession:
                 make_target(self._spec(self.shape, new), self.region.contour, self.region.centroid)
             except InvalidInput:
                 cx, cy = self.region.centroid
-                self.message = (f"not moved: the {self.shape} would leave out the object's centre ({cx:.0f}, {cy:.0f}), "
-                                "which the polar transform needs inside the target")
+                self.message = (f"not moved: the {self.shape} would leave out the object's centre "
+                                f"({cx:.0f}, {cy:.0f}), which the polar transform needs inside the target")
                 return False
         self._push(group)
         self.pose = new
@@ -317,15 +317,18 @@ class SetupSession:
         key = (self.roi, self.point, tuple(sorted(self.tolerances.items())))
         if key == self._seg_key:
             return self._seg
-        region, note = None, None
+        region, note, said = None, None, []
         if self.point is not None:
             try:
-                with warnings.catch_warnings(record=True):
+                with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
                     region = extract_object(self.image, self.point, roi=self.roi, **self.tolerances)
+                # the border warning is part of our leak check; any other the segmentation gives is shown
+                said = [str(w.message) for w in caught if not issubclass(w.category, RegionTouchesBorder)]
             except (SegmentationError, InvalidInput) as exc:
                 note = str(exc)
         self._seg_key, self._seg = key, (region, note)
+        self._seg_warnings = said
         return self._seg
 
     def _leak(self):
@@ -409,6 +412,8 @@ class SetupSession:
         obj = f"object {self.region.area:,.0f} px"
         if self.leak:
             obj += f" (warning: {self.leak})"
+        for said in self._seg_warnings:
+            obj += f" (segmentation: {said})"
         if self.desired is None and self.problem is None:
             return obj + "; now draw (d, f) or pick (l) the desired shape"
         if self.grasp is None:
