@@ -213,3 +213,34 @@ def test_bug9_tab_does_not_take_the_keys_away(display, tmp_path):
             proc.kill()
             proc.communicate()
     assert "closed (160" in out, err
+
+
+def test_bug10_setup_command_exits_4_when_closed_without_saving(display, tmp_path):
+    import cv2
+
+    from common import disk_image
+
+    cv2.imwrite(str(tmp_path / "frame.png"), disk_image())
+    env = dict(os.environ, DISPLAY=display)
+    proc = subprocess.Popen([sys.executable, "-c", "from shapegrasp.cli import main; raise SystemExit(main())",
+                             "setup", str(tmp_path / "frame.png"), "-o", str(tmp_path / "s.json")], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        found = subprocess.run(["xdotool", "search", "--sync", "--name", "shapegrasp setup: frame.png"], env=env,
+                               capture_output=True, text=True, timeout=30).stdout.split()
+        assert found, proc.stderr.read() if proc.poll() is not None else "no window titled 'shapegrasp setup: ...'"
+        geo = dict(kv.split("=") for kv in subprocess.run(
+            ["xdotool", "getwindowgeometry", "--shell", found[0]], env=env, capture_output=True, text=True,
+            check=True).stdout.split())
+        time.sleep(1.0)
+        subprocess.run(["xdotool", "mousemove", str(int(geo["X"]) + int(geo["WIDTH"]) // 2),
+                        str(int(geo["Y"]) + int(geo["HEIGHT"]) // 2)], env=env, check=True)
+        time.sleep(0.3)
+        subprocess.run(["xdotool", "key", "q"], env=env, check=True)
+        out, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 4, err  # was 0
+    assert "closed without saving" in err and "Traceback" not in err

@@ -202,17 +202,19 @@ class SetupWindow:
         get = getattr(self.fig.canvas, "get_tk_widget", None)
         if get is None:
             return
+        from tkinter import TclError
+
         widget = get()
         for seq in ("<Tab>", "<Shift-Tab>", "<ISO_Left_Tab>"):
             try:
                 widget.bind(seq, lambda _e: "break")
-            except Exception:  # noqa: BLE001 - a keysym this Tk does not know
+            except TclError:  # a keysym this Tk does not know
                 pass
         toolbar = getattr(self.fig.canvas, "toolbar", None)
         for child in (toolbar.winfo_children() if toolbar is not None and hasattr(toolbar, "winfo_children") else []):
             try:
                 child.configure(takefocus=0)
-            except Exception:  # noqa: BLE001 - a label or frame without that option
+            except TclError:  # a label or frame without that option
                 pass
         widget.focus_set()
 

@@ -337,15 +337,17 @@ class SetupSession:
             return None
         frame = "crop" if self.roi else "frame"
         total = self.roi[2] * self.roi[3] if self.roi else self.image.shape[0] * self.image.shape[1]
-        reasons = []
-        if r.area > LEAK_FRACTION * total:
-            reasons.append(f"it covers {100 * r.area / total:.0f}% of the {frame}")
-        if r.touches_border:
-            reasons.append(f"it touches the {frame}'s border")
-        if not reasons:
+        big = r.area > LEAK_FRACTION * total
+        if big and r.touches_border:
+            why = f"it covers {100 * r.area / total:.0f}% of the {frame} and touches its border"
+        elif big:
+            why = f"it covers {100 * r.area / total:.0f}% of the {frame}"
+        elif r.touches_border:
+            return (f"it touches the {frame}'s border: its outline may be cut, or it leaked into the background; "
+                    "crop around the object or lower the tolerances")
+        else:
             return None
-        return (" and ".join(reasons) + ": it has probably leaked into the background; "
-                "lower the tolerances or crop closer")
+        return why + ": it has probably leaked into the background; lower the tolerances or crop closer"
 
     def _update(self, note=None):
         """Derive region, desired contour, grasps and the status line from the user's choices."""
