@@ -13,6 +13,7 @@ import warnings
 from . import __version__, hands
 from .errors import InvalidInput, NoValidGrasp, ShapeGraspError
 from .selection import METHODS
+from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
 
@@ -42,12 +43,24 @@ def _roi(text):
     return _pair(text, "--roi", 4)
 
 
-def _add_selection_options(p):
-    p.add_argument("--step-deg", type=float, default=1.0, help="angular grid step, dividing 360 (default 1)")
-    p.add_argument("--tolerance-deg", type=float, default=2.0, help="Algorithm 1 tolerance (default 2)")
+def _add_selection_options(p, scale=True):
+    p.add_argument("--method", choices=METHODS, default="reach",
+                   help="grasp selection: 'reach' searches the hand's configurations on its real finger paths "
+                        "(default); 'paper' is the paper's Algorithm 1")
+    p.add_argument("--step-deg", type=float, default=None,
+                   help="angular grid step, dividing 360 (default 0.5 for reach, 1 for paper)")
+    p.add_argument("--tolerance-deg", type=float, default=2.0, help="paper: Algorithm 1 tolerance (default 2)")
     p.add_argument("--min-spread-deg", type=float, default=90.0, help="smallest phi kept (default 90)")
-    p.add_argument("--method", choices=METHODS, default="paper")
     p.add_argument("--hand", choices=hands.names(), default="barrett")
+    if scale:
+        p.add_argument("--px-per-mm", type=float, help="reach: the camera's scale at the object; without it the "
+                                                       "fingers are modelled on rays through the palm centre")
+        p.add_argument("--palm", type=_palm, metavar="X,Y",
+                       help="reach: the palm centre in the image (default: the object's centroid)")
+
+
+def _palm(text):
+    return _pair(text, "--palm", 2)
 
 
 def build_parser():
@@ -92,7 +105,9 @@ def build_parser():
     p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
     p.add_argument("--camera", required=True, help="camera source: image, folder, video, device:N, kinect:[DUMP], "
                                                    "realsense:[RECORDING] or rosbag:LOG")
-    p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?baud=9600&strain_limit=N]")
+    p.add_argument("--hand", default=None, help="hand, e.g. bh262:/dev/ttyUSB0[?mode=realtime&strain_band=N]")
+    p.add_argument("--method", choices=METHODS, default=None,
+                   help="grasp selection: reach (default; needs --px-per-mm for the real finger paths) or paper")
     p.add_argument("--setup", help="a setup file (versioned JSON) instead of --point/--target/--roi")
     p.add_argument("--point", type=_point, metavar="X,Y", help="a point on the object, image pixels")
     p.add_argument("--target", help="desired contour: JSON, mask, or a shape spec (dent:at=A/B/C,depth=D, "
@@ -121,6 +136,25 @@ def build_parser():
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--duration", type=float, default=8.0, help="loop time limit, simulated seconds (default 8)")
     p.set_defaults(run=cmd_demo)
+
+    p = sub.add_parser("bench", help="the shaping benchmark: tasks x methods -> DIR/results.jsonl and DIR/report.md")
+    p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
+    p.add_argument("--methods", default="paper,reach,random,spaced,oracle",
+                   help="comma-separated methods (default paper,reach,random,spaced,oracle)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the task set and the methods (default 0)")
+    p.add_argument("--backend", choices=("fake", "mujoco", "sweep"), default="fake",
+                   help="fake: the numpy contour model (fast); mujoco: the full simulation; sweep: MuJoCo with the "
+                        "contour projected from the object's state and a coarse flex (default fake)")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="processes of the pool or of the --dask LocalCluster (default: the CPU count, at most 2)")
+    ex = p.add_mutually_exclusive_group()
+    ex.add_argument("--dask", action="store_true", help="run on a Dask distributed LocalCluster")
+    ex.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    p.add_argument("--duration", type=float, default=10.0, help="loop time limit a trial, simulated s (default 10)")
+    p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--out", metavar="DIR", required=True, help="output folder")
+    p.set_defaults(run=cmd_bench)
     return parser
 
 
@@ -167,8 +201,17 @@ def _add_simulation_options(p):
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--misalign", type=_three, default=[0.0, 0.0, 0.0], metavar="F1,F2,F3",
                    help="deliberate finger misalignment, degrees (default 0,0,0)")
+    p.add_argument("--method", choices=METHODS, default="reach",
+                   help="grasp selection: reach (default, the hand's real configurations) or paper")
+    p.add_argument("--controller", choices=CONTROLLERS, default="pid",
+                   help="loop controller: pid (the paper's, per finger; default) or jacobian (model-based)")
+    p.add_argument("--max-regrasps", type=int, default=0, help="regrasps allowed when the fingers settle but the "
+                                                               "shape is still far (default 0)")
+    p.add_argument("--backend", choices=("mujoco", "fake"), default="mujoco",
+                   help="physics: MuJoCo (default) or the fast numpy model")
     p.add_argument("--alignment", choices=("lines", "paper"), default="lines",
-                   help="hand alignment: real finger lines (default) or the paper's lines through the centre")
+                   help="--method paper only: align its contacts on the real finger lines (default) or the "
+                        "paper's lines through the centre")
     p.add_argument("--young", type=float, help="override the object's Young's modulus (Pa)")
     p.add_argument("--poisson", type=float, help="override the object's Poisson ratio")
     p.add_argument("--friction", type=float, help="override the object's friction")
@@ -196,18 +239,22 @@ def cmd_simulate(args):
         args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
         misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
         progress=not (args.no_progress or args.json), video=not args.no_video, setup=setup,
-        loop=_loop_config(args),
+        loop=_loop_config(args), method=args.method, controller=args.controller,
+        max_regrasps=args.max_regrasps, backend=args.backend,
     )
     if args.json:
         print(json.dumps(summary))
     else:
-        g = summary["grasp"]["grasp"]
-        print(f"grasp: theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg; hand turned "
-              f"{summary['alignment']['yaw_deg']:.1f} deg, phi set to {summary['alignment']['phi_deg']:.1f} deg")
+        cfg = summary["config"]
+        print(f"grasp ({summary['method']}): hand yaw {cfg['yaw_deg']:.1f} deg, spread {cfg['spread_deg']:.1f} deg"
+              + (f"; the finger paths miss the paper's contacts by "
+                 + ", ".join(f"{k} {v:.1f}" for k, v in summary['alignment']['miss_mm'].items()) + " mm"
+                 if "miss_mm" in summary["alignment"] else ""))
         print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s")
         errs = ", ".join(f"{k} {v:+.2f}" for k, v in summary["final_finger_errors"].items())
-        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2; "
-              f"final errors {errs} px")
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2 "
+              f"(best {summary['best_global_mse']:.1f}), IoU {summary['final_iou']:.3f}; final errors {errs} px; "
+              f"object moved {summary['final_drift_px']:.1f} px, turned {summary['final_rotation_deg']:+.1f} deg")
         print(f"real-time factor {summary['real_time_factor']:.2f} "
               f"({summary['sim_seconds']:.2f} s simulated in {summary['loop_wall_seconds']:.2f} s)")
         if summary["mujoco_warnings"]:
@@ -287,7 +334,7 @@ def cmd_run(args):
     summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
                            out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
                            emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args),
-                           px_per_mm=args.px_per_mm)
+                           px_per_mm=args.px_per_mm, method=args.method)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -326,6 +373,34 @@ def cmd_demo(args):
     return cmd_simulate(build_parser().parse_args(argv))
 
 
+def cmd_bench(args):
+    import os
+    import shlex
+
+    from .bench import make_tasks, run_bench, write_report
+    from .bench.report import markdown_table
+
+    if not 0 < args.duration <= 600:
+        raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
+    if not 1 <= args.tasks <= 100000:
+        raise InvalidInput(f"--tasks must be in [1, 100000], got {args.tasks}")
+    workers = args.workers if args.workers is not None else max(1, min(2, os.cpu_count() or 1))
+    if workers < 1:
+        raise InvalidInput(f"--workers must be a positive integer, got {workers}")
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    executor = "scheduler" if args.scheduler else "dask" if args.dask else "process"
+    tasks = make_tasks(args.tasks, seed=args.seed)
+    records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
+                        workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
+                        progress=not args.no_progress)
+    command = "shapegrasp bench " + " ".join(shlex.quote(a) for a in sys.argv[1:][1:]) if sys.argv[1:2] == ["bench"] \
+        else None
+    report = write_report(records, args.out, command=command)
+    print(markdown_table(records))
+    print(f"{len(records)} trials in {os.path.join(args.out, 'results.jsonl')}; report: {report}")
+    return EXIT_OK
+
+
 def example_paths():
     """The bundled example image and target (see examples/make_example_data.py)."""
     from importlib.resources import files
@@ -344,6 +419,8 @@ def cmd_select(args):
     seg = {"hue_tol": args.hue_tol, "sat_tol": args.sat_tol, "val_tol": args.val_tol}
     selection = {"hand": args.hand, "step_deg": args.step_deg, "tolerance_deg": args.tolerance_deg,
                  "min_spread_deg": args.min_spread_deg, "method": args.method}
+    if args.method == "reach":
+        selection |= {"px_per_mm": args.px_per_mm, "palm_center": args.palm}
     setup = None
     if args.setup:
         from .tasksetup import load_setup
@@ -371,10 +448,16 @@ def cmd_select(args):
     else:
         print(f"centre ({grasp.center[0]:.1f}, {grasp.center[1]:.1f}) px, {len(grasp.candidate_theta_deg)} candidates, "
               f"{grasp.valid_grasps} valid grasps")
-        print(f"grasp: theta_c {grasp.theta_c_deg:g} deg, phi {grasp.phi_deg:g} deg, "
-              f"total delta-r {grasp.total_delta_r:.1f} px")
+        if grasp.method == "reach":
+            cfg = ", ".join(f"{k} {v:.1f}" for k, v in grasp.config.items())
+            print(f"grasp ({grasp.method}): {cfg}; predicted global error reduction {grasp.predicted_reduction:.1f} "
+                  f"px^2 (of {float((grasp.difference ** 2).mean()):.1f}), imbalance {grasp.balance['imbalance']:.2f}")
+        else:
+            print(f"grasp ({grasp.method}): theta_c {grasp.theta_c_deg:g} deg, phi {grasp.phi_deg:g} deg, "
+                  f"total delta-r {grasp.total_delta_r:.1f} px")
         for f in grasp.fingers:
-            print(f"  {f.name}: theta {f.theta_deg:g} deg, push {f.delta_r:.1f} px from "
+            push = f.push_px if f.push_px is not None else f.delta_r
+            print(f"  {f.name}: theta {f.theta_deg:.1f} deg, push {push:.1f} px from "
                   f"({f.contact[0]:.0f}, {f.contact[1]:.0f}) to ({f.target[0]:.0f}, {f.target[1]:.0f})")
         print("hand: " + ", ".join(f"{k} {v:g}" for k, v in grasp.commands.items()))
         if args.out:
@@ -403,8 +486,9 @@ def main(argv=None):
         except BrokenPipeError:  # stdout closed early (| head): not an error of ours
             sys.stderr.close()
             return EXIT_OK
-    for w in caught:
-        print(f"shapegrasp: warning: {w.message}", file=sys.stderr)
+    if not message:  # on an error, its one line says it all
+        for w in caught:
+            print(f"shapegrasp: warning: {w.message}", file=sys.stderr)
     if message:
         print(message, file=sys.stderr)
     return code
