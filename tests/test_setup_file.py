@@ -56,17 +56,25 @@ def test_bug12_setup_files_get_the_umask_mode(tmp_path):
     assert stat.S_IMODE((tmp_path / "s.json").stat().st_mode) == 0o644
 
 
-def test_chosen_grasp_finds_the_picked_rank_again():
+@pytest.mark.parametrize("method", ["paper", "reach"])
+def test_chosen_grasp_finds_the_picked_rank_again(method):
     center = (100.0, 100.0)
     initial = pixel_disk(radius=60, center=(100, 100), size=200)
-    best = select_grasp(initial, np.array(heptagon(center)), center=center)
+    best = select_grasp(initial, np.array(heptagon(center)), center=center, method=method, px_per_mm=1.5)
     assert len(best.ranked) >= 3
     opt = best.ranked[2]
-    pick = {"rank": 2, "theta_c_deg": opt.theta_c_deg, "phi_deg": opt.phi_deg,
-            "finger_theta_deg": list(opt.finger_theta_deg), "total_delta_r": opt.total_delta_r}
+    pick = {"rank": 2, "method": method, "theta_c_deg": opt.theta_c_deg, "phi_deg": opt.phi_deg,
+            "finger_theta_deg": list(opt.finger_theta_deg), "total_delta_r": opt.total_delta_r,
+            "config": opt.config, "score": opt.score}
     setup = TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=pick)
-    assert chosen_grasp(setup, best).theta_c_deg == opt.theta_c_deg
+    assert chosen_grasp(setup, best).theta_c_deg == pytest.approx(opt.theta_c_deg)
     assert chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2))), best) is best
-    moved = TaskSetup(point=center, desired=np.zeros((3, 2)), grasp={**pick, "theta_c_deg": opt.theta_c_deg + 7})
+    if method == "reach":
+        other = {**pick, "config": {k: v + 7 for k, v in opt.config.items()}}
+    else:
+        other = {**pick, "theta_c_deg": opt.theta_c_deg + 7}
     with pytest.raises(InvalidInput, match="not at that rank"):
-        chosen_grasp(moved, best)
+        chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=other), best)
+    with pytest.raises(InvalidInput, match="not at that rank"):  # picked with the other method
+        chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)),
+                               grasp={**pick, "method": "paper" if method == "reach" else "reach"}), best)

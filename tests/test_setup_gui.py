@@ -17,6 +17,7 @@ from matplotlib.text import Text  # noqa: E402
 
 from common import disk_image, heptagon  # noqa: E402
 from shapegrasp.contours import contains  # noqa: E402
+from shapegrasp.selection import METHODS  # noqa: E402
 from shapegrasp.setup_gui import SetupSession, SetupWindow  # noqa: E402
 from shapegrasp.tasksetup import load_setup  # noqa: E402
 
@@ -160,7 +161,7 @@ def test_grasps_are_browsed_and_the_one_shown_is_saved(window, tmp_path):
     assert n >= 3
     scores = []
     for _ in range(n):
-        scores.append(s.grasp.total_delta_r)
+        scores.append(s.score())
         assert window.ax_prof.get_title().startswith(f"grasp {s.rank + 1}/{n}")
         _key(window, "n")
     assert s.rank == 0 and scores == sorted(scores, reverse=True)  # wrapped round, best first
@@ -168,9 +169,8 @@ def test_grasps_are_browsed_and_the_one_shown_is_saved(window, tmp_path):
     _mouse(window, "button_release_event", 0.5, 0.5, ax=window.buttons["prev"].ax)
     assert s.rank == n - 1
     assert "chosen by you" in window.why.get_text()
-    finger_lines = [ln for ln in window.ax_img.lines if ln.get_linewidth() == 2.5]
-    assert len(finger_lines) == 3
-    np.testing.assert_allclose([ln.get_xydata()[1] for ln in finger_lines], [f.contact for f in s.grasp.fingers])
+    contacts = [ln.get_xydata()[0] for ln in window.ax_img.lines if ln.get_marker() == "o" and len(ln.get_xdata()) == 1]
+    np.testing.assert_allclose(contacts, [f.contact for f in s.grasp.fingers])  # each finger drawn at its contact
     _key(window, "s")
     g = json.loads((tmp_path / "setup.json").read_text())["grasp"]
     assert g["rank"] == n - 1 and g["theta_c_deg"] == s.grasp.theta_c_deg
@@ -181,15 +181,20 @@ def test_method_and_selection_tolerances_from_the_window(window, tmp_path):
     _object(window)
     s.set_polygon(heptagon(s.region.centroid))
     window.redraw()
+    assert window.method_radio.value_selected == "reach" and s.grasp.method == "reach"  # the default
+    window.method_radio.set_active(list(METHODS).index("paper"))
+    assert s.selection["method"] == "paper" and s.grasp.method == "paper"
     before = s.best.valid_grasps
     window.sliders["tolerance_deg"].set_val(6.0)
     assert s.selection["tolerance_deg"] == 6.0 and s.best.valid_grasps > before
     window.sliders["min_spread_deg"].set_val(170.0)
     assert s.grasp is None and "spread" in s.problem
-    window.method_radio.set_active(0)
+    window.scale_box.set_val("1.5")
+    assert s.selection["px_per_mm"] == 1.5
     _key(window, "s")
     _key(window, "s")  # confirmed: saved though not graspable
-    assert json.loads((tmp_path / "setup.json").read_text())["selection"]["min_spread_deg"] == 170.0
+    saved = json.loads((tmp_path / "setup.json").read_text())["selection"]
+    assert saved["min_spread_deg"] == 170.0 and saved["method"] == "paper" and saved["px_per_mm"] == 1.5
 
 
 def test_saving_an_ungraspable_target_warns_first(window, tmp_path):
@@ -318,7 +323,7 @@ def test_bug6_the_peak_count_matches_the_peaks_plotted(tmp_path):
     from shapegrasp.segmentation import read_image
 
     sponge = read_image(__import__("shapegrasp").__path__[0] + "/data/sponge.png")
-    win = _no_rendering(SetupWindow(SetupSession(sponge), tmp_path / "s.json"))
+    win = _no_rendering(SetupWindow(SetupSession(sponge, selection={"method": "paper"}), tmp_path / "s.json"))
     try:
         s = win.session
         _key(win, "o")
@@ -460,12 +465,13 @@ def test_the_window_says_how_far_each_finger_is_from_a_dent(window):
 
     s = window.session
     _object(window)
+    s.set_selection(method="paper")
     s.set_polygon(dent_target(s.region.contour, s.region.centroid, [1, 154, 206], 10.0))
     window.redraw()
     text = window.why.get_text()
-    assert s.grasp is not None and "method 'paper'" in text and "within 2 deg" in text
+    assert s.grasp is not None and text.startswith("paper: the best of") and "within 2°" in text
     for f in s.grasp.fingers:
-        assert f"{f.name} {f.theta_deg:g} deg (" in text
+        assert f"{f.name} {f.theta_deg:.1f}° (" in text
     window.sliders["tolerance_deg"].set_val(0.5)  # stricter: some finger may now sit off its dent, and it says so
     text = window.why.get_text()
-    assert "within 0.5 deg" in text or "no valid grasp" in text
+    assert "within 0.5°" in text or "no valid grasp" in text

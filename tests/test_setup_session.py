@@ -1,10 +1,13 @@
 """SetupSession on generated cases: random objects, targets and actions, with invariants checked after each."""
 
+import warnings
+
 import numpy as np
 import pytest
 
 from common import disk_image
 from shapegrasp.contours import contains
+from shapegrasp.errors import ScaleUnknown
 from shapegrasp.selection import select_grasp
 from shapegrasp.setup_session import LIBRARY, SetupSession
 from shapegrasp.tasksetup import chosen_grasp, load_setup
@@ -34,12 +37,13 @@ def _check(s):
 
 
 @pytest.mark.slow
-def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_path):
+@pytest.mark.parametrize("method,n_cases", [("paper", 30), ("reach", 5)])  # reach: ~0.1 s a selection
+def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_path, method, n_cases):
     rng = np.random.default_rng(2026)
-    n_cases, n_actions, graspable, round_trips, refused = 30, 12, 0, 0, 0
+    n_actions, graspable, round_trips, refused = 12, 0, 0, 0
     for case in range(n_cases):
         image, center = _case(rng)
-        s = SetupSession(image)
+        s = SetupSession(image, selection={"method": method})
         assert s.click_object(center[0] + 0.5, center[1] + 0.5)
         s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
         _check(s)
@@ -57,7 +61,8 @@ def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_pa
             elif action == "tolerance":
                 done = s.set_tolerance(hue_tol=int(rng.integers(0, 40)))
             elif action == "selection":
-                done = s.set_selection(tolerance_deg=float(rng.choice([1.0, 2.0, 4.0])))
+                done = s.set_selection(tolerance_deg=float(rng.choice([1.0, 2.0, 4.0])),
+                                       min_spread_deg=float(rng.choice([60.0, 90.0])))
             elif action == "shape":
                 done = s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
             else:
@@ -79,18 +84,18 @@ def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_pa
         graspable += 1
         path = s.save(tmp_path / f"s{case}.json")
         setup = load_setup(path)
-        best = select_grasp(s.region.contour, setup.desired, center=s.region.centroid, **setup.selection)
-        again = chosen_grasp(setup, best)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ScaleUnknown)  # reach without px_per_mm: the radial model
+            best = select_grasp(s.region.contour, setup.desired, center=s.region.centroid, **setup.selection)
+            again = chosen_grasp(setup, best)
         if (again.theta_c_deg, again.phi_deg) == (s.grasp.theta_c_deg, s.grasp.phi_deg):
             round_trips += 1
-    print(f"{graspable}/{n_cases} graspable, {round_trips}/{graspable} saved grasps found again, "
+    print(f"{method}: {graspable}/{n_cases} graspable, {round_trips}/{graspable} saved grasps found again, "
           f"{refused} refused pose steps")
     assert graspable >= n_cases // 3 and round_trips == graspable
 
 
 def test_a_segmentation_warning_other_than_the_border_is_shown(monkeypatch):
-    import warnings
-
     import shapegrasp.setup_session as ss
 
     real = ss.extract_object

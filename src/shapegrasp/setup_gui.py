@@ -48,7 +48,7 @@ MODE_HINTS = {
     "shape": "pick a shape on the right; drag it, wheel scales, shift+wheel rotates, or type the pose",
 }
 SLIDER_LABELS = {"hue_tol": "hue ±", "sat_tol": "saturation ±", "val_tol": "value ±",
-                 "tolerance_deg": "tolerance (deg)", "min_spread_deg": "min spread (deg)"}
+                 "tolerance_deg": "tolerance (deg, paper)", "min_spread_deg": "min spread (deg)"}
 POSE_LABELS = {"scale": "scale", "angle": "angle (deg)", "dx": "dx (px)", "dy": "dy (px)"}
 WARN = "#c0392b"
 ZOOM_STEP = 1.25  # view zoom per wheel step
@@ -127,7 +127,7 @@ class SetupWindow:
         self.help = fig.text(0.01, 0.99, HELP, fontsize=7.5, va="top", family="monospace", wrap=True)
         self.mode_text = fig.text(0.01, 0.885, "", fontsize=9, fontweight="bold", va="bottom")
         self.status = fig.text(0.01, 0.012, "", fontsize=8.5, color="#1f5fd6", va="bottom", wrap=True)
-        self.why = fig.text(0.50, 0.245, "", fontsize=8, va="top", wrap=True)
+        self.why = fig.text(0.50, 0.232, "", fontsize=7.5, va="top", wrap=True)
         # selectors: crop, polygon, freehand; one active at a time
         self.selector = RectangleSelector(self.ax_img, self._on_rect, useblit=False, button=[1], minspanx=5,
                                           minspany=5, spancoords="data", interactive=False)
@@ -161,10 +161,10 @@ class SetupWindow:
             self.buttons[key].label.set_fontsize(8)
             self.buttons[key].on_clicked(lambda _e, st=step: self._act(self.session.browse, st))
         # library shapes, method
-        ax = fig.add_axes([0.82, 0.60, 0.17, 0.25])
+        ax = fig.add_axes([0.82, 0.625, 0.17, 0.225])
         ax.set_title("library shape (l)", fontsize=8.5)
         self.radio = RadioButtons(ax, LIBRARY, active=0)
-        ax = fig.add_axes([0.82, 0.49, 0.17, 0.06 + 0.025 * max(len(METHODS) - 1, 0)])
+        ax = fig.add_axes([0.82, 0.50, 0.17, 0.04 + 0.025 * len(METHODS)])
         ax.set_title("selection method", fontsize=8.5)
         self.method_radio = RadioButtons(ax, METHODS, active=METHODS.index(session.selection["method"]))
         for r in (self.radio, self.method_radio):
@@ -182,6 +182,12 @@ class SetupWindow:
             self.boxes[key].text_disp.set_fontsize(8)
             self.boxes[key].on_submit(lambda text, k=key: self._on_pose_text(k, text))
         fig.text(0.82, 0.45, "pose", fontsize=8.5)
+        ax = fig.add_axes([0.60, 0.243, 0.07, 0.033])
+        self.scale_box = _pose_box_class()(ax, "px per mm ", initial="", label_pad=0.03)
+        self.scale_box.label.set_fontsize(8)
+        self.scale_box.text_disp.set_fontsize(8)
+        self.scale_box.on_submit(self._on_scale_text)
+        self.boxes["px_per_mm"] = self.scale_box
         self._overlay = []
         canvas = fig.canvas
         # matplotlib's own keys (s save, l log scale, o zoom, arrows back/forward, ...) would fight ours
@@ -271,6 +277,16 @@ class SetupWindow:
             self.redraw()
             return
         self._act(self.session.set_pose, **{key: value})
+
+    def _on_scale_text(self, text):
+        text = text.strip()
+        try:
+            value = float(text) if text else None
+        except ValueError:
+            self.session.message = f"px per mm must be a number (or empty: unknown), got {text!r}"
+            self.redraw()
+            return
+        self._act(self.session.set_selection, px_per_mm=value)
 
     def _on_press(self, event):
         if event.inaxes is not self.ax_img or event.xdata is None or self._navigating():
@@ -418,7 +434,10 @@ class SetupWindow:
         for key, box in self.boxes.items():
             if not box.capturekeystrokes:  # blank while the target is not a library shape
                 box.eventson = False
-                box.set_val(f"{s.pose[key]:g}" if s.shape is not None else "")
+                if key == "px_per_mm":
+                    box.set_val(f"{s.selection['px_per_mm']:g}" if "px_per_mm" in s.selection else "")
+                else:
+                    box.set_val(f"{s.pose[key]:g}" if s.shape is not None else "")
                 box.eventson = True
                 box.cursor.set_visible(False)
         for radio, value in ((self.radio, s.shape), (self.method_radio, s.selection["method"])):
@@ -463,7 +482,7 @@ class SetupWindow:
     def redraw(self):
         import matplotlib.patches as patches
 
-        from .plotting import CONTOUR_COLOURS, FINGER_COLOURS
+        from .plotting import CONTOUR_COLOURS, draw_grasp
 
         s = self.session
         self._sync_widgets()
@@ -488,12 +507,13 @@ class SetupWindow:
         self._target_line = ax.plot(d[:, 0], d[:, 1], color=CONTOUR_COLOURS["Cd"], lw=1.5)[0]
         self._overlay.append(self._target_line)
         g = s.grasp
-        if g is not None:
-            x0, y0 = g.center
-            for f in g.fingers:
-                add(ax.plot([x0, f.contact[0]], [y0, f.contact[1]], color=FINGER_COLOURS[f.name], lw=2.5))
-                add([ax.text(*f.contact, f.name, color="white", fontsize=8, fontweight="bold", clip_on=True,
-                             bbox={"fc": FINGER_COLOURS[f.name], "ec": "none", "pad": 1})])
+        if g is not None:  # the fingers as plotting draws them (reach: their real paths)
+            before = set(ax.get_children())
+            draw_grasp(ax, g, lw=2.5)
+            drawn = [a for a in ax.get_children() if a not in before]
+            for a in drawn:
+                a.set_clip_on(True)  # a finger label past the image edge must not cover the panel
+            add(drawn)
         self.mode_text.set_text(f"mode: {self.mode}  ({MODE_HINTS[self.mode].split(';')[0]})")
         area = f"object {s.region.area:,.0f} px" if s.region is not None else "no object yet"
         self.mode_text.set_text(self.mode_text.get_text() + f"   {area}")
@@ -519,11 +539,13 @@ class SetupWindow:
             ax.plot(theta, g.difference, color="black", lw=1, label="D")
             ax.plot(g.candidate_theta_deg, g.candidate_delta_r, "o", mfc="none", mec="0.3", ms=4, label="peaks")
             for f in g.fingers:  # clip_on False: a finger at 0 deg must not hide on the axis edge
-                ax.axvline(f.theta_deg, color=FINGER_COLOURS[f.name], lw=1.8, clip_on=False)
-                ax.annotate(f.name, (f.theta_deg, 1.0), xycoords=("data", "axes fraction"), ha="center",
-                            va="bottom", fontsize=7, color=FINGER_COLOURS[f.name], annotation_clip=False)
-            ax.set_title(f"grasp {s.rank + 1}/{s.n_ranked}: θc = {g.theta_c_deg:g}°, φ = {g.phi_deg:g}°, "
-                         f"score {g.total_delta_r:.1f} px", fontsize=9, pad=12)
+                colour = FINGER_COLOURS.get(f.name, "#ff7f0e")
+                theta = f.theta_deg % 360.0
+                ax.axvline(theta, color=colour, lw=1.8, clip_on=False)
+                ax.annotate(f.name, (theta, 1.0), xycoords=("data", "axes fraction"), ha="center",
+                            va="bottom", fontsize=7, color=colour, annotation_clip=False)
+            ax.set_title(f"grasp {s.rank + 1}/{s.n_ranked}: θc = {g.theta_c_deg:.1f}°, φ = {g.phi_deg:.1f}°, "
+                         f"score {s.score():.1f}", fontsize=9, pad=12)
             ax.legend(fontsize=7, loc="lower right", ncol=4)
         elif s.region is not None and s.desired is not None:
             try:

@@ -31,7 +31,7 @@ POSE_RANGES = {"scale": (0.05, 3.0), "angle": (-3600.0, 3600.0), "dx": (-1e4, 1e
 LEAK_FRACTION = 0.5  # a region over this fraction of the frame (or crop) has probably leaked
 DEFAULT_POSE = {"scale": 0.8, "angle": 0.0, "dx": 0.0, "dy": 0.0}
 DEFAULT_TOLERANCES = {"hue_tol": 10, "sat_tol": 80, "val_tol": 80}
-DEFAULT_SELECTION = {"method": "paper", "tolerance_deg": 2.0, "min_spread_deg": 90.0}
+DEFAULT_SELECTION = {"method": METHODS[0], "tolerance_deg": 2.0, "min_spread_deg": 90.0}
 
 # What the user chose; everything else is derived from these by _update().
 _STATE = ("roi", "point", "tolerances", "polygon", "stroke", "shape", "pose", "selection", "rank")
@@ -274,9 +274,16 @@ class SetupSession:
 
     # -- selection ----------------------------------------------------------
     def set_selection(self, group=None, **settings):
-        """Set ``method`` (one of METHODS) or a tolerance of the selection (``tolerance_deg``, ``min_spread_deg``)."""
+        """Set ``method`` (one of METHODS), a tolerance (``tolerance_deg``, ``min_spread_deg``) or ``px_per_mm``.
+
+        The settings go to :func:`shapegrasp.selection.select_grasp` as
+        keywords; ``px_per_mm=None`` removes the image scale.
+        """
         for key, value in settings.items():
-            if key == "method":
+            if key == "px_per_mm":
+                if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+                    raise InvalidInput(f"px_per_mm must be a positive number (or empty: unknown), got {value!r}")
+            elif key == "method":
                 if value not in METHODS:
                     raise InvalidInput(f"{value!r} is not a valid method, must be one of "
                                        + ", ".join(f"'{m}'" for m in METHODS))
@@ -285,9 +292,11 @@ class SetupSession:
                 if not lo <= value <= hi:
                     raise InvalidInput(f"{key} must be in [{lo:g}, {hi:g}], got {value!r}")
             else:
-                raise InvalidInput(f"'{key}' is not a selection setting, must be one of method, "
+                raise InvalidInput(f"'{key}' is not a selection setting, must be one of method, px_per_mm, "
                                    + ", ".join(SELECTION_RANGES))
-        new = {**self.selection, **{k: (v if k == "method" else float(v)) for k, v in settings.items()}}
+        new = {**self.selection, **{k: (v if k == "method" or v is None else float(v)) for k, v in settings.items()}}
+        if new.get("px_per_mm", 0) is None:
+            del new["px_per_mm"]
         if new == self.selection:
             return False
         self._push(group)
@@ -354,7 +363,7 @@ class SetupSession:
         self.region, seg_note = self._segment()
         self.leak = self._leak()
         self.desired, self.problem, self.best, self.grasp = None, None, None, None
-        self.peaks_seen, self.candidates = 0, None
+        self.peaks_seen, self.candidates, self.selection_notes = 0, None, []
         if self.shape is not None and self.region is not None:
             try:
                 self.desired = make_target(self.shape_spec(), self.region.contour, self.region.centroid)
@@ -375,17 +384,30 @@ class SetupSession:
                             "the polar transform needs it inside")
             return
         try:
-            self.best = select_grasp(self.region.contour, self.desired, center=self.region.centroid,
-                                     **self.selection)
+            with warnings.catch_warnings(record=True) as caught:  # e.g. reach's ScaleUnknown: shown, not printed
+                warnings.simplefilter("always")
+                try:
+                    self.best = select_grasp(self.region.contour, self.desired, center=self.region.centroid,
+                                             **self.selection)
+                finally:
+                    self.selection_notes = list(dict.fromkeys(str(w.message) for w in caught))
         except NoValidGrasp as exc:
             self.problem = f"{exc} [{exc.reason}]"
-            self._explain_peaks()
+            if self.selection.get("method") == "paper":
+                self._explain_peaks()
             return
         except InvalidInput as exc:
             self.problem = str(exc)
             return
         self.rank = min(self.rank, len(self.best.ranked) - 1)
-        self.grasp = self.best if self.rank == 0 else self.best.option(self.rank)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the same notes as the selection's
+            self.grasp = self.best if self.rank == 0 else self.best.option(self.rank)
+
+    def score(self, rank=None):
+        """The ranking score of a ranked grasp (``reach``: its ``score``; ``paper``: the total push, px)."""
+        opt = self.best.ranked[self.rank if rank is None else rank]
+        return opt.score if opt.score is not None else opt.total_delta_r
 
     def _explain_peaks(self):
         """Say how the two-pass peak rule got its count, when it differs from the maxima one sees in D."""
@@ -427,36 +449,42 @@ class SetupSession:
         g = self.grasp
         if g is None:
             return ""
-        return (f"grasp {self.rank + 1} of {self.n_ranked} ({self.best.valid_grasps} valid): "
-                f"theta_c {g.theta_c_deg:g} deg, phi {g.phi_deg:g} deg, score {g.total_delta_r:.1f} px")
+        return (f"grasp {self.rank + 1} of {self.n_ranked} ({self.best.valid_grasps} valid, {g.method}): "
+                f"theta_c {g.theta_c_deg:.1f} deg, phi {g.phi_deg:.1f} deg, score {self.score():.1f}")
 
     def explanation(self):
         """Lines saying which grasp is shown and why it was picked (or why there is none)."""
+        notes = [f"note: {n.split(':')[0]}" for n in self.selection_notes]  # the first clause; the rest is docs
         if self.grasp is None:
-            return [self.problem] if self.problem else []
+            return ([self.problem] if self.problem else []) + notes
         g, best = self.grasp, self.best
-        method = self.selection.get("method", "paper")
-        tol = self.selection.get("tolerance_deg", 2.0)
-        spread = self.selection.get("min_spread_deg", 90.0)
+        method = g.method
+        what = "predicted error reduction" if method == "reach" else "total push, px"
         if self.rank == 0:
-            why = f"the highest score (total push {g.total_delta_r:.1f} px) of {best.valid_grasps} valid grasps"
+            why = f"{method}: the best of {best.valid_grasps} valid grasps, score {self.score(0):.1f} ({what})"
         else:
-            why = (f"grasp {self.rank + 1} of {self.n_ranked}, chosen by you: total push {g.total_delta_r:.1f} px "
-                   f"(the best is {best.total_delta_r:.1f} px)")
-        lines = [f"method '{method}': {why}",
-                 f"side angles equal within {tol:g} deg, spread phi {g.phi_deg:g} >= {spread:g} deg"]
+            why = (f"{method}: grasp {self.rank + 1} of {self.n_ranked}, chosen by you, score {self.score():.1f} "
+                   f"(the best: {self.score(0):.1f}; {what})")
+        lines = [why]
+        spread = self.selection.get("min_spread_deg", 90.0)
+        if method == "paper":
+            tol = self.selection.get("tolerance_deg", 2.0)
+            lines.append(f"side angles equal within {tol:g}°, spread φ {g.phi_deg:g}° ≥ {spread:g}°")
+        else:
+            config = ", ".join(f"{k.removesuffix('_deg')} {v:.1f}{'°' if k.endswith('_deg') else ''}"
+                               for k, v in (g.config or {}).items())
+            lines.append(f"hand {config} (spread ≥ {spread:g}° from F3)")
         peaks = np.asarray(best.candidate_theta_deg, float)
         parts = []
         for f in g.fingers:
+            where = ""
             if len(peaks):
                 gap = np.abs((peaks - f.theta_deg + 180.0) % 360.0 - 180.0)
                 k = int(np.argmin(gap))
-                where = "on a peak" if gap[k] < 1e-9 else f"{gap[k]:g} deg off the peak at {peaks[k]:g}"
-            else:
-                where = "no peaks"
-            parts.append(f"{f.name} {f.theta_deg:g} deg ({where}, push {f.delta_r:.1f} px)")
+                where = "on a peak, " if gap[k] < 1e-9 else f"{gap[k]:.1f}° off the peak at {peaks[k]:g}°, "
+            parts.append(f"{f.name} {f.theta_deg:.1f}° ({where}push {f.delta_r:.1f} px)")
         lines.append("; ".join(parts))
-        return lines
+        return lines + notes
 
     # -- result -------------------------------------------------------------
     def save_problem(self):
@@ -473,9 +501,11 @@ class SetupSession:
                                + (f" ({self.problem})" if self.problem else ""))
         grasp = None
         if self.grasp is not None:
-            grasp = {"rank": self.rank, "theta_c_deg": self.grasp.theta_c_deg, "phi_deg": self.grasp.phi_deg,
-                     "finger_theta_deg": [f.theta_deg for f in self.grasp.fingers],
-                     "total_delta_r": self.grasp.total_delta_r}
+            opt = self.best.ranked[self.rank]
+            grasp = {"rank": self.rank, "method": self.grasp.method, "theta_c_deg": opt.theta_c_deg,
+                     "phi_deg": opt.phi_deg, "finger_theta_deg": list(opt.finger_theta_deg),
+                     "total_delta_r": opt.total_delta_r,
+                     "config": dict(opt.config) if opt.config is not None else None, "score": opt.score}
         return TaskSetup(point=self.point, desired=np.asarray(self.desired), roi=self.roi,
                          segmentation=dict(self.tolerances), selection=dict(self.selection),
                          image=self.image_ref, camera=self.camera, grasp=grasp)

@@ -14,8 +14,10 @@ image pixels and the selection parameters::
       "desired": [[x, y], ...],
       "selection": {"step_deg": 1.0, "tolerance_deg": 2.0, "min_spread_deg": 90.0,
                     "method": "paper", "hand": "barrett"},
-      "grasp": {"rank": 0, "theta_c_deg": 20.0, "phi_deg": 120.0,   # or null: the best one
-                "finger_theta_deg": [140.0, 260.0, 20.0], "total_delta_r": 29.5}
+      "grasp": {"rank": 0, "method": "paper", "theta_c_deg": 20.0,   # or null: the best one
+                "phi_deg": 120.0, "finger_theta_deg": [140.0, 260.0, 20.0], "total_delta_r": 29.5,
+                "config": {"yaw_deg": 20.0, "spread_deg": 60.0},      # reach: the hand's configuration
+                "score": null}                                         # reach: its ranking score
     }
 
 ``grasp`` (new in version 2) is the ranked grasp the user picked in the
@@ -43,8 +45,9 @@ __all__ = ["TaskSetup", "load_setup", "save_setup", "chosen_grasp", "SETUP_FILE_
 SETUP_FILE_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 GRASP_KEYS = ("rank", "theta_c_deg", "phi_deg", "finger_theta_deg", "total_delta_r")
+GRASP_OPTIONAL_KEYS = ("method", "config", "score")
 SEGMENTATION_KEYS = {"hue_tol", "sat_tol", "val_tol", "neighbourhood", "close_px", "min_area"}
-SELECTION_KEYS = {"step_deg", "tolerance_deg", "min_spread_deg", "method", "hand"}
+SELECTION_KEYS = {"step_deg", "tolerance_deg", "min_spread_deg", "method", "hand", "px_per_mm"}
 
 
 @dataclass(frozen=True)
@@ -128,8 +131,10 @@ def from_dict(data, where="setup"):
 def _grasp(value, where):
     if value is None:
         return None
-    if not isinstance(value, dict) or set(value) != set(GRASP_KEYS):
-        raise InvalidInput(f"{where}: field 'grasp' must be null or an object with {', '.join(GRASP_KEYS)}")
+    if (not isinstance(value, dict) or not set(GRASP_KEYS) <= set(value)
+            or not set(value) <= set(GRASP_KEYS) | set(GRASP_OPTIONAL_KEYS)):
+        raise InvalidInput(f"{where}: field 'grasp' must be null or an object with {', '.join(GRASP_KEYS)} "
+                           f"(and optionally {', '.join(GRASP_OPTIONAL_KEYS)})")
     rank = value["rank"]
     if not isinstance(rank, int) or isinstance(rank, bool) or rank < 0:
         raise InvalidInput(f"{where}: field 'grasp.rank' must be an integer >= 0, got {rank!r}")
@@ -139,6 +144,17 @@ def _grasp(value, where):
     fingers = value["finger_theta_deg"]
     out["finger_theta_deg"] = list(_numbers(fingers, len(fingers) if isinstance(fingers, list) else -1,
                                             "grasp.finger_theta_deg", where))
+    method, config, score = value.get("method"), value.get("config"), value.get("score")
+    if method is not None and not isinstance(method, str):
+        raise InvalidInput(f"{where}: field 'grasp.method' must be a string or null")
+    if config is not None:
+        if not isinstance(config, dict) or not all(isinstance(k, str) for k in config):
+            raise InvalidInput(f"{where}: field 'grasp.config' must be an object of numbers or null")
+        config = dict(zip(config, _numbers(list(config.values()), len(config), "grasp.config", where)))
+    if score is not None:
+        score = _numbers([score], 1, "grasp.score", where)[0]
+    optional = {"method": method, "config": config, "score": score}
+    out.update({k: optional[k] for k in GRASP_OPTIONAL_KEYS if k in value})
     return out
 
 
@@ -165,9 +181,14 @@ def chosen_grasp(setup, best):
         return best
     g = setup.grasp
     rank = g["rank"]
-    if rank < len(best.ranked):
+    if rank < len(best.ranked) and g.get("method") in (None, best.method):
         opt = best.ranked[rank]
-        if (abs(opt.theta_c_deg - g["theta_c_deg"]) < 1e-6 and abs(opt.phi_deg - g["phi_deg"]) < 1e-6):
+        if g.get("config") is not None and opt.config is not None:
+            same = set(opt.config) == set(g["config"]) and all(
+                abs(opt.config[k] - g["config"][k]) < 1e-6 for k in opt.config)
+        else:
+            same = abs(opt.theta_c_deg - g["theta_c_deg"]) < 1e-6 and abs(opt.phi_deg - g["phi_deg"]) < 1e-6
+        if same:
             return best.option(rank)
     raise InvalidInput(f"the setup's grasp {rank + 1} (theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg) "
                        f"is not at that rank among the {len(best.ranked)} grasps found now: "
