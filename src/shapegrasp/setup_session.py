@@ -473,7 +473,7 @@ class SetupSession:
         else:
             config = ", ".join(f"{k.removesuffix('_deg')} {v:.1f}{'°' if k.endswith('_deg') else ''}"
                                for k, v in (g.config or {}).items())
-            lines.append(f"hand {config} (spread ≥ {spread:g}° from F3)")
+            lines.append(f"hand {config} (F1 and F2 at least {spread:g}° from F3)")
         peaks = np.asarray(best.candidate_theta_deg, float)
         parts = []
         for f in g.fingers:
