@@ -141,6 +141,13 @@ def test_real_tk_window_drag_edit_browse_and_screenshot(display, tmp_path):
         st = gui.state()
         assert st["shape"] == "circle"
         assert (st["pose"]["dx"], st["pose"]["dy"]) == pytest.approx((12, -10), abs=1.5)
+        gui.move(pos["drag_to"])
+        gui.x("click", 4)  # wheel up over the shape scales it
+        gui.x("keydown", "shift")
+        gui.x("click", 4)  # shift+wheel rotates it
+        gui.x("keyup", "shift")
+        st = gui.state()
+        assert st["pose"]["scale"] == pytest.approx(0.84) and st["pose"]["angle"] == 5.0
         gui.x("key", "d")
         for p in pos["verts"]:
             gui.click(p)

@@ -324,7 +324,8 @@ class SetupWindow:
         up = event.button == "up"
         over_shape = (self.mode == "shape" and s.shape is not None and s.desired is not None
                       and contains(s.desired, (event.xdata, event.ydata)))
-        if over_shape and event.key == "shift":
+        shift = event.key == "shift" or "shift" in getattr(event, "modifiers", ())  # Tk gives modifiers, not key
+        if over_shape and shift:
             self._act(s.rotate, 5.0 if up else -5.0, group="wheel-rotate")
         elif over_shape:
             self._act(s.scale_by, 1.05 if up else 1 / 1.05, group="wheel-scale")
