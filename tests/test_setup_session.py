@@ -108,3 +108,34 @@ def test_a_segmentation_warning_other_than_the_border_is_shown(monkeypatch):
     s = SetupSession(disk_image())
     s.click_object(160, 150)
     assert s.leak is None and "segmentation: the colour is close to the background's" in s.message
+
+
+@pytest.mark.parametrize("kwargs,message", [({"image": np.zeros((4, 4), np.uint8)}, "image must be"),
+                                            ({"selection": {"method": "magic"}}, "'magic' is not a valid method")])
+def test_bad_session_input_is_a_clear_error(kwargs, message):
+    from shapegrasp.errors import InvalidInput
+
+    args = {"image": disk_image(), **kwargs}
+    with pytest.raises(InvalidInput, match=message):
+        SetupSession(args.pop("image"), **args)
+
+
+@pytest.mark.parametrize("call,message", [
+    (lambda s: s.set_tolerance(hue_tol=200), "hue_tol must be in"),
+    (lambda s: s.set_tolerance(colour=3), "'colour' is not a tolerance"),
+    (lambda s: s.set_selection(method="magic"), "not a valid method"),
+    (lambda s: s.set_selection(px_per_mm=-1.0), "px_per_mm must be a positive"),
+    (lambda s: s.set_selection(tolerance_deg=50.0), "tolerance_deg must be in"),
+    (lambda s: s.set_pose(scale=float("nan")), "scale must be a number"),
+    (lambda s: s.choose_shape("blob"), "'blob' is not a library shape"),
+])
+def test_bad_actions_are_clear_errors_and_change_nothing(call, message):
+    from shapegrasp.errors import InvalidInput
+
+    s = SetupSession(disk_image(), selection={"method": "paper"})
+    s.click_object(160, 150)
+    s.choose_shape("circle")
+    before = s._snapshot()
+    with pytest.raises(InvalidInput, match=message):
+        call(s)
+    assert s._snapshot() == before

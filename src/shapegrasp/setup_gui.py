@@ -119,7 +119,6 @@ class SetupWindow:
         fig = self.fig
         self.ax_img = fig.add_axes([0.01, 0.25, 0.44, 0.62])
         self.ax_prof = fig.add_axes([0.50, 0.47, 0.29, 0.37])
-        h, w = session.image.shape[:2]
         self.ax_img.imshow(session.image[:, :, ::-1])
         self.ax_img.set_autoscale_on(False)  # a target past the edge must not shrink the image
         self.ax_img.set_xticks([])

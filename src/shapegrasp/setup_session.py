@@ -72,9 +72,15 @@ class SetupSession:
     """
 
     def __init__(self, image, *, image_ref=None, camera=None, selection=None):
+        if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.ndim == 3
+                and image.shape[2] == 3 and image.size):
+            raise InvalidInput(f"image must be an (H, W, 3) uint8 array, got {getattr(image, 'shape', type(image))}")
         self.image = image
         self.image_ref, self.camera = image_ref, camera
         self._initial_selection = {**DEFAULT_SELECTION, **dict(selection or {})}
+        if self._initial_selection["method"] not in METHODS:
+            raise InvalidInput(f"{self._initial_selection['method']!r} is not a valid method, must be one of "
+                               + ", ".join(f"'{m}'" for m in METHODS))
         self._history = []
         self._group = None
         self._seg_key, self._seg, self._seg_warnings = None, (None, None), []
