@@ -432,13 +432,13 @@ class SetupWindow:
                 slider.set_val(values[key])
                 slider.eventson = True
         for key, box in self.boxes.items():
-            if not box.capturekeystrokes:  # blank while the target is not a library shape
-                box.eventson = False
+            if not box.capturekeystrokes:  # pose boxes are blank while the target is not a library shape
                 if key == "px_per_mm":
-                    box.set_val(f"{s.selection['px_per_mm']:g}" if "px_per_mm" in s.selection else "")
+                    text = f"{s.selection['px_per_mm']:g}" if "px_per_mm" in s.selection else ""
                 else:
-                    box.set_val(f"{s.pose[key]:g}" if s.shape is not None else "")
-                box.eventson = True
+                    text = f"{s.pose[key]:g}" if s.shape is not None else ""
+                # the shown text is the box's value; TextBox.set_val would also redraw the whole figure at once
+                box.text_disp.set_text(text)
                 box.cursor.set_visible(False)
         for radio, value in ((self.radio, s.shape), (self.method_radio, s.selection["method"])):
             labels = [t.get_text() for t in radio.labels]
