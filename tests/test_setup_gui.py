@@ -210,24 +210,32 @@ def test_saving_an_ungraspable_target_warns_first(window, tmp_path):
     assert (tmp_path / "setup.json").exists()
 
 
-def test_saturation_value_sliders_area_and_leak_warning(window):
-    s = window.session
-    image = s.image.copy()
-    image[120:, :][np.all(image[120:, :] == (30, 30, 220), axis=-1)] = (20, 20, 150)  # the disk's lower half is darker
-    s.image = image
-    _key(window, "o")
-    _click(window, 5, 5)  # the background: the whole frame
-    assert s.leak is not None and "100% of the frame" in s.leak and "border" in s.leak
-    assert "warning" in window.status.get_text() and window.status.get_color() == "#c0392b"
-    assert "76,800 px" in window.mode_text.get_text()
-    _click(window, 160, 150)
-    assert s.leak is None
-    assert s.region.area == pytest.approx(np.pi * 60**2, rel=0.03)  # both halves
-    window.sliders["val_tol"].set_val(30)
-    assert s.tolerances == {"hue_tol": 10, "sat_tol": 80, "val_tol": 30}
-    assert s.region.area == pytest.approx(np.pi * 60**2 / 2, rel=0.05)  # the clicked, darker half
-    window.sliders["sat_tol"].set_val(0)
-    assert s.tolerances["sat_tol"] == 0 and window.sliders["sat_tol"].val == 0
+def test_saturation_value_sliders_area_and_leak_warning(tmp_path):
+    import cv2
+
+    image = np.full((240, 320, 3), 235, np.uint8)
+    cv2.rectangle(image, (0, 0), (249, 199), (200, 60, 30), -1)  # 65% of the frame, on its top-left corner
+    cv2.circle(image, (160, 120), 30, (30, 30, 220), -1)
+    image[120:150][np.all(image[120:150] == (30, 30, 220), axis=-1)] = (20, 20, 150)  # the disk's lower half darker
+    win = _no_rendering(SetupWindow(SetupSession(image), tmp_path / "s.json"))
+    try:
+        s = win.session
+        _key(win, "o")
+        _click(win, 20, 20)  # the big object
+        assert s.leak is not None and "65% of the frame" in s.leak and "border" in s.leak
+        assert "warning" in win.status.get_text() and win.status.get_color() == "#c0392b"
+        assert f"{s.region.area:,.0f} px" in win.mode_text.get_text()
+        _click(win, 160, 130)  # the disk's darker half
+        assert s.leak is None
+        win.sliders["hue_tol"].set_val(10)  # fixed HSV tolerances from here on
+        assert s.colour_mode == "hsv" and s.region.area == pytest.approx(np.pi * 30**2, rel=0.05)  # both halves
+        win.sliders["val_tol"].set_val(30)
+        assert s.tolerances == {"hue_tol": 10, "sat_tol": 80, "val_tol": 30}
+        assert s.region.area == pytest.approx(np.pi * 30**2 / 2, rel=0.08)  # the clicked, darker half
+        win.sliders["sat_tol"].set_val(0)
+        assert s.tolerances["sat_tol"] == 0 and win.sliders["sat_tol"].val == 0
+    finally:
+        plt.close(win.fig)
 
 
 def test_window_title_names_the_image(window):
@@ -298,10 +306,16 @@ def test_bug4_sliders_follow_undo_and_reset_and_a_drag_is_one_step(window, tmp_p
     _object(window)
     slider.set_val(30)
     _mouse(window, "button_release_event", 0.5, 0.5, ax=slider.ax)
-    _key(window, "u")
+    _key(window, "u")  # back to the segmentation's own colour rule, the slider at its default and greyed
+    assert s.colour_mode == "auto" and slider.val == 10 and slider.label.get_color() == "0.55"
     _key(window, "l")
     _key(window, "s")
-    assert json.loads((tmp_path / "setup.json").read_text())["segmentation"]["hue_tol"] == slider.val == 10
+    assert json.loads((tmp_path / "setup.json").read_text())["segmentation"] == {}
+    slider.set_val(30)
+    _key(window, "s")
+    assert json.loads((tmp_path / "setup.json").read_text())["segmentation"]["hue_tol"] == slider.val == 30
+    _key(window, "a")  # the automatic rule again
+    assert s.colour_mode == "auto" and s.segmentation() == {}
 
 
 def test_bug5_toolbar_zoom_adds_no_vertex_and_clicks_no_object(window):
@@ -320,21 +334,28 @@ def test_bug5_toolbar_zoom_adds_no_vertex_and_clicks_no_object(window):
 
 
 def test_bug6_the_peak_count_matches_the_peaks_plotted(tmp_path):
-    from shapegrasp.segmentation import read_image
+    import cv2
 
-    sponge = read_image(__import__("shapegrasp").__path__[0] + "/data/sponge.png")
-    win = _no_rendering(SetupWindow(SetupSession(sponge, selection={"method": "paper"}), tmp_path / "s.json"))
+    # As after a click on the background of the sponge photo: a rectangle, and a circle on it. D then has a
+    # maximum at each corner, of nearly equal heights, which the paper's second peak pass drops.
+    image = np.full((240, 320, 3), 235, np.uint8)
+    cv2.rectangle(image, (60, 40), (259, 199), (200, 60, 30), -1)
+    win = _no_rendering(SetupWindow(SetupSession(image, selection={"method": "paper"}), tmp_path / "s.json"))
     try:
         s = win.session
         _key(win, "o")
-        _click(win, 5, 5)  # the background: the region is the whole frame
-        _key(win, "l")  # a circle on a rectangle: D has 4 equal maxima at the corners
+        _click(win, 100, 100)
+        _key(win, "l")
         assert s.grasp is None
-        assert "4 positive local maxima" in s.problem and "keeps 0" in s.problem
-        assert "4 positive local maxima" in win.why.get_text()
+        import re
+
+        seen, kept = map(int, re.search(r"D has (\d+) positive local maxima, of which the paper's second pass "
+                                        r"keeps (\d+)", s.problem).groups())
+        assert seen >= 4 > kept and f"{seen} positive local maxima" in win.why.get_text()
+        d = win.ax_prof.lines[2].get_ydata()  # the D curve as plotted
+        assert seen == np.count_nonzero((np.roll(d, 1) <= d) & (d > np.roll(d, -1)) & (d > 0))
         markers = [ln for ln in win.ax_prof.lines if ln.get_marker() == "o"]
-        kept = sum(len(ln.get_xdata()) for ln in markers)
-        assert kept == 0 == len(s.candidates[0])  # the plot marks the peaks the count speaks of
+        assert sum(len(ln.get_xdata()) for ln in markers) == kept == len(s.candidates[0])  # what the count says
     finally:
         plt.close(win.fig)
 

@@ -36,8 +36,8 @@ __all__ = ["SetupSession", "SetupWindow", "LIBRARY", "HELP"]
 
 HELP = ("c crop  o object  d polygon (Enter closes, drag/right-click vertices, i inserts)  f freehand  "
         "l library shape (drag; wheel scales, shift+wheel rotates)\n"
-        "arrows move  [ ] rotate  + - scale  n p next/previous grasp  wheel zooms  u undo  r reset  "
-        "s save  q quit")
+        "arrows move  [ ] rotate  + - scale  n p next/previous grasp  a auto colour  wheel zooms  u undo  "
+        "r reset  s save  q quit")
 MODES = {"c": "crop", "o": "object", "d": "draw", "f": "freehand", "l": "shape"}
 MODE_HINTS = {
     "crop": "drag a rectangle to crop",
@@ -149,11 +149,16 @@ class SetupWindow:
                                        valstep=0.5 if key == "tolerance_deg" else 5.0)
             self.sliders[key].on_changed(lambda v, k=key: self._act(self.session.set_selection, group=f"slider:{k}",
                                                                     **{k: float(v)}))
-        for s in self.sliders.values():
-            s.label.set_fontsize(8)
-            s.valtext.set_fontsize(8)
+        for slider in self.sliders.values():
+            slider.label.set_fontsize(8)
+            slider.valtext.set_fontsize(8)
+        self.colour_text = fig.text(0.01, 0.228, "", fontsize=8, va="center")
         # grasp browsing
         self.buttons = {}
+        ax = fig.add_axes([0.33, 0.213, 0.09, 0.03])
+        self.buttons["auto"] = Button(ax, "auto colour (a)")
+        self.buttons["auto"].label.set_fontsize(8)
+        self.buttons["auto"].on_clicked(lambda _e: self._act(self.session.set_colour_auto))
         for i, (key, label, step) in enumerate((("prev", "< prev (p)", -1), ("next", "next (n) >", 1))):
             ax = fig.add_axes([0.50 + 0.075 * i, 0.375, 0.07, 0.04])
             self.buttons[key] = Button(ax, label)
@@ -380,6 +385,8 @@ class SetupWindow:
             self._act(s.scale_by, 1 / 1.05 if key == "-" else 1.05)
         elif key in ("n", "p"):
             self._act(s.browse, 1 if key == "n" else -1)
+        elif key == "a":
+            self._act(s.set_colour_auto)
         elif key == "u":
             self._act(s.undo)
         elif key == "r":
@@ -446,6 +453,12 @@ class SetupWindow:
                 radio.eventson = False
                 radio.set_active(labels.index(value))
                 radio.eventson = True
+        auto = s.colour_mode == "auto"
+        for key in TOLERANCE_RANGES:  # greyed while the segmentation uses its own colour rule
+            self.sliders[key].label.set_color("0.55" if auto else "black")
+            self.sliders[key].valtext.set_color("0.55" if auto else "black")
+        self.colour_text.set_text("colour: the segmentation's own rule (move a slider for fixed HSV tolerances)"
+                                  if auto else "colour: fixed HSV tolerances (a: back to the automatic rule)")
         shown = "#1f5fd6" if s.shape is not None else "0.85"  # greyed while the target is drawn, not picked
         if self.radio.activecolor != shown:
             self.radio.activecolor = shown

@@ -34,7 +34,8 @@ DEFAULT_TOLERANCES = {"hue_tol": 10, "sat_tol": 80, "val_tol": 80}
 DEFAULT_SELECTION = {"method": METHODS[0], "tolerance_deg": 2.0, "min_spread_deg": 90.0}
 
 # What the user chose; everything else is derived from these by _update().
-_STATE = ("roi", "point", "tolerances", "polygon", "stroke", "shape", "pose", "selection", "rank")
+_STATE = ("roi", "point", "colour_mode", "tolerances", "polygon", "stroke", "shape", "pose", "selection", "rank")
+COLOUR_MODES = ("auto", "hsv")  # extract_object's own rule, or the fixed HSV tolerances of the sliders
 
 
 def _local_maxima_count(d):
@@ -91,6 +92,7 @@ class SetupSession:
     def _set_defaults(self):
         self.roi = None
         self.point = None
+        self.colour_mode = "auto"
         self.tolerances = dict(DEFAULT_TOLERANCES)
         self.polygon = None
         self.stroke = None
@@ -173,8 +175,17 @@ class SetupSession:
         self._update()
         return True
 
+    def set_colour_auto(self):
+        """Segment with extract_object's own colour rule again (no fixed HSV tolerances)."""
+        if self.colour_mode == "auto":
+            return False
+        self._push()
+        self.colour_mode = "auto"
+        self._update("colour: the segmentation's own rule")
+        return True
+
     def set_tolerance(self, group=None, **tolerances):
-        """Set ``hue_tol``, ``sat_tol`` or ``val_tol`` (integers in TOLERANCE_RANGES)."""
+        """Set ``hue_tol``, ``sat_tol`` or ``val_tol`` (integers in TOLERANCE_RANGES); the colour is then fixed HSV."""
         for name, value in tolerances.items():
             if name not in TOLERANCE_RANGES:
                 raise InvalidInput(f"'{name}' is not a tolerance, must be one of {', '.join(TOLERANCE_RANGES)}")
@@ -182,10 +193,10 @@ class SetupSession:
             if not lo <= value <= hi:
                 raise InvalidInput(f"{name} must be in [{lo}, {hi}], got {value!r}")
         new = {**self.tolerances, **{k: int(round(v)) for k, v in tolerances.items()}}
-        if new == self.tolerances:
+        if new == self.tolerances and self.colour_mode == "hsv":
             return False
         self._push(group)
-        self.tolerances = new
+        self.tolerances, self.colour_mode = new, "hsv"
         self._update()
         return True
 
@@ -329,7 +340,7 @@ class SetupSession:
 
     # -- derived state ------------------------------------------------------
     def _segment(self):
-        key = (self.roi, self.point, tuple(sorted(self.tolerances.items())))
+        key = (self.roi, self.point, self.colour_mode, tuple(sorted(self.tolerances.items())))
         if key == self._seg_key:
             return self._seg
         region, note, said = None, None, []
@@ -337,7 +348,7 @@ class SetupSession:
             try:
                 with warnings.catch_warnings(record=True) as caught:
                     warnings.simplefilter("always")
-                    region = extract_object(self.image, self.point, roi=self.roi, **self.tolerances)
+                    region = extract_object(self.image, self.point, roi=self.roi, **self.segmentation())
                 # the border warning is part of our leak check; any other the segmentation gives is shown
                 said = [str(w.message) for w in caught if not issubclass(w.category, RegionTouchesBorder)]
             except (SegmentationError, InvalidInput) as exc:
@@ -345,6 +356,10 @@ class SetupSession:
         self._seg_key, self._seg = key, (region, note)
         self._seg_warnings = said
         return self._seg
+
+    def segmentation(self):
+        """The keywords given to :func:`shapegrasp.segmentation.extract_object` (and saved in the setup)."""
+        return dict(self.tolerances) if self.colour_mode == "hsv" else {}
 
     def _leak(self):
         r = self.region
@@ -513,7 +528,7 @@ class SetupSession:
                      "total_delta_r": opt.total_delta_r,
                      "config": dict(opt.config) if opt.config is not None else None, "score": opt.score}
         return TaskSetup(point=self.point, desired=np.asarray(self.desired), roi=self.roi,
-                         segmentation=dict(self.tolerances), selection=dict(self.selection),
+                         segmentation=self.segmentation(), selection=dict(self.selection),
                          image=self.image_ref, camera=self.camera, grasp=grasp)
 
     def save(self, path):
