@@ -431,8 +431,8 @@ def test_bug11_nothing_is_clipped_or_overlaps(tmp_path, size_px, image_hw):
             inside = fig_box.x0 - 1 <= b.x0 and b.x1 <= fig_box.x1 + 1 and fig_box.y0 - 1 <= b.y0 and b.y1 <= fig_box.y1 + 1
             assert inside, f"{t.get_text()[:40]!r} is clipped: {b} in {fig_box}"
             boxes[t] = b
-        named = [win.help, win.mode_text, win.status, win.why, *[s.label for s in win.sliders.values()],
-                 *win.radio.labels, win.ax_prof.title]
+        named = [win.help, win.mode_text, win.status, win.why, win.colour_text, win.buttons["auto"].label,
+                 *[s.label for s in win.sliders.values()], *win.radio.labels, win.ax_prof.title]
         for i, a in enumerate(named):
             for b in named[i + 1:]:
                 assert not boxes[a].overlaps(boxes[b]), f"{a.get_text()[:30]!r} overlaps {b.get_text()[:30]!r}"

@@ -457,8 +457,7 @@ class SetupWindow:
         for key in TOLERANCE_RANGES:  # greyed while the segmentation uses its own colour rule
             self.sliders[key].label.set_color("0.55" if auto else "black")
             self.sliders[key].valtext.set_color("0.55" if auto else "black")
-        self.colour_text.set_text("colour: the segmentation's own rule (move a slider for fixed HSV tolerances)"
-                                  if auto else "colour: fixed HSV tolerances (a: back to the automatic rule)")
+        self.colour_text.set_text("colour: automatic (a slider fixes HSV)" if auto else "colour: fixed HSV")
         shown = "#1f5fd6" if s.shape is not None else "0.85"  # greyed while the target is drawn, not picked
         if self.radio.activecolor != shown:
             self.radio.activecolor = shown
