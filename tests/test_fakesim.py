@@ -127,7 +127,8 @@ def test_camera_frame_segments_to_the_object():
 
 
 def test_ejected_object_raises_simulation_unstable():
-    scene = FakeScene("sponge-disk", replace(STICKY, support_friction_n=0.0, max_radius_mm=20.0, finger_speed=0.2), rng=0)
+    slippery = replace(STICKY, support_friction_n=0.0, max_radius_mm=20.0, finger_speed=0.2)
+    scene = FakeScene("sponge-disk", slippery, rng=0)
     scene.settle(0.5)
     scene.hand.move_fingers([0.0, 0.0, 1.4])
     with pytest.raises(SimulationUnstable, match="ejected"):
@@ -150,3 +151,34 @@ def test_bad_config_is_a_clear_error():
         FakeConfig(stiffness_n_per_mm=-1.0)
     with pytest.raises(InvalidInput, match="config must be a FakeConfig or a SimConfig"):
         FakeScene("sponge-disk", config={"frame_rate": 30})
+
+
+def test_reconfigure_changes_the_model_not_the_camera():
+    scene = FakeScene("sponge-disk", rng=0)
+    scene.reconfigure(max_radius_mm=0.01, stiffness_n_per_mm=0.8)
+    assert scene.stiffness == pytest.approx(0.8) and scene.config.max_radius_mm == 0.01
+    with pytest.raises(SimulationUnstable, match="ejected"):
+        scene.check()
+    with pytest.raises(InvalidInput, match="'width' is set when the scene is built"):
+        scene.reconfigure(width=320)
+    with pytest.raises(InvalidInput, match="'nope' is not a FakeConfig field"):
+        scene.reconfigure(nope=1)
+
+
+def test_takes_a_simulation_config_and_a_hand_pose():
+    from shapegrasp.simulation import SimConfig
+
+    scene = FakeScene("sponge-disk", SimConfig(width=320, height=240, misalign_deg=(0.0, 0.0, 10.0)), rng=0,
+                      hand_pose=(0.5, 1.0))
+    assert scene.frame_size == (320, 240) and scene.camera.peek()[1].shape == (240, 320, 3)
+    state = scene.hand.read()
+    assert state.spread_rad == pytest.approx(1.0) and scene.yaw == 0.5
+    f3 = scene.finger_lines()["F3"][1]
+    assert np.rad2deg(np.arctan2(f3[1], f3[0])) == pytest.approx(np.rad2deg(0.5) - 10.0)  # image +10 = world -10
+
+
+def test_fingers_stop_at_the_end_of_their_travel():
+    scene = FakeScene("sponge-disk", STICKY, rng=0)
+    lo, hi = scene.hand.FINGER_RANGE
+    assert lo == 0.0 and hi == pytest.approx((50.0 - 15.0) / 140.0)  # bh8.TRAVEL at 140 mm/rad
+    assert scene.hand.move_fingers([9.0, 9.0, 9.0]).tolist() == [hi, hi, hi]

@@ -4,7 +4,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from cases import planted_case, recovered
@@ -12,6 +12,7 @@ from common import dented, pixel_disk, rotate
 from shapegrasp import hands, select_grasp
 from shapegrasp.errors import InvalidInput, NoValidGrasp, ScaleUnknown
 from shapegrasp.kinematics import bh8
+from shapegrasp.polar import polar_profile
 from shapegrasp.selection import ReachSettings, grasp_at
 
 C = (100.0, 100.0)
@@ -46,6 +47,8 @@ def test_every_target_with_positive_d_gets_a_reachable_grasp(obj):
     radius, dents, shrink = obj
     initial = pixel_disk(int(radius))
     desired = rotate(dented(radius * shrink, dents), C, 0.0)
+    d_theta = polar_profile(initial, C, 0.5).r - polar_profile(desired, C, 0.5).r
+    assume(d_theta.max() > 1.0)  # "positive D": more than the pixel contour's own half-pixel noise
     d = select_grasp(initial, desired, center=C, px_per_mm=K)
     # reachable: each finger's real line, from the kinematics, passes within 1 px of its contact
     assert _line_miss_px(d, C, K).max() < 1.0

@@ -75,9 +75,11 @@ def build_parser():
                                     "(circle:scale=0.8, star:lobes=5, dent:at=0/120/240,depth=10, ...)")
     p.add_argument("--setup", help="a setup file (from 'shapegrasp setup') giving point, roi, target and settings")
     p.add_argument("--roi", type=_roi, metavar="X,Y,W,H", help="crop, image pixels")
-    p.add_argument("--hue-tol", type=int, default=10, help="hue tolerance, OpenCV units 0-90 (default 10)")
-    p.add_argument("--sat-tol", type=int, default=80, help="saturation tolerance 0-255 (default 80)")
-    p.add_argument("--val-tol", type=int, default=80, help="value tolerance 0-255 (default 80)")
+    p.add_argument("--hue-tol", type=int, default=None,
+                   help="hue tolerance, OpenCV units 0-90: use HSV tolerances instead of the adaptive colour "
+                        "distance (with --sat-tol and --val-tol; 10/80/80 where not given)")
+    p.add_argument("--sat-tol", type=int, default=None, help="saturation tolerance 0-255 (HSV rule)")
+    p.add_argument("--val-tol", type=int, default=None, help="value tolerance 0-255 (HSV rule)")
     _add_selection_options(p)
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--out", metavar="DIR", help="write Fig. 4 and Fig. 5 into DIR")
@@ -393,8 +395,11 @@ def cmd_bench(args):
     records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
                         workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
                         progress=not args.no_progress)
-    command = "shapegrasp bench " + " ".join(shlex.quote(a) for a in sys.argv[1:][1:]) if sys.argv[1:2] == ["bench"] \
-        else None
+    where = f"--scheduler {shlex.quote(args.scheduler)}" if args.scheduler else "--dask" if args.dask else ""
+    command = " ".join(filter(None, [
+        f"shapegrasp bench --tasks {args.tasks} --methods {','.join(methods)} --seed {args.seed}",
+        f"--backend {args.backend} --workers {workers}", where, f"--duration {args.duration:g}",
+        f"--out {shlex.quote(str(args.out))}"]))
     report = write_report(records, args.out, command=command)
     print(markdown_table(records))
     print(f"{len(records)} trials in {os.path.join(args.out, 'results.jsonl')}; report: {report}")
@@ -416,7 +421,8 @@ def cmd_select(args):
     from .experiment import parse_target
 
     image = read_image(args.image)
-    seg = {"hue_tol": args.hue_tol, "sat_tol": args.sat_tol, "val_tol": args.val_tol}
+    seg = {k: v for k, v in (("hue_tol", args.hue_tol), ("sat_tol", args.sat_tol), ("val_tol", args.val_tol))
+           if v is not None}
     selection = {"hand": args.hand, "step_deg": args.step_deg, "tolerance_deg": args.tolerance_deg,
                  "min_spread_deg": args.min_spread_deg, "method": args.method}
     if args.method == "reach":
