@@ -1,6 +1,7 @@
 """SetupSession on generated cases: random objects, targets and actions, with invariants checked after each."""
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -139,3 +140,35 @@ def test_bad_actions_are_clear_errors_and_change_nothing(call, message):
     with pytest.raises(InvalidInput, match=message):
         call(s)
     assert s._snapshot() == before
+
+
+PHOTOS = Path(__file__).parent / "data" / "opencv"
+
+
+def test_on_the_bundled_photos_the_leak_warning_is_quiet_on_objects_and_speaks_on_the_background():
+    """Clicks on the labelled objects (data/opencv/masks) and on the photos' corners (the background)."""
+    import json
+
+    from shapegrasp.segmentation import read_image
+
+    entries = json.loads((PHOTOS / "masks" / "index.json").read_text())
+    quiet, spoke, corners = 0, 0, 0
+    for e in entries:
+        s = SetupSession(read_image(PHOTOS / "photos" / e["photo"]))
+        assert s.click_object(*e["click"])
+        quiet += s.region is not None and s.leak is None
+    for name in sorted({e["photo"] for e in entries}):
+        image = read_image(PHOTOS / "photos" / name)
+        h, w = image.shape[:2]
+        for x, y in ((3, 3), (w - 4, 3), (3, h - 4), (w - 4, h - 4)):
+            s = SetupSession(image)
+            s.click_object(x, y)
+            corners += 1
+            spoke += s.region is None or s.leak is not None  # refused by the segmentation, or warned
+            assert s.message  # and said either way
+    print(f"objects without a leak warning: {quiet}/{len(entries)}; background clicks refused or warned: "
+          f"{spoke}/{corners}")
+    # 2026-12 with the adaptive segmentation: 9/13 and 12/12. The 4 warned objects: smarties_green2 touches
+    # the border (rightly warned), smarties_orange2 and the orange are reported touching it by the
+    # segmentation, and the apple really covers 60% of its frame (the area rule's false alarm, worded so).
+    assert quiet >= 9 and spoke == corners

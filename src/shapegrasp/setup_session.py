@@ -377,7 +377,8 @@ class SetupSession:
                     "crop around the object or lower the tolerances")
         else:
             return None
-        return why + ": it has probably leaked into the background; lower the tolerances or crop closer"
+        return why + (": unless the object is that large, it has leaked into the background; "
+                      "lower the tolerances or crop closer")
 
     def _update(self, note=None):
         """Derive region, desired contour, grasps and the status line from the user's choices."""
