@@ -49,37 +49,36 @@ def test_generated_sessions_keep_their_invariants_and_save_what_they_show(tmp_pa
         s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
         _check(s)
         for _ in range(n_actions):
-            before = s._snapshot()
+            before = s.snapshot()
             action = ACTIONS[int(rng.integers(len(ACTIONS)))]
             if action == "move":
-                done = s.move(*rng.normal(0, 15, 2).round(1))
+                args = tuple(rng.normal(0, 15, 2).round(1))
+                act = lambda a=args: s.move(*a)  # noqa: E731
             elif action == "rotate":
-                done = s.rotate(float(rng.integers(-30, 31)))
+                act = lambda a=float(rng.integers(-30, 31)): s.rotate(a)  # noqa: E731
             elif action == "scale":
-                done = s.scale_by(float(rng.uniform(0.7, 1.4)))
+                act = lambda a=float(rng.uniform(0.7, 1.4)): s.scale_by(a)  # noqa: E731
             elif action == "browse":
-                done = s.browse(int(rng.choice([-1, 1])))
+                act = lambda a=int(rng.choice([-1, 1])): s.browse(a)  # noqa: E731
             elif action == "tolerance":
-                done = s.set_tolerance(hue_tol=int(rng.integers(0, 40)))
+                act = lambda a=int(rng.integers(0, 40)): s.set_tolerance(hue_tol=a)  # noqa: E731
             elif action == "selection":
-                done = s.set_selection(tolerance_deg=float(rng.choice([1.0, 2.0, 4.0])),
-                                       min_spread_deg=float(rng.choice([60.0, 90.0])))
+                act = lambda a=float(rng.choice([1.0, 2.0, 4.0])), b=float(rng.choice([60.0, 90.0])): (  # noqa: E731
+                    s.set_selection(tolerance_deg=a, min_spread_deg=b))
             elif action == "shape":
-                done = s.choose_shape(LIBRARY[int(rng.integers(len(LIBRARY)))])
+                act = lambda a=LIBRARY[int(rng.integers(len(LIBRARY)))]: s.choose_shape(a)  # noqa: E731
             else:
-                done = s.undo()
+                act = s.undo
+            done = act()
             if action in ("move", "rotate", "scale") and not done and "not moved" in s.message:
                 refused += 1
-                assert s._snapshot() == before  # refused: nothing changed, nothing to undo
+                assert s.snapshot() == before  # refused: nothing changed, nothing to undo
             _check(s)
             if done and action != "undo":
-                after = s._snapshot()
+                after, shown = s.snapshot(), s.message
                 s.undo()
-                assert s._snapshot() == before  # one undo restores the state before the action
-                s._push()
-                for k, v in after.items():
-                    setattr(s, k, v)
-                s._update()
+                assert s.snapshot() == before  # one undo restores the state before the action
+                assert act() and s.snapshot() == after and s.message == shown  # and doing it again is the same
         if s.grasp is None:
             continue
         graspable += 1
@@ -136,10 +135,10 @@ def test_bad_actions_are_clear_errors_and_change_nothing(call, message):
     s = SetupSession(disk_image(), selection={"method": "paper"})
     s.click_object(160, 150)
     s.choose_shape("circle")
-    before = s._snapshot()
+    before = s.snapshot()
     with pytest.raises(InvalidInput, match=message):
         call(s)
-    assert s._snapshot() == before
+    assert s.snapshot() == before
 
 
 PHOTOS = Path(__file__).parent / "data" / "opencv"

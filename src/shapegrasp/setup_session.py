@@ -102,13 +102,14 @@ class SetupSession:
         self.rank = 0
 
     # -- history ------------------------------------------------------------
-    def _snapshot(self):
+    def snapshot(self):
+        """The user's choices (what undo restores and saving records), as a dict of copies."""
         return {k: copy.deepcopy(getattr(self, k)) for k in _STATE}
 
     def _push(self, group=None):
         """Remember the state before an action; consecutive actions of one `group` are one undo step."""
         if group is None or group != self._group or not self._history:
-            self._history.append(self._snapshot())
+            self._history.append(self.snapshot())
         self._group = group
 
     def end_group(self):
@@ -124,7 +125,7 @@ class SetupSession:
         """Whether there are choices that are not in the last saved file."""
         if self._saved_state is None:
             return self.point is not None or self.desired is not None
-        return self._snapshot() != self._saved_state
+        return self.snapshot() != self._saved_state
 
     def undo(self):
         """Go back one action; returns False when there is nothing to undo."""
@@ -333,7 +334,7 @@ class SetupSession:
         if self.n_ranked == 1:
             self.message = "this is the only valid grasp"
             return False
-        self._push("browse")
+        self._push()
         self.rank = (self.rank + int(step)) % self.n_ranked
         self._update()
         return True
@@ -543,6 +544,6 @@ class SetupSession:
             save_setup(setup, path)
         except OSError as exc:
             raise InvalidInput(f"cannot save to '{path}': {exc.strerror or exc}") from None
-        self._saved_state = self._snapshot()
+        self._saved_state = self.snapshot()
         self.message = f"saved {path}" + (f" with grasp {self.rank + 1} of {self.n_ranked}" if self.grasp else "")
         return path
