@@ -13,7 +13,7 @@ LAYERS = [  # bottom first
     {"simulation", "fakesim", "drivers", "cameras", "recording"},
     {"shaping", "tracking", "metrics", "control"},
     {"experiment", "robot", "tasksetup"},
-    {"cli", "setup_gui", "bench", "plotting", "__init__"},  # __init__: the package's face, exports the API
+    {"cli", "setup_gui", "setup_session", "bench", "plotting", "__init__"},  # __init__: the package's face, exports the API
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 # metrics and tracking are pure geometry used by the loop; plotting draws any record; both may be used lower
