@@ -437,6 +437,10 @@ def cmd_select(args):
     region = extract_object(image, point, roi=roi, **seg)
     desired = parse_target(args.target, region.contour, region.centroid) if args.target else setup.desired
     grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
+    if setup is not None:  # the grasp the user picked in the setup window, if not the best
+        from .tasksetup import chosen_grasp
+
+        grasp = chosen_grasp(setup, grasp)
     if args.out:
         from .plotting import write_selection_figures
 

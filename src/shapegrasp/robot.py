@@ -107,8 +107,9 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     selection.pop("px_per_mm", None)
     if method is not None:
         selection["method"] = method
-    if setup is not None:
-        point, roi = setup.point, setup.roi
+    if setup is not None:  # the caller's point and ROI win over the setup file's, as on the command line
+        point = setup.point if point is None else point
+        roi = setup.roi if roi is None else roi
     if point is None:
         raise InvalidInput("a point on the object is needed: --point X,Y or a --setup file")
     if setup is None and target is None:
