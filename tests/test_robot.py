@@ -114,3 +114,15 @@ def test_an_object_too_small_for_the_real_finger_lines_is_no_grasp_not_bad_input
                  "--emulator-time-scale", "0"])
     err = capsys.readouterr().err
     assert code == 3 and "cannot reach these contacts" in err and len(err.strip().splitlines()) == 1
+
+
+def test_dry_run_closes_on_an_emulated_obstacle_at_the_contour_and_stops_by_strain(tmp_path):
+    folder = tmp_path / "still"
+    folder.mkdir()
+    for i in range(300):  # a still camera: the errors never fall, so only the obstacle stops the fingers
+        cv2.imwrite(str(folder / f"{i:03d}.png"), disk_image())
+    s = run_at_robot(f"folder:{folder}", None, point=(160, 150), target="dent:at=30/150/270,depth=10,width=20",
+                     duration=20.0, dry_run=True, emulator_time_scale=0.0, assume_yes=True, say=lambda text: None,
+                     px_per_mm=1.6, out=tmp_path / "out")
+    assert s["stop_reason"] == "force_limit" and s["thresholds"]["force_unit"] == "strain count"
+    assert (tmp_path / "out" / "summary.json").is_file() and (tmp_path / "out" / "fig6_errors.png").is_file()

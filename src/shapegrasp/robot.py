@@ -60,6 +60,29 @@ def _alignment(grasp, px_per_mm):
     return float(rotation), float(np.rad2deg(pose["spread"])), "lines", {k: 1e3 * v for k, v in pose["miss"].items()}
 
 
+MM_PER_RAD = 140.0  # (mm/rad) fingertip travel along its path per radian near contact (BH8 links, small angles)
+
+
+def _emulated_contacts(grasp, px_per_mm):
+    """Where the emulated fingers meet an obstacle at the object's contour (counts), or None.
+
+    A finger's contact is its path's distance from the open fingertip to the
+    contact, turned into a proximal angle at ``MM_PER_RAD``. Needs the
+    grasp's real paths and the scale; without them the emulator has no
+    obstacle and the fingers close to their travel limit.
+    """
+    from .drivers.bh262 import FINGER_RAD_PER_COUNT
+
+    if px_per_mm is None or any(f.path is None for f in grasp.fingers):
+        return None
+    counts = []
+    for f in grasp.fingers:
+        (x_open, y_open), _ = f.path
+        travel_mm = np.hypot(f.contact[0] - x_open, f.contact[1] - y_open) / px_per_mm
+        counts.append(int(round(travel_mm / MM_PER_RAD / FINGER_RAD_PER_COUNT)))
+    return tuple(counts)
+
+
 def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None, out=None, duration=30.0,
                  dry_run=False, assume_yes=False, emulator_time_scale=1.0, loop=None, confirm=input,
                  say=print, px_per_mm=None, method=None):
@@ -138,7 +161,8 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             from .drivers.bh262 import BH262
             from .drivers.emulator import HandEmulator
 
-            emulator = HandEmulator(time_scale=emulator_time_scale).start()
+            emulator = HandEmulator(time_scale=emulator_time_scale, contact_counts=_emulated_contacts(grasp, px_per_mm))
+            emulator.start()
             driver = BH262(emulator.device)
         else:
             driver = open_hand(hand)
