@@ -9,7 +9,6 @@ Run: .venv/bin/python benchmarks/bench_reach.py [N_CASES]
 
 import statistics
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -20,16 +19,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from cases import planted_case, recovered  # noqa: E402
 from shapegrasp import select_grasp  # noqa: E402
 from shapegrasp.errors import NoValidGrasp  # noqa: E402
+from timing import median_ms  # noqa: E402
 
 
-def median_ms(fn, repeat=15):
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def main(n_cases=100):

@@ -8,24 +8,15 @@ and ``track_object`` from the previous frame's region, all in this run.
 Run: .venv/bin/python benchmarks/bench_segmentation.py
 """
 
-import statistics
-import time
 import warnings
 
 import cv2
 import numpy as np
 
 from shapegrasp.segmentation import extract_object, track_object
+from timing import median_ms
 
 
-def median_ms(fn, repeat):
-    fn()  # warm up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def frame(w, h, shift=0, rng=0):

@@ -3,8 +3,6 @@
 Run: .venv/bin/python benchmarks/bench_select.py
 """
 
-import statistics
-import time
 from math import comb
 
 import cv2
@@ -16,16 +14,9 @@ from shapegrasp.cli import example_paths
 from shapegrasp.contours import load_contour
 from shapegrasp.polar import polar_profile
 from shapegrasp.segmentation import track_object
+from timing import median_ms
 
 
-def median_ms(fn, repeat):
-    fn()  # warm up
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def contour_700():
