@@ -62,7 +62,7 @@ every finger is put on a ray through the palm centre (the paper's radial
 model) with no travel limit, and :func:`shapegrasp.select_grasp` warns.
 """
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -495,8 +495,12 @@ def search(model, initial, desired, center, palm, px_per_mm, settings=ReachSetti
             "no_reduction",
         )
     keep = keep[final.score[keep] > 0.0]
-    configs = configs[keep]
-    return configs, problem.evaluate(configs, exact=True), problem
+    return configs[keep], _take(final, keep), problem
+
+
+def _take(ev, index):
+    """The evaluation at the configurations `index` only."""
+    return Evaluation(**{f.name: getattr(ev, f.name)[index] for f in fields(Evaluation)})
 
 
 def evaluate_config(model, initial, desired, center, palm, px_per_mm, config, settings=ReachSettings()):
