@@ -143,7 +143,7 @@ def build_parser():
     p.add_argument("--seed", type=int, default=0, help="seeds the task set and the methods (default 0)")
     p.add_argument("--backend", choices=("fake", "mujoco", "sweep"), default="fake",
                    help="fake: the numpy contour model (fast); mujoco: the full simulation; sweep: MuJoCo with the "
-                        "contour projected from the object's state and a coarse flex (default fake)")
+                        "contour projected from the object's state, not rendered (default fake)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="processes of the pool or of the --dask LocalCluster (default: the CPU count, at most 2)")
     ex = p.add_mutually_exclusive_group()

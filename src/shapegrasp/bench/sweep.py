@@ -26,8 +26,9 @@ from ..cameras.sources import Source
 
 __all__ = ["ProjectedCamera", "run_sweep", "SWEEP_MATERIAL"]
 
-# The sweep's coarse flex: one tetrahedron layer, 10 mm mesh (the default is 2 layers, 7.5 mm). On the demo
-# task it ends at the same global error (7.2 vs 7.3 px^2) 2.3x faster; see the README's benchmark section.
+# A coarse flex (one tetrahedron layer, 10 mm mesh; the default is 2 layers, 7.5 mm): about 2.5x faster again,
+# but not faithful (on the demo task the global error ends at 19.7 px^2 instead of 6.9, 'diverging'), so it is
+# an option (run_sweep(coarse=True)), not what the benchmark's sweep back end uses. See the README.
 SWEEP_MATERIAL = {"layers": 1, "mesh_size": 0.010}
 
 BACKGROUND_BGR = (40, 42, 45)
@@ -125,7 +126,7 @@ class ProjectedCamera(Source):
         return self.sim.time, self.frame()
 
 
-def run_sweep(obj="sponge-disk", target=None, *, validate_every=15, coarse=True, **kwargs):
+def run_sweep(obj="sponge-disk", target=None, *, validate_every=15, coarse=False, **kwargs):
     """One MuJoCo run in sweep mode (:func:`shapegrasp.experiment.run_simulation`, projected camera).
 
     Parameters
@@ -135,7 +136,8 @@ def run_sweep(obj="sponge-disk", target=None, *, validate_every=15, coarse=True,
     validate_every : int
         Frames between validations against the rendered camera.
     coarse : bool
-        Use the coarse flex ``SWEEP_MATERIAL`` (else the object's own mesh).
+        Use the coarse flex ``SWEEP_MATERIAL`` (faster, not faithful; see
+        its comment) instead of the object's own mesh.
     **kwargs
         Passed to ``run_simulation`` (``duration``, ``seed``, ...).
 

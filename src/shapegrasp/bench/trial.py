@@ -23,8 +23,8 @@ the measured wall times (``TIMING_FIELDS``) do.
 
 Back ends: every trial runs through the project's entry point,
 :func:`shapegrasp.experiment.run_simulation` (``backend="fake"`` or
-``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera and coarse
-flex of :mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
+``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera of
+:mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
 its ``config``. A task's ``scene_overrides`` change the fake scene's model
 (:meth:`shapegrasp.fakesim.FakeScene.reconfigure`) when the loop starts
 (fake back end only).
@@ -96,11 +96,7 @@ def _scene_inputs(task, backend):
         from ..errors import InvalidInput
 
         raise InvalidInput(f"task '{task.id}' has fake-scene settings; run it with the fake back end")
-    if backend == "sweep":
-        from .sweep import SWEEP_MATERIAL
-
-        return obj.with_material(**SWEEP_MATERIAL), "mujoco"
-    return obj, backend
+    return obj, "mujoco" if backend == "sweep" else backend
 
 
 def _first_view(task, backend):
@@ -187,7 +183,7 @@ SUMMARY_FIELDS = ("initial_global_mse", "final_global_mse", "stop_reason", "stop
 
 
 def _once(task, method, config, backend, duration):
-    """One run of the project's simulation entry point (``sweep``: MuJoCo, projected camera, coarse flex)."""
+    """One run of the project's simulation entry point (``sweep``: MuJoCo with the projected camera)."""
     from ..errors import NoValidGrasp
     from ..experiment import run_simulation
 
@@ -285,7 +281,7 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
     seed : int
         The benchmark seed (the method's own randomness).
     backend : {"fake", "mujoco", "sweep"}
-        ``sweep``: MuJoCo with the projected camera and a coarse flex
+        ``sweep``: MuJoCo with the projected camera
         (:mod:`shapegrasp.bench.sweep`).
     duration : float
         Loop time limit (simulated s).
