@@ -28,9 +28,10 @@ outline point.
 * **Indentation.** A finger's indentation ``delta`` is how far its disc's
   leading edge has passed the *undeformed* outline (in its current pose)
   along its line; its force is ``stiffness * delta`` (N), the stiffness
-  ``stiffness_n_per_mm * sqrt(young / 15 kPa) * thickness / 20 mm`` (an
-  empirical mapping, so that stiff foam is stiffer without saturating every
-  force limit).
+  ``stiffness_n_per_mm * (young / 15 kPa) * (thickness / 20 mm)`` (linear in
+  the modulus and the thickness, as a slab's indentation stiffness is; the
+  200 kPa foam ball is 17x the sponge and, as in MuJoCo, can meet the
+  loop's force limit).
 * **Elastic spreading.** Each outline point is displaced along the
   finger's closing direction by ``delta * exp(-(ds / spread_mm)^2 / 2)``,
   ``ds`` its arc distance from the contact, summed over fingers; the
@@ -333,7 +334,7 @@ class FakeScene:
     @property
     def stiffness(self):
         """Indentation stiffness of this object (N/mm)."""
-        return (self.config.stiffness_n_per_mm * np.sqrt(self.obj.young / REFERENCE_YOUNG)
+        return (self.config.stiffness_n_per_mm * (self.obj.young / REFERENCE_YOUNG)
                 * self.obj.thickness / REFERENCE_THICKNESS)
 
     def reconfigure(self, **changes):
