@@ -9,9 +9,11 @@ anything is appended), and runs only the trials whose key
 ``OUT/tasks.json``; a resumed run must have the same one.
 
 Executors: ``"process"`` (a local process pool of `workers`; one worker
-runs the trials in this process), ``"dask"`` (a Dask distributed
+runs the trials in this process; if a worker process dies the run stops
+with the finished trials saved, for ``--resume``), ``"dask"`` (a Dask distributed
 ``LocalCluster`` of `workers` single-threaded processes) or
-``"scheduler"`` (an existing Dask cluster at `scheduler`). Trials seed
+``"scheduler"`` (an existing Dask cluster at `scheduler`; a trial whose
+worker dies, after Dask's retries, is recorded as ``crashed``). Trials seed
 themselves from their task and method (:mod:`shapegrasp.bench.trial`), so
 every executor gives the same numbers apart from the measured wall times.
 """
@@ -21,7 +23,7 @@ import os
 from pathlib import Path
 
 from .._files import atomic_path
-from ..errors import InvalidInput, MissingDependency
+from ..errors import InvalidInput, MissingDependency, ShapeGraspError
 from .tasks import Task
 from .trial import DURATION_S, METHODS, run_trial, trial_key
 
@@ -180,6 +182,15 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     return read_results(results)
 
 
+def _lost(task, method, seed, backend, exc):
+    """The record of a trial whose worker died."""
+    return {"key": trial_key(task["id"], method, seed), "task": task["id"], "method": method, "seed": seed,
+            "backend": backend, "object": task["object"], "object_family": task["object_family"],
+            "target_family": task["target_family"], "scene_seed": task["scene_seed"], "stop_reason": "crashed",
+            "stop_message": f"its worker died: {type(exc).__name__}: {exc}", "error": repr(exc), "success": False,
+            "initial_global_mse": None, "final_global_mse": None, "mse_ratio": None, "found_hidden": None}
+
+
 def _emit(record, sink, bar):
     sink.write(record)
     if bar is not None:
@@ -195,11 +206,17 @@ def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
+    from concurrent.futures.process import BrokenProcessPool
+
     # spawn, not fork: the parent may hold threads (tqdm's monitor, BLAS), and forking them is unsafe.
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(trial_fn, task, method, seed, backend, duration) for task, method in todo]
-        for future in as_completed(futures):
-            _emit(future.result(), sink, bar)
+        try:
+            for future in as_completed(futures):
+                _emit(future.result(), sink, bar)
+        except BrokenProcessPool:
+            raise ShapeGraspError("a worker process died (killed, or a crash in native code); the finished trials "
+                                  "are saved: run again with --resume") from None
 
 
 def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, bar):
@@ -217,10 +234,15 @@ def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, b
         except (OSError, TimeoutError) as exc:
             raise InvalidInput(f"cannot reach the Dask scheduler at '{address}': {exc}") from None
     try:
-        futures = [client.submit(trial_fn, task, method, seed, backend, duration, pure=False)
-                   for task, method in todo]
+        futures = {client.submit(trial_fn, task, method, seed, backend, duration, pure=False): (task, method)
+                   for task, method in todo}
         for future in as_completed(futures):
-            _emit(future.result(), sink, bar)
+            try:
+                record = future.result()
+            except Exception as exc:  # the trial never raises: its worker died (Dask's KilledWorker), record it
+                task, method = futures[future]
+                record = _lost(task, method, seed, backend, exc)
+            _emit(record, sink, bar)
     finally:
         client.close()
         if cluster is not None:
