@@ -179,7 +179,7 @@ def _ranked_configs(view, desired, k):
 # -- running ------------------------------------------------------------------------
 SUMMARY_FIELDS = ("initial_global_mse", "final_global_mse", "stop_reason", "stop_message", "selection_ms",
                   "sim_seconds", "real_time_factor", "converge_time_s", "final_drift_px", "final_rotation_deg",
-                  "final_iou", "final_chamfer_mm", "loop_wall_seconds", "config")
+                  "final_iou", "final_chamfer_mm", "loop_wall_seconds", "config", "grasp")
 
 
 def _once(task, method, config, backend, duration):
@@ -212,6 +212,8 @@ def _once(task, method, config, backend, duration):
         view = _first_view(task, backend)
         return _no_grasp(view, _desired(task, view), exc, config)
     out = {k: summary.get(k) for k in SUMMARY_FIELDS}
+    grasp = (summary.get("grasp") or {}).get("grasp")  # the chosen grasp, without the ranking and candidates
+    out["grasp"] = grasp
     if cams and cams[-1].validation:
         v = np.array([row[1:] for row in cams[-1].validation])
         out.update({"sweep_chamfer_px": float(v[:, 0].mean()), "sweep_iou_min": float(v[:, 1].min())})
