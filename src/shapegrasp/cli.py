@@ -74,9 +74,11 @@ def build_parser():
                                     "(circle:scale=0.8, star:lobes=5, dent:at=0/120/240,depth=10, ...)")
     p.add_argument("--setup", help="a setup file (from 'shapegrasp setup') giving point, roi, target and settings")
     p.add_argument("--roi", type=_roi, metavar="X,Y,W,H", help="crop, image pixels")
-    p.add_argument("--hue-tol", type=int, default=10, help="hue tolerance, OpenCV units 0-90 (default 10)")
-    p.add_argument("--sat-tol", type=int, default=80, help="saturation tolerance 0-255 (default 80)")
-    p.add_argument("--val-tol", type=int, default=80, help="value tolerance 0-255 (default 80)")
+    p.add_argument("--hue-tol", type=int, default=None,
+                   help="hue tolerance, OpenCV units 0-90: use HSV tolerances instead of the adaptive colour "
+                        "distance (with --sat-tol and --val-tol; 10/80/80 where not given)")
+    p.add_argument("--sat-tol", type=int, default=None, help="saturation tolerance 0-255 (HSV rule)")
+    p.add_argument("--val-tol", type=int, default=None, help="value tolerance 0-255 (HSV rule)")
     _add_selection_options(p)
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
     p.add_argument("--out", metavar="DIR", help="write Fig. 4 and Fig. 5 into DIR")
@@ -414,7 +416,8 @@ def cmd_select(args):
     from .experiment import parse_target
 
     image = read_image(args.image)
-    seg = {"hue_tol": args.hue_tol, "sat_tol": args.sat_tol, "val_tol": args.val_tol}
+    seg = {k: v for k, v in (("hue_tol", args.hue_tol), ("sat_tol", args.sat_tol), ("val_tol", args.val_tol))
+           if v is not None}
     selection = {"hand": args.hand, "step_deg": args.step_deg, "tolerance_deg": args.tolerance_deg,
                  "min_spread_deg": args.min_spread_deg, "method": args.method}
     if args.method == "reach":
