@@ -217,6 +217,9 @@ def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
         except BrokenProcessPool:
             raise ShapeGraspError("a worker process died (killed, or a crash in native code); the finished trials "
                                   "are saved: run again with --resume") from None
+        except BaseException:  # Ctrl-C, SIGTERM: start no more trials (the running ones end; --resume redoes them)
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
 
 
 def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, bar):
