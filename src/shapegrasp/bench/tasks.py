@@ -149,7 +149,7 @@ def load_object(spec):
     return soft_objects.load(text)
 
 
-def _seed_of(*parts):
+def seed_of(*parts):
     """A 31-bit seed from strings: stable across processes and Python versions."""
     digest = hashlib.sha256("|".join(str(p) for p in parts).encode()).digest()
     return int.from_bytes(digest[:4], "little") & 0x7FFFFFFF
@@ -258,7 +258,7 @@ def make_tasks(n=100, seed=0):
     for i in range(int(n)):
         family = OBJECT_FAMILIES[i % 3]
         target_family = TARGET_FAMILIES[(i // 3) % 3]
-        scene_seed = _seed_of("scene", seed, i)
+        scene_seed = seed_of("scene", seed, i)
         obj_spec = draw_object(family)
         hidden = push = None
         if target_family == "reachable":
