@@ -204,6 +204,9 @@ def _add_simulation_options(p):
                    help="deliberate finger misalignment, degrees (default 0,0,0)")
     p.add_argument("--method", choices=METHODS, default="reach",
                    help="grasp selection: reach (default, the hand's real configurations) or paper")
+    p.add_argument("--hand", choices=hands.names(), default="barrett",
+                   help="simulated hand: barrett (the BH-262, default) or parallel-jaw (two opposed pads; "
+                        "--method reach only)")
     p.add_argument("--controller", choices=CONTROLLERS, default="pid",
                    help="loop controller: pid (the paper's, per finger; default) or jacobian (model-based)")
     p.add_argument("--max-regrasps", type=int, default=0, help="regrasps allowed when the fingers settle but the "
@@ -240,14 +243,15 @@ def cmd_simulate(args):
         args.object, args.target, duration=args.duration, seed=args.seed, out=args.out,
         misalign_deg=tuple(args.misalign), alignment=args.alignment, material=material,
         progress=not (args.no_progress or args.json), video=not args.no_video, setup=setup,
-        loop=_loop_config(args), method=args.method, controller=args.controller,
+        loop=_loop_config(args), method=args.method, hand=args.hand, controller=args.controller,
         max_regrasps=args.max_regrasps, backend=args.backend,
     )
     if args.json:
         print(json.dumps(summary))
     else:
         cfg = summary["config"]
-        print(f"grasp ({summary['method']}): hand yaw {cfg['yaw_deg']:.1f} deg, spread {cfg['spread_deg']:.1f} deg"
+        spread = f", spread {cfg['spread_deg']:.1f} deg" if "spread_deg" in cfg else ""
+        print(f"grasp ({summary['method']}): hand yaw {cfg['yaw_deg']:.1f} deg{spread}"
               + (f"; the finger paths miss the paper's contacts by "
                  + ", ".join(f"{k} {v:.1f}" for k, v in summary['alignment']['miss_mm'].items()) + " mm"
                  if "miss_mm" in summary["alignment"] else ""))

@@ -95,14 +95,17 @@ def _write_csv(path, arrays, finger_names):
 BACKENDS = ("mujoco", "fake")
 
 
-def make_scene(backend, soft, sim_config, seed, hand_pose=None):
-    """A simulated task scene: ``"mujoco"`` (:class:`shapegrasp.simulation.MujocoScene`) or ``"fake"``
-    (:mod:`shapegrasp.fakesim`, a fast numpy model)."""
+def make_scene(backend, soft, sim_config, seed, hand_pose=None, hand="barrett"):
+    """A simulated task scene: ``"mujoco"`` (:class:`shapegrasp.simulation.MujocoScene`, with the BH-262 or
+    the parallel-jaw gripper) or ``"fake"`` (:mod:`shapegrasp.fakesim`, a fast numpy model of the BH-262)."""
     if backend == "mujoco":
         from .simulation import MujocoScene
 
-        return MujocoScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
+        return MujocoScene(soft, sim_config, rng=seed, hand_pose=hand_pose, hand=hand)
     if backend == "fake":
+        if hand != "barrett":
+            raise InvalidInput(f"the fake backend models the Barrett hand only; use backend='mujoco' with "
+                               f"hand={hand!r}")
         from .fakesim import FakeScene
 
         return FakeScene(soft, sim_config, rng=seed, hand_pose=hand_pose)
@@ -153,8 +156,10 @@ def _choose(method, config, alignment, region, desired, scene, hand, selection):
 
 
 def _world_pose(config):
-    """(yaw, spread) in the simulated hand's world frame (rad) from an image-frame configuration."""
-    return -np.deg2rad(config["yaw_deg"]), np.deg2rad(config["spread_deg"])
+    """(yaw, spread) in the simulated hand's world frame (rad) from an image-frame configuration;
+    spread ``None`` for a hand without one (the parallel jaw)."""
+    spread = config.get("spread_deg")
+    return -np.deg2rad(config["yaw_deg"]), None if spread is None else np.deg2rad(spread)
 
 
 def run_simulation(
@@ -162,6 +167,7 @@ def run_simulation(
     target=DEFAULT_TARGET,
     *,
     method="reach",
+    hand="barrett",
     config=None,
     backend="mujoco",
     controller="pid",
@@ -196,8 +202,12 @@ def run_simulation(
         A target spec (see the module docstring), a contour file, or a contour.
     method : {"reach", "paper"}
         How to select the grasp (:func:`shapegrasp.select_grasp`).
+    hand : {"barrett", "parallel-jaw"}
+        The simulated hand (:mod:`shapegrasp.hands`); the parallel jaw
+        takes ``method="reach"`` only, on the MuJoCo backend.
     config : dict, optional
-        Force a hand configuration (``{"yaw_deg": ..., "spread_deg": ...}``).
+        Force a hand configuration (``{"yaw_deg": ..., "spread_deg": ...}``;
+        ``{"yaw_deg": ...}`` for the parallel jaw).
     backend : {"mujoco", "fake"}
         The MuJoCo scene, or the fast numpy model (:mod:`shapegrasp.fakesim`).
     controller : {"pid", "jacobian"}
@@ -246,6 +256,10 @@ def run_simulation(
     sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
     if method not in ("reach", "paper"):
         raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
+    model = hands.load(hand)
+    if method == "paper" and model.name != "barrett":
+        raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
+                           f"use method 'reach' with hand '{model.name}'")
     soft = soft_objects.load(obj, **(material or {}))
     out = Path(out) if out is not None else None
     if out is not None:
@@ -266,7 +280,7 @@ def run_simulation(
         selection["step_deg"] = 1.0
 
     # Setup, as a user would: click the object in the first frame, then select.
-    scene = make_scene(backend, soft, sim_config, seed)
+    scene = make_scene(backend, soft, sim_config, seed, hand=model.name)
     scene.settle(SETTLE_SECONDS)
     _, first = scene.camera.peek()
     with warnings.catch_warnings():
@@ -274,16 +288,15 @@ def run_simulation(
         region = extract_object(first, scene.object_click_px(), **seg)
     desired = parse_target(target, region.contour, region.centroid)
     t_sel = time.perf_counter()
-    grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, "barrett",
+    grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, model.name,
                                                  selection)
     selection_ms = 1e3 * (time.perf_counter() - t_sel)
 
     # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
-    scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config))
+    scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
     scene.settle(SETTLE_SECONDS)
     hand = scene.hand
     early = [n for n, f in zip(hand.finger_names, hand.read().force) if f > getattr(hand, "contact_threshold", 0.02)]
-    model = hands.load("barrett")
     paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
     if scene.px_per_mm and loop.px_per_rad == 0:
         loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
@@ -366,21 +379,21 @@ REGRASP_OPEN_SECONDS = 0.8  # (s) for the fingers to open before the hand turns
 
 def _regrasp_in_scene(scene, model, contour, carried, selection):
     """Open (done by the loop), select on the current contour, turn and spread the hand."""
-    from .kinematics import bh8
-
     center = np.mean(contour, axis=0)
     reach_px = np.hypot(*(np.asarray(contour) - scene.palm_center_px).T).max()
-    clear_px = 1e3 * bh8.TRAVEL[1] * scene.px_per_mm
+    open_config = np.zeros((1, len(model.config_names)))
+    clear_px = model.rays(open_config, scene.palm_center_px, scene.px_per_mm).travel_px[:, 1].min()
     if reach_px >= clear_px:
         raise NoValidGrasp("the object reaches past the open fingers: turning the hand would sweep them through it",
                            "unreachable")
-    grasp = select_grasp(contour, carried, center=center, method="reach", px_per_mm=scene.px_per_mm,
+    grasp = select_grasp(contour, carried, center=center, hand=model, method="reach", px_per_mm=scene.px_per_mm,
                          palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
                          min_spread_deg=selection["min_spread_deg"])
     scene.settle(REGRASP_OPEN_SECONDS)
     yaw, spread = _world_pose(grasp.config)
     scene.hand.set_yaw(yaw)
-    scene.hand.set_spread(spread)
+    if spread is not None:
+        scene.hand.set_spread(spread)
     scene.settle(ALIGN_SECONDS)
     return grasp, finger_paths(model, grasp.config, scene.palm_center_px, scene.px_per_mm)
 

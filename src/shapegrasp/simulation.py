@@ -1,11 +1,11 @@
-"""MuJoCo simulation of the BH-262 hand shaping a soft slab, seen from above.
+"""MuJoCo simulation of a hand shaping a soft slab, seen from above.
 
-The scene (``build_scene``) puts the hand of ``bh262.xml`` palm up at the
-origin, a rigid pedestal at its centre (the paper's cardboard blocks) and a
+The scene (``build_scene``) puts the hand, the BH-262 of ``bh262.xml`` or
+the parallel-jaw gripper of ``parallel_jaw.xml``, palm up at the origin, a rigid pedestal at its centre (the paper's cardboard blocks) and a
 soft slab on it at fingertip height, and an overhead camera. ``Simulation``
 steps it, renders BGR frames like a camera's (with sensor noise), and reads
-finger joints and contact forces. ``SimHand`` and ``SimCamera`` give it the
-same interface a real hand and camera have, so the shaping loop cannot tell
+finger joints and contact forces. ``SimHand`` (the BH-262) or ``SimJaw``
+(the gripper) and ``SimCamera`` give it the same interface a real hand and camera have, so the shaping loop cannot tell
 them apart.
 
 Settings measured on these CPU-only machines (MuJoCo pinned to 4.0.1):
@@ -35,9 +35,11 @@ from .drivers.base import Hand, HandState
 from .errors import InvalidInput, MissingDependency, SimulationUnstable
 from .kinematics import bh8
 
-__all__ = ["SimConfig", "Simulation", "SimHand", "SimCamera", "MujocoScene", "SimulationUnstable", "build_scene"]
+__all__ = ["SimConfig", "Simulation", "SimHand", "SimJaw", "SimCamera", "MujocoScene", "SimulationUnstable",
+           "build_scene", "HANDS"]
 
 HAND_XML = Path(__file__).with_name("bh262.xml")
+JAW_XML = Path(__file__).with_name("parallel_jaw.xml")
 FINGERS = ("F1", "F2", "F3")
 TIP_ABOVE_MIDPLANE = 0.008  # (m) fingertip end-cap centre above the slab mid-plane
 CONTACT_ANGLE = np.deg2rad(6.0)  # (rad) proximal angle at which the tip height is matched
@@ -98,6 +100,30 @@ class SimConfig:
             raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
 
 
+@dataclass(frozen=True)
+class _Rig:
+    """What the simulation needs to know of a hand's MJCF model."""
+
+    xml: Path
+    fingers: tuple  # finger names, the hand model's order
+    joints: tuple  # each finger's driven joint (rad for a hinge, m for a slide)
+    tips: tuple  # each finger's contact geom
+    spread: bool  # has a spread joint
+
+
+HANDS = {
+    "barrett": _Rig(HAND_XML, FINGERS, tuple(f"{f}_prox" for f in FINGERS), tuple(f"{f}_tip" for f in FINGERS), True),
+    "parallel-jaw": _Rig(JAW_XML, ("A", "B"), ("A_slide", "B_slide"), ("A_pad", "B_pad"), False),
+}
+
+
+def _rig(hand):
+    if hand not in HANDS:
+        raise InvalidInput(f"{hand!r} is not a valid simulated hand, must be one of "
+                           + ", ".join(f"'{h}'" for h in HANDS))
+    return HANDS[hand]
+
+
 def _fmt(values):
     return " ".join(f"{v:.6g}" for v in np.ravel(values))
 
@@ -105,8 +131,13 @@ def _fmt(values):
 _tip_height = bh8.tip_height
 
 
-def build_scene(obj, config=SimConfig(), rng=None):
+def build_scene(obj, config=SimConfig(), rng=None, hand="barrett"):
     """The scene as an ``MjSpec``, with Neo-Hookean elasticity switched on.
+
+    `hand` is ``"barrett"`` (``bh262.xml``) or ``"parallel-jaw"``
+    (``parallel_jaw.xml``, whose pads are at the slab's mid-plane); the
+    pedestal, slab and camera are the same for both. ``misalign_deg`` is
+    the BH-262's only.
 
     Returns
     -------
@@ -119,7 +150,11 @@ def build_scene(obj, config=SimConfig(), rng=None):
 
     mujoco = _mujoco()
     rng = np.random.default_rng(rng)
-    root = ET.parse(HAND_XML).getroot()
+    rig = _rig(hand)
+    if not rig.spread and any(float(a) for a in config.misalign_deg):
+        raise InvalidInput(f"misalign_deg turns the BH-262's F1, F2, F3; it must be (0, 0, 0) with the {hand} hand, "
+                           f"got {tuple(config.misalign_deg)!r}")
+    root = ET.parse(rig.xml).getroot()
     mid_z = _tip_height(CONTACT_ANGLE) - TIP_ABOVE_MIDPLANE
     top_z = mid_z + obj.thickness / 2
     camera_z = top_z + config.camera_height
@@ -155,7 +190,7 @@ def build_scene(obj, config=SimConfig(), rng=None):
     ET.SubElement(flex, "contact", condim="3", solref="0.004 1", friction=f"{obj.friction}", selfcollide="none")
 
     # Deliberate misalignment: turn each finger's base about the palm centre.
-    for name, angle in zip(FINGERS, config.misalign_deg):
+    for name, angle in zip(FINGERS if rig.spread else (), config.misalign_deg):
         if angle:
             base = world.find(f".//body[@name='{name}_{'base' if name == 'F3' else 'pivot'}']")
             world_angle = -np.deg2rad(float(angle))  # image -> world
@@ -217,25 +252,31 @@ class Simulation:
     config : SimConfig
     rng : None, int or numpy Generator
         Seeds the object's placement jitter and the camera noise.
-    hand_pose : (float, float), optional
+    hand_pose : (float, float or None), optional
         ``(yaw, spread)`` (rad, world frame) the hand starts in, fingers
-        open: as if it was turned and spread before the object was put in.
+        open: as if it was turned and spread before the object was put in;
+        spread ``None`` for a hand without one.
+    hand : {"barrett", "parallel-jaw"}
+        The simulated hand (:data:`HANDS`).
     """
 
-    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None):
+    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None, hand="barrett"):
         self.mujoco = _mujoco()
         self.rng = np.random.default_rng(rng)
         self.obj = obj
         self.config = config
-        self.spec, self.layout = build_scene(obj, config, self.rng)
+        self.hand = hand
+        self.rig = rig = _rig(hand)
+        self.spec, self.layout = build_scene(obj, config, self.rng, hand=hand)
         self.model = self.spec.compile()
         self.data = self.mujoco.MjData(self.model)
         m = self.model
         self.flex_id = 0
-        self.actuator = {n: m.actuator(n).id for n in ("yaw", "spread", *FINGERS)}
-        self.prox_qpos = np.array([m.jnt_qposadr[m.joint(f"{f}_prox").id] for f in FINGERS])
-        self.prox_dof = np.array([m.jnt_dofadr[m.joint(f"{f}_prox").id] for f in FINGERS])
-        self.tip_geoms = {m.geom(f"{f}_tip").id: i for i, f in enumerate(FINGERS)}
+        self.fingers = rig.fingers
+        self.actuator = {n: m.actuator(n).id for n in ("yaw", *(("spread",) if rig.spread else ()), *rig.fingers)}
+        self.prox_qpos = np.array([m.jnt_qposadr[m.joint(j).id] for j in rig.joints])
+        self.prox_dof = np.array([m.jnt_dofadr[m.joint(j).id] for j in rig.joints])
+        self.tip_geoms = {m.geom(g).id: i for i, g in enumerate(rig.tips)}
         self._tets = m.flex_elem[: m.flex_elemnum[0] * 4].reshape(-1, 4)  # vertex indices
         self._renderer = None
         self.reset_timers()
@@ -251,14 +292,15 @@ class Simulation:
         w = self.mujoco.mjtWarning
         self._bad_warnings = [int(w.mjWARN_BADQACC), int(w.mjWARN_BADQVEL), int(w.mjWARN_BADQPOS)]
         if hand_pose is not None:
-            yaw, spread = (float(v) for v in hand_pose)
-            phi = np.pi - float(np.clip(spread, 0.0, np.pi))
+            yaw, spread = hand_pose
             d = self.data
-            d.qpos[m.jnt_qposadr[m.joint("yaw").id]] = yaw
-            d.qpos[m.jnt_qposadr[m.joint("F2_spread").id]] = phi
-            d.qpos[m.jnt_qposadr[m.joint("F1_spread").id]] = -phi
-            d.ctrl[self.actuator["yaw"]] = yaw
-            d.ctrl[self.actuator["spread"]] = phi
+            d.qpos[m.jnt_qposadr[m.joint("yaw").id]] = float(yaw)
+            d.ctrl[self.actuator["yaw"]] = float(yaw)
+            if rig.spread and spread is not None:
+                phi = np.pi - float(np.clip(float(spread), 0.0, np.pi))
+                d.qpos[m.jnt_qposadr[m.joint("F2_spread").id]] = phi
+                d.qpos[m.jnt_qposadr[m.joint("F1_spread").id]] = -phi
+                d.ctrl[self.actuator["spread"]] = phi
         self.mujoco.mj_forward(m, self.data)
         self._vol0 = _volumes(self.vertices(), self._tets)
 
@@ -339,16 +381,16 @@ class Simulation:
         return self.vertices().mean(axis=0)
 
     def finger_angles(self):
-        """Proximal joint angles of F1, F2, F3 (rad)."""
+        """Each finger's driven joint: the BH-262's proximal angles (rad), the jaw's pad slides (m)."""
         return self.data.qpos[self.prox_qpos].copy()
 
     def finger_torques(self):
-        """Actuator torques on the proximal joints (N m)."""
-        return np.array([self.data.actuator_force[self.actuator[f]] for f in FINGERS])
+        """Actuator efforts on those joints (N m for hinges, N for slides)."""
+        return np.array([self.data.actuator_force[self.actuator[f]] for f in self.fingers])
 
     def finger_forces(self):
-        """Total normal contact force between each fingertip and the object (N)."""
-        forces = np.zeros(3)
+        """Total normal contact force between each fingertip (or pad) and the object (N)."""
+        forces = np.zeros(len(self.fingers))
         wrench = np.zeros(6)
         d = self.data
         for i in range(d.ncon):
@@ -435,6 +477,77 @@ class SimHand(Hand):
         self.stop()
 
 
+class SimJaw(Hand):
+    """The simulated parallel-jaw gripper: the same :class:`shapegrasp.drivers.Hand` interface.
+
+    A pad's "angle" is its closing travel in radian-equivalents: travel (mm)
+    over ``MM_PER_RAD``, the BH-262 fingertip's travel per radian of its
+    proximal joint near contact (``experiment.PX_PER_RAD_MM``, in mm). So the
+    loop's speeds (rad/s), stall lag and the Jacobian's starting model mean
+    the same fingertip motion on both hands: 0.15 rad/s approach is 21 mm/s.
+    ``FINGER_RANGE`` is the pads' travel, 0 (open, 40 mm from the palm
+    centre) to 38 mm (closed, 2 mm), i.e. 0 .. 0.271 rad. Yaw turns the
+    hand as :meth:`SimHand.set_yaw`; there is no spread.
+    """
+
+    finger_names = ("A", "B")
+    MM_PER_RAD = 140.0  # (mm/rad) pad travel per radian-equivalent
+    TRAVEL_M = 0.038  # (m) slide range: pad face 40 mm .. 2 mm from the palm centre
+    FINGER_RANGE = (0.0, 1e3 * TRAVEL_M / MM_PER_RAD)  # (rad-equivalent)
+    has_wrist = True
+    force_unit = "N"  # contact force from MuJoCo's contacts
+    contact_threshold = 0.02  # (N)
+    overload_threshold = 25.0  # (N)
+
+    def __init__(self, sim):
+        self.sim = sim
+        self._target = np.zeros(2)
+
+    def initialize(self):
+        self._target = np.zeros(2)
+        self._apply()
+
+    def set_yaw(self, yaw_rad):
+        """Turn the gripper about the palm normal (world frame, counter-clockwise from above, radians)."""
+        self.sim.data.ctrl[self.sim.actuator["yaw"]] = float(yaw_rad)
+
+    def set_spread(self, spread_rad):
+        raise InvalidInput("the parallel-jaw gripper has no spread: its configuration is the yaw alone")
+
+    def move_fingers(self, targets_rad, incremental=False):
+        t = np.asarray(targets_rad, float)
+        if t.shape != (2,):
+            raise InvalidInput(f"the parallel-jaw gripper takes 2 pad targets (A, B), got shape {t.shape}")
+        self._target = np.clip(self._target + t if incremental else t, *self.FINGER_RANGE)
+        self._apply()
+        return self._target.copy()
+
+    def _apply(self):
+        for f, q in zip(self.finger_names, self._target):
+            self.sim.data.ctrl[self.sim.actuator[f]] = q * self.MM_PER_RAD / 1e3  # rad-equivalent -> m
+
+    def read(self):
+        """Pad travels (rad-equivalent), no spread (NaN), contact forces (N), servo forces (N)."""
+        return HandState(
+            finger_rad=self.sim.finger_angles() * 1e3 / self.MM_PER_RAD,
+            spread_rad=float("nan"),
+            force=self.sim.finger_forces(),
+            torque=self.sim.finger_torques(),
+        )
+
+    @property
+    def target(self):
+        return self._target.copy()
+
+    def stop(self):
+        """Hold the pads where they are."""
+        self._target = np.clip(self.sim.finger_angles() * 1e3 / self.MM_PER_RAD, *self.FINGER_RANGE)
+        self._apply()
+
+    def close(self):
+        self.stop()
+
+
 class SimCamera(Source):
     """Frames from the overhead camera; each read advances one frame period.
 
@@ -470,7 +583,8 @@ class SimCamera(Source):
 class MujocoScene:
     """The simulated task behind the scene interface the task runner uses.
 
-    Attributes: ``sim``, ``hand`` (:class:`SimHand`), ``camera``
+    Attributes: ``sim``, ``hand`` (:class:`SimHand`, or :class:`SimJaw`
+    with ``hand="parallel-jaw"``), ``camera``
     (:class:`SimCamera`), ``px_per_mm``, ``palm_center_px``, ``frame_size``
     and ``timers``; methods ``settle(seconds)``, ``check()`` and
     ``object_click_px()``.
@@ -478,9 +592,9 @@ class MujocoScene:
 
     name = "mujoco"
 
-    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None):
-        self.sim = Simulation(obj, config, rng=rng, hand_pose=hand_pose)
-        self.hand = SimHand(self.sim)
+    def __init__(self, obj, config=SimConfig(), rng=None, hand_pose=None, hand="barrett"):
+        self.sim = Simulation(obj, config, rng=rng, hand_pose=hand_pose, hand=hand)
+        self.hand = SimHand(self.sim) if self.sim.rig.spread else SimJaw(self.sim)
         self.hand.initialize()
         self.camera = SimCamera(self.sim)
         self.px_per_mm = self.sim.px_per_m / 1e3
