@@ -299,6 +299,7 @@ def run_simulation(
         "target": "setup file" if setup is not None else (str(target) if isinstance(target, (str, Path)) else "contour"),
         "seed": seed,
         "backend": backend,
+        "hand": model.name,
         "method": method,
         "controller": controller,
         "config": hand_config,
@@ -402,8 +403,8 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
     converge_time = float(log["t"][-1]) if stop_reason == "converged" and n else None
     return {
         "grasp": grasp.to_dict(),
-        **{key: record.get(key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "method",
-                                            "controller", "config")},
+        **{key: record.get(key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "hand",
+                                            "method", "controller", "config")},
         "initial_global_mse": initial,
         "final_global_mse": final,
         "best_global_mse": float(np.min(log["global_mse"][phase != "approach"])) if (phase != "approach").any()

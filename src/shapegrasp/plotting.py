@@ -15,7 +15,7 @@ from .errors import InvalidInput, optional_import
 
 __all__ = ["FINGER_COLOURS", "CONTOUR_COLOURS", "plot_profiles", "plot_selection", "save_figure"]
 
-FINGER_COLOURS = {"F1": "#1f5fd6", "F2": "#d62728", "F3": "#2ca02c"}
+FINGER_COLOURS = {"F1": "#1f5fd6", "F2": "#d62728", "F3": "#2ca02c", "A": "#1f5fd6", "B": "#d62728"}
 CONTOUR_COLOURS = {"Ci": "#4aa3ff", "Cd": "#3fd13f", "CT": "#ff3030"}
 
 
@@ -36,6 +36,13 @@ def save_figure(fig, path, dpi=120):
     finally:
         _pyplot().close(fig)
     return path
+
+
+def _grasp_angles(grasp, sep=", "):
+    """The grasp's angles for a title: the Barrett's θc and φ, or a spread-less hand's yaw."""
+    if grasp.config is not None and "spread_deg" not in grasp.config:
+        return f"yaw = {grasp.config['yaw_deg']:g}°"
+    return f"θc = {grasp.theta_c_deg:g}°{sep}φ = {grasp.phi_deg:g}°"
 
 
 def _finger_colour(name):
@@ -70,7 +77,7 @@ def plot_profiles(grasp, ax=None):
     ax.set_xlabel(r"$\theta$ (deg, clockwise on the image from +x)")
     ax.set_ylabel("r (px)")
     ax.set_title(
-        f"Polar profiles: θc = {grasp.theta_c_deg:g}°, φ = {grasp.phi_deg:g}°, "
+        f"Polar profiles: {_grasp_angles(grasp)}, "
         f"total Δr = {grasp.total_delta_r:.1f} px ({grasp.valid_grasps} valid grasps)"
     )
     ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=8)
@@ -178,10 +185,8 @@ def plot_selection(grasp, image=None, initial=None, desired=None, *, color_order
     ax.plot(x0, y0, "+", color="magenta", ms=14, mew=2)
     ax.plot([], [], "o", color="0.3", label="contact on $C_i$")
     ax.plot([], [], "s", color="0.3", label="target on $C_d$")
-    ax.set_title(
-        f"(b) selected grasp: θc = {grasp.theta_c_deg:g}°, φ = {grasp.phi_deg:g}°, "
-        f"spread {grasp.commands.get('spread_deg', float('nan')):g}°"
-    )
+    spread = grasp.commands.get("spread_deg")
+    ax.set_title(f"(b) selected grasp: {_grasp_angles(grasp)}" + ("" if spread is None else f", spread {spread:g}°"))
     ax.legend(loc="lower left", fontsize=8, framealpha=0.8)
     return fig
 
@@ -289,7 +294,7 @@ def plot_sequence(grasp, first_frame, initial, desired, snapshots, n_frames=4):
     draw_contour(ax, initial, CONTOUR_COLOURS["Ci"], r"$C_i$", lw=1.2)
     draw_contour(ax, desired, CONTOUR_COLOURS["Cd"], r"$C_d$", lw=1.2)
     draw_grasp(ax, grasp, lw=2.0)
-    ax.set_title(f"(b) grasp θc={grasp.theta_c_deg:g}° φ={grasp.phi_deg:g}°", fontsize=9)
+    ax.set_title(f"(b) grasp {_grasp_angles(grasp, ' ')}", fontsize=9)
     for ax, (t, img) in zip(axes[2:], chosen):
         ax.imshow(img[:, :, ::-1])
         ax.set_title(f"t = {t:.1f} s", fontsize=9)
