@@ -17,19 +17,22 @@ COARSE = {"mesh_size": 0.01}
 PAD_HALF_THICKNESS = 0.005  # (m) parallel_jaw.xml
 
 
-def _pad_faces(sim, yaw_world):
-    """Each pad's contact-face centre in the top view (m)."""
-    u = np.array([np.cos(yaw_world), np.sin(yaw_world)])
-    a = sim.data.geom("A_pad").xpos[:2] - PAD_HALF_THICKNESS * u
-    b = sim.data.geom("B_pad").xpos[:2] + PAD_HALF_THICKNESS * u
-    return np.array([a, b])
+def _pad_faces(sim):
+    """Each pad's contact-face centre at the slab mid-plane, in the top view (m)."""
+    out = []
+    for pad in ("A_pad", "B_pad"):
+        g = sim.data.geom(pad)
+        rot = g.xmat.reshape(3, 3)
+        h = (sim.layout["mid_z"] - g.xpos[2] + PAD_HALF_THICKNESS * rot[2, 0]) / rot[2, 2]
+        out.append((g.xpos + rot @ [-PAD_HALF_THICKNESS, 0.0, h])[:2])
+    return np.array(out)
 
 
 def test_pads_move_along_their_modelled_rays():
     sim = Simulation(soft_objects.load("sponge-disk", **COARSE), rng=0, hand="parallel-jaw")
     assert sim.model.nu == 3  # yaw, A, B
-    for pad in ("A_pad", "B_pad"):  # at the slab's mid-plane, like the BH-262's fingertips
-        assert abs(sim.data.geom(pad).xpos[2] - sim.layout["mid_z"]) < 1e-3
+    for pad in ("A_pad", "B_pad"):  # centred where the BH-262's fingertips meet the slab, 8 mm above its mid-plane
+        assert abs(sim.data.geom(pad).xpos[2] - sim.layout["mid_z"] - 0.008) < 1e-3
     hand = SimJaw(sim)
     hand.initialize()
     yaw_img = -35.0  # image angle of pad A
@@ -48,7 +51,7 @@ def test_pads_move_along_their_modelled_rays():
         sim.step(5)
         if sim.finger_forces().max() > 0:
             break
-        faces = sim.world_to_pixel(_pad_faces(sim, yaw_world))
+        faces = sim.world_to_pixel(_pad_faces(sim))
         rel = faces - palm
         misses.append(np.abs(rel[:, 0] * u[:, 1] - rel[:, 1] * u[:, 0]))
         s_px = np.einsum("ij,ij->i", rel, u)
