@@ -513,6 +513,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 outcome = _check_shape(config, state, m, q, eg0, best)
                 if outcome == "regrasp":
                     task = _regrasp(state, hand, config, regrasp, contour, m, task)
+                    last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
                     continue
             if t - t0 >= config.duration:
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
