@@ -8,7 +8,7 @@ import pytest
 from shapegrasp import hands, soft_objects
 from shapegrasp.cli import main
 from shapegrasp.errors import InvalidInput
-from shapegrasp.experiment import PX_PER_RAD_MM, run_simulation
+from shapegrasp.experiment import PX_PER_RAD_MM, replay, run_simulation
 from shapegrasp.simulation import SimConfig, SimJaw, Simulation
 
 pytestmark = pytest.mark.slow  # MuJoCo runs
@@ -104,6 +104,19 @@ def test_short_jaw_run_reduces_the_global_error(tmp_path):
 
     log = read_log(tmp_path / "rosbag")
     assert log.finger_names == ["A", "B"] and len(log.rows) == s["frames"]
+    again = replay(tmp_path / "rosbag", out=tmp_path / "replayed")  # the grasp selected again with the jaw
+    assert again["grasp"] == s["grasp"] and again["final_global_mse"] == pytest.approx(s["final_global_mse"])
+    assert (tmp_path / "replayed" / "fig6_errors.png").is_file()
+
+
+def test_jaw_regrasps_onto_the_other_two_dents():
+    # four dents, two pads: the second grasp turns the jaw by 90 deg
+    s = run_simulation(target="dent:at=0/90/180/270,depth=8,width=20", hand="parallel-jaw", duration=8.0,
+                       max_regrasps=1, material=COARSE, video=False)
+    yaws = [g["config"]["yaw_deg"] for g in s["grasps"]]
+    assert len(yaws) == 2 and abs(((yaws[1] - yaws[0]) % 180.0) - 90.0) < 5.0
+    assert s["stop_reason"] == "converged", s["stop_message"]  # not "limit": no jump after the regrasp's settle
+    assert s["final_global_mse"] < 0.8 * s["initial_global_mse"]
 
 
 def test_cli_simulate_with_the_jaw(tmp_path, capsys):
