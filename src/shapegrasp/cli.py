@@ -1,7 +1,8 @@
 """The ``shapegrasp`` command line.
 
 Exit codes: 0 success, 2 bad input or usage (one line on stderr), 3 no
-valid grasp (with the reason), 1 an internal error (a bug: please report).
+valid grasp (with the reason), 4 the setup window closed with its work
+unsaved, 1 an internal error (a bug: please report).
 """
 
 import argparse
@@ -14,7 +15,7 @@ from .errors import InvalidInput, NoValidGrasp, ShapeGraspError
 from .selection import METHODS
 from .shaping import CONTROLLERS
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -132,11 +133,10 @@ def build_parser():
     p.add_argument("--repair", action="store_true", help="also write a closed copy of a log left by a crash")
     p.set_defaults(run=cmd_replay)
 
-    p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run")
-    p.add_argument("--out", metavar="DIR", default="out", help="output folder (default out)")
-    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument("--duration", type=float, default=8.0, help="loop time limit, simulated seconds (default 8)")
-    p.set_defaults(run=cmd_demo)
+    p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run "
+                                    "(simulate's options, with --out out and --duration 8)")
+    _add_simulation_options(p)
+    p.set_defaults(run=cmd_simulate, out="out", duration=8.0)
 
     p = sub.add_parser("bench", help="the shaping benchmark: tasks x methods -> DIR/results.jsonl and DIR/report.md")
     p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
@@ -295,11 +295,15 @@ def cmd_setup(args):
     session = SetupSession(image, image_ref=args.image, camera=args.camera)
     window = SetupWindow(session, args.output)
     plt.show()
-    if window.saved:
+    if window.saved and not window.unsaved:
         print(f"setup written to {window.saved}")
+        return EXIT_OK
+    if window.saved:
+        print(f"setup written to {window.saved}, but the window was closed with later changes unsaved",
+              file=sys.stderr)
     else:
         print("closed without saving (press s to save)", file=sys.stderr)
-    return EXIT_OK
+    return EXIT_NOT_SAVED
 
 
 def cmd_hand_emulator(args):
@@ -367,11 +371,6 @@ def cmd_replay(args):
         if args.out:
             print(f"outputs written to {args.out}")
     return EXIT_OK
-
-
-def cmd_demo(args):
-    argv = ["simulate", "--out", args.out, "--duration", str(args.duration)] + (["--json"] if args.json else [])
-    return cmd_simulate(build_parser().parse_args(argv))
 
 
 def cmd_bench(args):
@@ -442,6 +441,10 @@ def cmd_select(args):
     region = extract_object(image, point, roi=roi, **seg)
     desired = parse_target(args.target, region.contour, region.centroid) if args.target else setup.desired
     grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
+    if setup is not None:  # the grasp the user picked in the setup window, if not the best
+        from .tasksetup import chosen_grasp
+
+        grasp = chosen_grasp(setup, grasp)
     if args.out:
         from .plotting import write_selection_figures
 
