@@ -29,11 +29,11 @@ def test_every_hand_finds_a_symmetric_grasp_or_says_it_has_no_paper_method(name)
     if len(hand.finger_names) == 3:
         found = hand.find_grasps(peaks, np.ones(3), 360, tolerance_deg=2.0, min_spread_deg=90.0)
         assert found.count >= 1
+        assert found.finger_bins.shape[1] == len(hand.finger_names)
+        assert isinstance(hand.commands({k: v[0] for k, v in found.params.items()}), dict)
     else:
         with pytest.raises(InvalidInput, match="paper's method is defined for the Barrett hand"):
             hand.find_grasps(peaks, np.ones(3), 360, tolerance_deg=2.0, min_spread_deg=90.0, max_grasps=1)
-    assert found.finger_bins.shape[1] == len(hand.finger_names)
-    assert isinstance(hand.commands({k: v[0] for k, v in found.params.items()}), dict)
 
 
 def test_algorithm1_literal():
