@@ -1,12 +1,13 @@
 """MuJoCo simulation of a hand shaping a soft slab, seen from above.
 
 The scene (``build_scene``) puts the hand, the BH-262 of ``bh262.xml`` or
-the parallel-jaw gripper of ``parallel_jaw.xml``, palm up at the origin, a rigid pedestal at its centre (the paper's cardboard blocks) and a
-soft slab on it at fingertip height, and an overhead camera. ``Simulation``
-steps it, renders BGR frames like a camera's (with sensor noise), and reads
-finger joints and contact forces. ``SimHand`` (the BH-262) or ``SimJaw``
-(the gripper) and ``SimCamera`` give it the same interface a real hand and camera have, so the shaping loop cannot tell
-them apart.
+the parallel-jaw gripper of ``parallel_jaw.xml``, palm up at the origin, a
+rigid pedestal at its centre (the paper's cardboard blocks) and a soft slab
+on it at fingertip height, and an overhead camera. ``Simulation`` steps it,
+renders BGR frames like a camera's (with sensor noise), and reads finger
+joints and contact forces. ``SimHand`` (the BH-262) or ``SimJaw`` (the
+gripper) and ``SimCamera`` give it the same interface a real hand and camera
+have, so the shaping loop cannot tell them apart.
 
 Settings measured on these CPU-only machines (MuJoCo pinned to 4.0.1):
 discrete integrator, CG solver, Neo-Hookean flex elasticity switched on with
