@@ -23,8 +23,8 @@ the measured wall times (``TIMING_FIELDS``) do.
 
 Back ends: every trial runs through the project's entry point,
 :func:`shapegrasp.experiment.run_simulation` (``backend="fake"`` or
-``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera and coarse
-flex of :mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
+``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera of
+:mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
 its ``config``. A task's ``scene_overrides`` change the fake scene's model
 (:meth:`shapegrasp.fakesim.FakeScene.reconfigure`) when the loop starts
 (fake back end only).
@@ -39,7 +39,7 @@ import warnings
 
 import numpy as np
 
-from .tasks import Task, _seed_of, load_object
+from .tasks import Task, seed_of, load_object
 
 __all__ = ["METHODS", "run_trial", "trial_key", "found_hidden", "TIMING_FIELDS", "SUCCESS_RATIO",
            "FOUND_TOLERANCE_DEG", "ORACLE_TOP_K"]
@@ -96,11 +96,7 @@ def _scene_inputs(task, backend):
         from ..errors import InvalidInput
 
         raise InvalidInput(f"task '{task.id}' has fake-scene settings; run it with the fake back end")
-    if backend == "sweep":
-        from .sweep import SWEEP_MATERIAL
-
-        return obj.with_material(**SWEEP_MATERIAL), "mujoco"
-    return obj, backend
+    return obj, "mujoco" if backend == "sweep" else backend
 
 
 def _first_view(task, backend):
@@ -152,7 +148,7 @@ def _random_config(task, view, desired, seed):
     from ..errors import NoValidGrasp
 
     bounds = hands.load("barrett").config_bounds(90.0)  # the default min_spread_deg
-    rng = np.random.default_rng(_seed_of(task.id, "random", seed))
+    rng = np.random.default_rng(seed_of(task.id, "random", seed))
     for _ in range(RANDOM_DRAWS):
         config = {k: float(np.round(rng.uniform(lo, hi), 2)) for k, (lo, hi) in sorted(bounds.items())}
         if _touches(view, desired, config):
@@ -183,11 +179,11 @@ def _ranked_configs(view, desired, k):
 # -- running ------------------------------------------------------------------------
 SUMMARY_FIELDS = ("initial_global_mse", "final_global_mse", "stop_reason", "stop_message", "selection_ms",
                   "sim_seconds", "real_time_factor", "converge_time_s", "final_drift_px", "final_rotation_deg",
-                  "final_iou", "final_chamfer_mm", "loop_wall_seconds", "config")
+                  "final_iou", "final_chamfer_mm", "loop_wall_seconds", "config", "grasp")
 
 
 def _once(task, method, config, backend, duration):
-    """One run of the project's simulation entry point (``sweep``: MuJoCo, projected camera, coarse flex)."""
+    """One run of the project's simulation entry point (``sweep``: MuJoCo with the projected camera)."""
     from ..errors import NoValidGrasp
     from ..experiment import run_simulation
 
@@ -216,6 +212,8 @@ def _once(task, method, config, backend, duration):
         view = _first_view(task, backend)
         return _no_grasp(view, _desired(task, view), exc, config)
     out = {k: summary.get(k) for k in SUMMARY_FIELDS}
+    grasp = (summary.get("grasp") or {}).get("grasp")  # the chosen grasp, without the ranking and candidates
+    out["grasp"] = grasp
     if cams and cams[-1].validation:
         v = np.array([row[1:] for row in cams[-1].validation])
         out.update({"sweep_chamfer_px": float(v[:, 0].mean()), "sweep_iou_min": float(v[:, 1].min())})
@@ -285,7 +283,7 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
     seed : int
         The benchmark seed (the method's own randomness).
     backend : {"fake", "mujoco", "sweep"}
-        ``sweep``: MuJoCo with the projected camera and a coarse flex
+        ``sweep``: MuJoCo with the projected camera
         (:mod:`shapegrasp.bench.sweep`).
     duration : float
         Loop time limit (simulated s).
