@@ -405,12 +405,12 @@ def select_grasp(
     >>> g.commands
     {'spread_deg': 60.0, 'rotation_deg': 20.0}
 
-    With the image scale (here 1 px/mm: a 50 mm disk) the reach method puts
-    the fingers on the dents along their real paths:
+    With the image scale (here 1.5 px/mm: a disk of 33 mm radius) the reach
+    method puts the fingers on the dents along their real paths:
 
-    >>> g = select_grasp(disk, dented, center=(100, 100), px_per_mm=1.0)
+    >>> g = select_grasp(disk, dented, center=(100, 100), px_per_mm=1.5)
     >>> [(f.name, round(f.theta_deg / 10) * 10) for f in g.fingers]
-    [('F1', 140), ('F2', 260), ('F3', 20)]
+    [('F1', 20), ('F2', 140), ('F3', 260)]
     """
     if method not in METHODS:
         allowed = ", ".join(f"'{m}'" for m in METHODS)
