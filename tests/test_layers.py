@@ -16,8 +16,8 @@ LAYERS = [  # bottom first
     {"cli", "setup_gui", "setup_session", "bench", "plotting", "__init__"},  # __init__: the package's face, exports the API
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
-# metrics and tracking are pure geometry used by the loop; plotting draws any record; both may be used lower
-ALLOWED_UP = {("tracking", "metrics"), ("experiment", "plotting"), ("robot", "plotting"), ("setup_gui", "plotting")}
+# plotting draws any record: the task runners (a layer below it) may call it
+ALLOWED_UP = {("experiment", "plotting"), ("robot", "plotting")}
 
 
 def _top(path):

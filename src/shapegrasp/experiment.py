@@ -236,130 +236,132 @@ def run_simulation(
     dict
         The summary (also written to ``summary.json``).
     """
-    from .simulation import SimConfig
+    from .simulation import collect_warnings
 
-    wall0 = time.perf_counter()
-    loop = replace(loop or LoopConfig(), duration=duration, controller=controller,
-                   max_regrasps=max_regrasps or (loop.max_regrasps if loop else 0))
-    sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
-    if method not in ("reach", "paper"):
-        raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
-    model = hands.load(hand)
-    if method == "paper" and model.name != "barrett":
-        raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
-                           f"use method 'reach' with hand '{model.name}'")
-    soft = soft_objects.load(obj, **(material or {}))
-    out = Path(out) if out is not None else None
-    if out is not None:
+    with collect_warnings() as mujoco_texts:  # MuJoCo's own warnings during this run, for the summary
+        from .simulation import SimConfig
+
+        wall0 = time.perf_counter()
+        loop = replace(loop or LoopConfig(), duration=duration, controller=controller,
+                       max_regrasps=max_regrasps or (loop.max_regrasps if loop else 0))
+        sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
+        if method not in ("reach", "paper"):
+            raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
+        model = hands.load(hand)
+        if method == "paper" and model.name != "barrett":
+            raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
+                               f"use method 'reach' with hand '{model.name}'")
+        soft = soft_objects.load(obj, **(material or {}))
+        out = Path(out) if out is not None else None
+        if out is not None:
+            try:
+                out.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+        selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
+        seg = dict(loop.segmentation)
+        if setup is not None:
+            seg |= setup.segmentation
+            selection |= {k: v for k, v in setup.selection.items() if k in selection}
+            target = np.asarray(setup.desired)
+        if selection["step_deg"] is None and method == "paper":
+            selection["step_deg"] = 1.0
+
+        # Setup, as a user would: click the object in the first frame, then select.
+        scene = make_scene(backend, soft, sim_config, seed, hand=model.name)
+        scene.settle(SETTLE_SECONDS)
+        _, first = scene.camera.peek()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            region = extract_object(first, scene.object_click_px(), **seg)
+        desired = parse_target(target, region.contour, region.centroid)
+        t_sel = time.perf_counter()
+        grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, model.name,
+                                                     selection)
+        selection_ms = 1e3 * (time.perf_counter() - t_sel)
+
+        # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
+        scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
+        scene.settle(SETTLE_SECONDS)
+        hand = scene.hand
+        touch = getattr(hand, "contact_threshold", 0.02)
+        early = [n for n, f in zip(hand.finger_names, hand.read().force) if f > touch]
+        paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
+        if scene.px_per_mm and loop.px_per_rad == 0:
+            loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
+
+        def regrasp(contour, carried):
+            return _regrasp_in_scene(scene, model, contour, carried, selection)
+
+        record = {
+            "version": SETUP_VERSION,
+            "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
+                       "friction": soft.friction, "thickness_m": soft.thickness},
+            "target": ("setup file" if setup is not None
+                       else str(target) if isinstance(target, (str, Path)) else "contour"),
+            "seed": seed,
+            "backend": backend,
+            "hand": model.name,
+            "method": method,
+            "controller": controller,
+            "config": hand_config,
+            "alignment": alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
+            "px_per_mm": scene.px_per_mm,
+            "palm_center_px": list(scene.palm_center_px),
+            "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
+                         "frame_size": list(scene.frame_size)},
+            "selection": {"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
+                          "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
+                          "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),
+                          "config": None if config is None else dict(config)},
+            "center": list(grasp.center),
+            "initial_contour": region.contour.tolist(),
+            "desired_contour": np.asarray(desired).tolist(),
+        }
+        recorder = (Recorder(out, grasp, region.contour, desired, scene.frame_size, scene.frame_rate, video, record)
+                    if out is not None else None)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None,
+                       bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
+
+        def on_frame(t, frame, contour, row):
+            if recorder is not None:
+                recorder.frame(t, frame, contour, row)
+            if bar is not None:
+                bar.update(round(t, 1) - bar.n)
+
+        camera = scene.camera if wrap_camera is None else wrap_camera(scene.camera, scene)
+        scene.reset_timers()
         try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
-    from .simulation import MUJOCO_WARNINGS
-
-    warnings_before = len(MUJOCO_WARNINGS)
-    selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
-    seg = dict(loop.segmentation)
-    if setup is not None:
-        seg |= setup.segmentation
-        selection |= {k: v for k, v in setup.selection.items() if k in selection}
-        target = np.asarray(setup.desired)
-    if selection["step_deg"] is None and method == "paper":
-        selection["step_deg"] = 1.0
-
-    # Setup, as a user would: click the object in the first frame, then select.
-    scene = make_scene(backend, soft, sim_config, seed, hand=model.name)
-    scene.settle(SETTLE_SECONDS)
-    _, first = scene.camera.peek()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        region = extract_object(first, scene.object_click_px(), **seg)
-    desired = parse_target(target, region.contour, region.centroid)
-    t_sel = time.perf_counter()
-    grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, model.name,
-                                                 selection)
-    selection_ms = 1e3 * (time.perf_counter() - t_sel)
-
-    # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
-    scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
-    scene.settle(SETTLE_SECONDS)
-    hand = scene.hand
-    early = [n for n, f in zip(hand.finger_names, hand.read().force) if f > getattr(hand, "contact_threshold", 0.02)]
-    paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
-    if scene.px_per_mm and loop.px_per_rad == 0:
-        loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
-
-    def regrasp(contour, carried):
-        return _regrasp_in_scene(scene, model, contour, carried, selection)
-
-    record = {
-        "version": SETUP_VERSION,
-        "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
-                   "friction": soft.friction, "thickness_m": soft.thickness},
-        "target": "setup file" if setup is not None else (str(target) if isinstance(target, (str, Path)) else "contour"),
-        "seed": seed,
-        "backend": backend,
-        "hand": model.name,
-        "method": method,
-        "controller": controller,
-        "config": hand_config,
-        "alignment": alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
-        "px_per_mm": scene.px_per_mm,
-        "palm_center_px": list(scene.palm_center_px),
-        "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
-                     "frame_size": list(scene.frame_size)},
-        "selection": {"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
-                      "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
-                      "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),
-                      "config": None if config is None else dict(config)},
-        "center": list(grasp.center),
-        "initial_contour": region.contour.tolist(),
-        "desired_contour": np.asarray(desired).tolist(),
-    }
-    recorder = (Recorder(out, grasp, region.contour, desired, scene.frame_size, scene.frame_rate, video, record)
-                if out is not None else None)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None,
-                   bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
-
-    def on_frame(t, frame, contour, row):
+            result = shape(camera, hand, grasp, loop, paths=paths, initial_contour=region.contour,
+                           desired_contour=desired, regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
+        finally:
+            if bar is not None:
+                bar.close()
+        wall = time.perf_counter() - wall0
+        loop_wall = sum(result.timings.values())
+        log = result.log.arrays()
+        summary = summarize(record, grasp, log, str(result.stop_reason), result.message, result)
+        summary.update({
+            "selection_ms": selection_ms,
+            "early_contact": early,
+            "wall_seconds": wall,
+            "loop_wall_seconds": loop_wall,
+            "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
+            "timings_s": {"physics": scene.timers.get("physics", 0.0), "render": scene.timers.get("render", 0.0),
+                          "perception": result.timings["perception"], "control": result.timings["control"]},
+            "mujoco_warnings": mujoco_texts,
+        })
         if recorder is not None:
-            recorder.frame(t, frame, contour, row)
-        if bar is not None:
-            bar.update(round(t, 1) - bar.n)
-
-    camera = scene.camera if wrap_camera is None else wrap_camera(scene.camera, scene)
-    scene.reset_timers()
-    try:
-        result = shape(camera, hand, grasp, loop, paths=paths, initial_contour=region.contour,
-                       desired_contour=desired, regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
-    except BaseException:
-        if recorder is not None:
-            recorder.abort()
-        raise
-    finally:
-        if bar is not None:
-            bar.close()
-    wall = time.perf_counter() - wall0
-    loop_wall = sum(result.timings.values())
-    log = result.log.arrays()
-    summary = summarize(record, grasp, log, str(result.stop_reason), result.message, result)
-    summary.update({
-        "selection_ms": selection_ms,
-        "early_contact": early,
-        "wall_seconds": wall,
-        "loop_wall_seconds": loop_wall,
-        "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
-        "timings_s": {"physics": scene.timers.get("physics", 0.0), "render": scene.timers.get("render", 0.0),
-                      "perception": result.timings["perception"], "control": result.timings["control"]},
-        "mujoco_warnings": MUJOCO_WARNINGS[warnings_before:],
-    })
-    if recorder is not None:
-        recorder.finish(summary, log, first, [f.name for f in grasp.fingers])
-    return summary
+            recorder.finish(summary, log, first, [f.name for f in grasp.fingers])
+        return summary
 
 
 PX_PER_RAD_MM = 140.0  # (mm/rad) fingertip travel along its path per radian near contact (BH8 links, small angles)

@@ -22,6 +22,7 @@ along world x and image y along world -y, so an image angle
 (:mod:`shapegrasp.contours`) is minus the world angle.
 """
 
+import contextlib
 import logging
 import os
 import time
@@ -37,7 +38,7 @@ from .errors import InvalidInput, MissingDependency, SimulationUnstable
 from .kinematics import bh8
 
 __all__ = ["SimConfig", "Simulation", "SimHand", "SimJaw", "SimCamera", "MujocoScene", "SimulationUnstable",
-           "build_scene", "HANDS"]
+           "build_scene", "HANDS", "collect_warnings"]
 
 HAND_XML = Path(__file__).with_name("bh262.xml")
 JAW_XML = Path(__file__).with_name("parallel_jaw.xml")
@@ -224,11 +225,23 @@ def _gl_backend():
 
 
 _LOG = logging.getLogger("shapegrasp.mujoco")
-MUJOCO_WARNINGS = []  # MuJoCo's own warning texts, routed here from its C library
+_COLLECTORS = []  # the open collect_warnings() lists: MuJoCo's C callback is global, so they are too
+
+
+@contextlib.contextmanager
+def collect_warnings():
+    """Collect MuJoCo's own warning texts while the block runs: ``with collect_warnings() as texts: ...``."""
+    texts = []
+    _COLLECTORS.append(texts)
+    try:
+        yield texts
+    finally:
+        _COLLECTORS.remove(texts)
 
 
 def _on_mujoco_warning(text):
-    MUJOCO_WARNINGS.append(text.strip())
+    for texts in _COLLECTORS:
+        texts.append(text.strip())
     _LOG.info("%s", text.strip())  # kept in the summary; instabilities raise SimulationUnstable
 
 
@@ -567,6 +580,10 @@ class SimCamera(Source):
         steps per frame alternates (6 or 7 at 5 ms and 30 Hz) so that frame
         ``k`` is the step nearest to ``k / frame_rate``.
         """
+        return self.advance(), self.sim.render()
+
+    def advance(self):
+        """Step the physics to the next frame time (see :meth:`read`); returns that time (s)."""
         cfg = self.sim.config
         now = int(round(self.sim.time / cfg.timestep))
         if self._start_step is None:
@@ -574,7 +591,7 @@ class SimCamera(Source):
         self._frames += 1
         target = self._start_step + int(round(self._frames / (cfg.frame_rate * cfg.timestep)))
         self.sim.step(max(target - now, 1))
-        return self.sim.time, self.sim.render()
+        return self.sim.time
 
     def peek(self):
         """Render without advancing time."""

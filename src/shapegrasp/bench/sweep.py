@@ -23,6 +23,8 @@ import cv2
 import numpy as np
 
 from ..cameras.sources import Source
+from ..metrics import chamfer, iou
+from ..simulation import SimCamera
 
 __all__ = ["ProjectedCamera", "run_sweep", "SWEEP_MATERIAL"]
 
@@ -73,7 +75,7 @@ class ProjectedCamera(Source):
         cfg = sim.config
         self._background = np.empty((cfg.height, cfg.width, 3), np.uint8)
         self._background[:] = BACKGROUND_BGR
-        self._start_step = None
+        self._clock = SimCamera(sim)
         self._frames = 0
         self.validation = []  # (t, chamfer_px, iou) per validated frame
         self.seconds = {"project": 0.0, "validate": 0.0}
@@ -92,8 +94,6 @@ class ProjectedCamera(Source):
         return img
 
     def _compare(self, projected):
-        from scipy.spatial import cKDTree
-
         from ..segmentation import extract_object
 
         click = self.sim.world_to_pixel(self.sim.object_centroid()[None, :2])[0]
@@ -101,18 +101,12 @@ class ProjectedCamera(Source):
             warnings.simplefilter("ignore")
             a = extract_object(projected, click)
             b = extract_object(self.sim.render(), click)
-        chamfer = 0.5 * (cKDTree(b.contour).query(a.contour)[0].mean() + cKDTree(a.contour).query(b.contour)[0].mean())
-        iou = (a.mask & b.mask).sum() / max((a.mask | b.mask).sum(), 1)
-        self.validation.append((self.sim.time, float(chamfer), float(iou)))
+        self.validation.append((self.sim.time, chamfer(a.contour, b.contour, spacing_px=1.0),
+                                iou(a.contour, b.contour)))
 
     def read(self):
-        cfg = self.sim.config
-        now = int(round(self.sim.time / cfg.timestep))
-        if self._start_step is None:
-            self._start_step = now
+        self._clock.advance()  # the simulated camera's own frame timing
         self._frames += 1
-        target = self._start_step + int(round(self._frames / (cfg.frame_rate * cfg.timestep)))
-        self.sim.step(max(target - now, 1))
         t0 = time.perf_counter()
         img = self.frame()
         t1 = time.perf_counter()
