@@ -70,7 +70,7 @@ def test_jaw_interface_and_bad_input():
     hand = SimJaw(sim)
     with pytest.raises(InvalidInput, match="no spread"):
         hand.set_spread(1.0)
-    with pytest.raises(InvalidInput, match="2 pad targets"):
+    with pytest.raises(InvalidInput, match="2 finger targets"):
         hand.move_fingers([0.1, 0.1, 0.1])
     assert hand.move_fingers([1.0, -1.0]).tolist() == list(SimJaw.FINGER_RANGE[::-1])  # clipped to the travel
     state = hand.read()

@@ -431,52 +431,49 @@ class Simulation:
             raise SimulationUnstable("the object was ejected from the hand")
 
 
-class SimHand(Hand):
-    """The simulated BH-262: one implementation of :class:`shapegrasp.drivers.Hand`.
-
-    Positions are radians: finger proximal joints 0-140 deg, spread 0-180 deg
-    (Barrett's convention: ``phi = pi - spread``), yaw the wrist rotation
-    about the palm normal in the image convention.
-    """
+class _SimulatedHand(Hand):
+    """What the simulated hands share: position servos on MuJoCo actuators named after the fingers."""
 
     has_wrist = True
     force_unit = "N"  # contact force from MuJoCo's contacts
     contact_threshold = 0.02  # (N)
     overload_threshold = 25.0  # (N)
+    JOINT_PER_RAD = 1.0  # actuator units per radian of the interface
 
     def __init__(self, sim):
         self.sim = sim
-        self._target = np.zeros(3)
+        self._target = np.zeros(len(self.finger_names))
 
     def initialize(self):
-        self._target = np.zeros(3)
+        self._target = np.zeros(len(self.finger_names))
         self._apply()
 
     def set_yaw(self, yaw_rad):
         """Turn the hand about the palm normal (world frame, counter-clockwise from above, radians)."""
         self.sim.data.ctrl[self.sim.actuator["yaw"]] = float(yaw_rad)
 
-    def set_spread(self, spread_rad):
-        spread = float(np.clip(spread_rad, *self.SPREAD_RANGE))
-        self.sim.data.ctrl[self.sim.actuator["spread"]] = np.pi - spread  # F2_spread joint = phi
-
     def move_fingers(self, targets_rad, incremental=False):
         t = np.asarray(targets_rad, float)
+        if t.shape != (len(self.finger_names),):
+            raise InvalidInput(f"this hand takes {len(self.finger_names)} finger targets "
+                               f"({', '.join(self.finger_names)}), got shape {t.shape}")
         self._target = np.clip(self._target + t if incremental else t, *self.FINGER_RANGE)
         self._apply()
         return self._target.copy()
 
     def _apply(self):
-        for f, q in zip(FINGERS, self._target):
-            self.sim.data.ctrl[self.sim.actuator[f]] = q
+        for f, q in zip(self.finger_names, self._target):
+            self.sim.data.ctrl[self.sim.actuator[f]] = q * self.JOINT_PER_RAD
+
+    def _fingers(self):
+        return self.sim.finger_angles() / self.JOINT_PER_RAD
+
+    def _spread(self):
+        return float("nan")
 
     def read(self):
-        return HandState(
-            finger_rad=self.sim.finger_angles(),
-            spread_rad=float(np.pi - self.sim.data.joint("F2_spread").qpos[0]),
-            force=self.sim.finger_forces(),
-            torque=self.sim.finger_torques(),
-        )
+        return HandState(finger_rad=self._fingers(), spread_rad=self._spread(), force=self.sim.finger_forces(),
+                         torque=self.sim.finger_torques())
 
     @property
     def target(self):
@@ -484,14 +481,30 @@ class SimHand(Hand):
 
     def stop(self):
         """Hold the fingers where they are."""
-        self._target = np.clip(self.sim.finger_angles(), *self.FINGER_RANGE)
+        self._target = np.clip(self._fingers(), *self.FINGER_RANGE)
         self._apply()
 
     def close(self):
         self.stop()
 
 
-class SimJaw(Hand):
+class SimHand(_SimulatedHand):
+    """The simulated BH-262: one implementation of :class:`shapegrasp.drivers.Hand`.
+
+    Positions are radians: finger proximal joints 0-140 deg, spread 0-180 deg
+    (Barrett's convention: ``phi = pi - spread``), yaw the wrist rotation
+    about the palm normal in the image convention.
+    """
+
+    def set_spread(self, spread_rad):
+        spread = float(np.clip(spread_rad, *self.SPREAD_RANGE))
+        self.sim.data.ctrl[self.sim.actuator["spread"]] = np.pi - spread  # F2_spread joint = phi
+
+    def _spread(self):
+        return float(np.pi - self.sim.data.joint("F2_spread").qpos[0])
+
+
+class SimJaw(_SimulatedHand):
     """The simulated parallel-jaw gripper: the same :class:`shapegrasp.drivers.Hand` interface.
 
     A pad's "angle" is its closing travel in radian-equivalents: travel (mm)
@@ -508,58 +521,10 @@ class SimJaw(Hand):
     MM_PER_RAD = 140.0  # (mm/rad) pad travel per radian-equivalent
     TRAVEL_M = 0.038  # (m) slide range: pad face 40 mm .. 2 mm from the palm centre
     FINGER_RANGE = (0.0, 1e3 * TRAVEL_M / MM_PER_RAD)  # (rad-equivalent)
-    has_wrist = True
-    force_unit = "N"  # contact force from MuJoCo's contacts
-    contact_threshold = 0.02  # (N)
-    overload_threshold = 25.0  # (N)
-
-    def __init__(self, sim):
-        self.sim = sim
-        self._target = np.zeros(2)
-
-    def initialize(self):
-        self._target = np.zeros(2)
-        self._apply()
-
-    def set_yaw(self, yaw_rad):
-        """Turn the gripper about the palm normal (world frame, counter-clockwise from above, radians)."""
-        self.sim.data.ctrl[self.sim.actuator["yaw"]] = float(yaw_rad)
+    JOINT_PER_RAD = MM_PER_RAD / 1e3  # (m of slide per rad-equivalent)
 
     def set_spread(self, spread_rad):
         raise InvalidInput("the parallel-jaw gripper has no spread: its configuration is the yaw alone")
-
-    def move_fingers(self, targets_rad, incremental=False):
-        t = np.asarray(targets_rad, float)
-        if t.shape != (2,):
-            raise InvalidInput(f"the parallel-jaw gripper takes 2 pad targets (A, B), got shape {t.shape}")
-        self._target = np.clip(self._target + t if incremental else t, *self.FINGER_RANGE)
-        self._apply()
-        return self._target.copy()
-
-    def _apply(self):
-        for f, q in zip(self.finger_names, self._target):
-            self.sim.data.ctrl[self.sim.actuator[f]] = q * self.MM_PER_RAD / 1e3  # rad-equivalent -> m
-
-    def read(self):
-        """Pad travels (rad-equivalent), no spread (NaN), contact forces (N), servo forces (N)."""
-        return HandState(
-            finger_rad=self.sim.finger_angles() * 1e3 / self.MM_PER_RAD,
-            spread_rad=float("nan"),
-            force=self.sim.finger_forces(),
-            torque=self.sim.finger_torques(),
-        )
-
-    @property
-    def target(self):
-        return self._target.copy()
-
-    def stop(self):
-        """Hold the pads where they are."""
-        self._target = np.clip(self.sim.finger_angles() * 1e3 / self.MM_PER_RAD, *self.FINGER_RANGE)
-        self._apply()
-
-    def close(self):
-        self.stop()
 
 
 class SimCamera(Source):
