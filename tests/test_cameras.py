@@ -1,3 +1,4 @@
+import sys
 import time
 
 import cv2
@@ -117,17 +118,14 @@ def test_kinect_through_libfreenect_on_a_fakenect_dump(tmp_path):
     assert rows == [[480, 640, 0, 50, 200], [480, 640, 0, 100, 200]]
 
 
-def test_optional_sources_say_what_to_install():
-    try:
-        import freenect  # noqa: F401
-    except ImportError:
-        with pytest.raises(MissingDependency, match="freenect"):
-            open_camera("kinect:")
-    try:
-        import pyrealsense2  # noqa: F401
-    except ImportError:
-        with pytest.raises(MissingDependency, match="pyrealsense2"):
-            open_camera("realsense:")
+def test_optional_sources_say_what_to_install(monkeypatch):
+    # as if the packages were not installed (a None entry makes their import fail), whatever this machine has
+    monkeypatch.setitem(sys.modules, "freenect", None)
+    monkeypatch.setitem(sys.modules, "pyrealsense2", None)
+    with pytest.raises(MissingDependency, match="freenect"):
+        open_camera("kinect:")
+    with pytest.raises(MissingDependency, match="pyrealsense2"):
+        open_camera("realsense:")
 
 
 def _record_realsense(path, frames):
