@@ -12,7 +12,7 @@ LAYERS = [  # bottom first
     {"selection", "reach", "hands", "kinematics"},
     {"simulation", "fakesim", "drivers", "cameras", "recording"},
     {"shaping", "tracking", "metrics", "control"},
-    {"experiment", "robot", "tasksetup"},
+    {"experiment", "robot", "tasksetup", "runrecord"},
     {"cli", "setup_gui", "setup_session", "bench", "plotting", "__init__"},  # __init__: the package's face, exports the API
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}

@@ -29,11 +29,12 @@ from ._files import atomic_path
 from .errors import InvalidInput, NoValidGrasp
 from .segmentation import extract_object
 from .selection import select_grasp
+from .runrecord import RunRecord
 from .shaping import LoopConfig, shape
 from .shapes import parse_target  # noqa: F401  (re-exported: experiment.parse_target is public)
 
 __all__ = ["run_simulation", "replay", "summarize", "parse_target", "finger_paths", "make_scene", "Recorder",
-           "DEFAULT_TARGET", "SETUP_VERSION"]
+           "DEFAULT_TARGET"]
 
 DEFAULT_TARGET = "dent:at=30/150/270,depth=12,width=20"
 SETTLE_SECONDS = 0.4  # (s) let the object rest before the first frame
@@ -293,31 +294,23 @@ def run_simulation(
         def regrasp(contour, carried):
             return _regrasp_in_scene(scene, model, contour, carried, selection)
 
-        record = {
-            "version": SETUP_VERSION,
-            "object": {"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
-                       "friction": soft.friction, "thickness_m": soft.thickness},
-            "target": ("setup file" if setup is not None
-                       else str(target) if isinstance(target, (str, Path)) else "contour"),
-            "seed": seed,
-            "backend": backend,
-            "hand": model.name,
-            "method": method,
-            "controller": controller,
-            "config": hand_config,
-            "alignment": alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
-            "px_per_mm": scene.px_per_mm,
-            "palm_center_px": list(scene.palm_center_px),
-            "settings": {"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
-                         "frame_size": list(scene.frame_size)},
-            "selection": {"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
-                          "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
-                          "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),
-                          "config": None if config is None else dict(config)},
-            "center": list(grasp.center),
-            "initial_contour": region.contour.tolist(),
-            "desired_contour": np.asarray(desired).tolist(),
-        }
+        record = RunRecord(
+            object={"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
+                    "friction": soft.friction, "thickness_m": soft.thickness},
+            target=("setup file" if setup is not None
+                    else str(target) if isinstance(target, (str, Path)) else "contour"),
+            seed=seed, backend=backend, hand=model.name, method=method, controller=controller, config=hand_config,
+            alignment=alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
+            px_per_mm=scene.px_per_mm, palm_center_px=list(scene.palm_center_px),
+            settings={"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
+                      "frame_size": list(scene.frame_size)},
+            selection={"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
+                       "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
+                       "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),
+                       "config": None if config is None else dict(config)},
+            center=list(grasp.center), initial_contour=region.contour.tolist(),
+            desired_contour=np.asarray(desired).tolist(),
+        )
         recorder = (Recorder(out, grasp, region.contour, desired, scene.frame_size, scene.frame_rate, video, record)
                     if out is not None else None)
         bar = None
@@ -389,14 +382,11 @@ def _regrasp_in_scene(scene, model, contour, carried, selection):
     return grasp, finger_paths(model, grasp.config, scene.palm_center_px, scene.px_per_mm)
 
 
-SETUP_VERSION = 2
-
-
 def summarize(record, grasp, log, stop_reason, stop_message, result=None):
     """The summary of a run from its record and per-frame log (live or replayed)."""
     names = [f.name for f in grasp.fingers]
     n = len(log["t"])
-    k = record["px_per_mm"]
+    k = record.px_per_mm
     last = {key: (log[key][-1] if n else None) for key in ("error_px", "global_mse", "drift_px", "rotation_deg",
                                                            "iou", "chamfer_px", "global_mse_fixed")}
     initial = float(np.mean(grasp.difference**2))
@@ -405,7 +395,7 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
     converge_time = float(log["t"][-1]) if stop_reason == "converged" and n else None
     return {
         "grasp": grasp.to_dict(),
-        **{key: record.get(key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "hand",
+        **{key: getattr(record, key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "hand",
                                             "method", "controller", "config")},
         "initial_global_mse": initial,
         "final_global_mse": final,
@@ -429,7 +419,7 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
         "stop_message": stop_message,
         "frames": n,
         "sim_seconds": round(float(log["t"][-1]), 6) if n else 0.0,  # logs keep ns
-        "settings": record["settings"],
+        "settings": record.settings,
     }
 
 
@@ -452,26 +442,23 @@ def replay(log_path, out=None):
     from .recording import read_log
 
     data = read_log(log_path)
-    setup = data.setup
-    if setup.get("version") != SETUP_VERSION:
-        raise InvalidInput(f"run log '{log_path}' has setup version {setup.get('version')!r}, "
-                           f"this shapegrasp reads version {SETUP_VERSION}")
-    grasp = _logged_grasp(setup)
+    record = RunRecord.from_dict(data.setup, f"run log '{log_path}'")
+    grasp = _logged_grasp(record)
     from .shaping import LOG_FIELDS
 
     log = {k: np.array([row.get(k, np.nan) for row in data.rows]) for k in LOG_FIELDS}
     if not data.rows:
         log = {k: np.zeros(0) for k in log}
     stop = data.stop or {"stop_reason": "crashed", "stop_message": "the log ends without a stop: the run was killed"}
-    summary = summarize(setup, grasp, log, stop["stop_reason"], stop["stop_message"])
+    summary = summarize(record, grasp, log, stop["stop_reason"], stop["stop_message"])
     summary.update({"replayed_from": str(log_path), "recovered": data.recovered})
     if out is not None:
         import cv2
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        initial = np.asarray(setup["initial_contour"])
-        desired = np.asarray(setup["desired_contour"])
+        initial = np.asarray(record.initial_contour)
+        desired = np.asarray(record.desired_contour)
         rec = Recorder(out, grasp, initial, desired, None, None, False, None)
         first = None
         for (t, jpeg), contour, row in zip(data.frames, data.contours, data.rows):
@@ -487,21 +474,21 @@ def _logged_grasp(record):
     """The run's first grasp again, from its record (selection is deterministic)."""
     from .selection import grasp_at
 
-    sel = record["selection"]
+    sel = record.selection
     if sel["method"] == "reach" and sel.get("config") is None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return select_grasp(record["initial_contour"], record["desired_contour"], center=record["center"],
+            return select_grasp(record.initial_contour, record.desired_contour, center=record.center,
                                 hand=sel["hand"], method="reach", px_per_mm=sel.get("px_per_mm"),
                                 palm_center=sel.get("palm_center"), step_deg=sel["step_deg"],
                                 min_spread_deg=sel["min_spread_deg"])
     if sel["method"] == "reach":
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            return grasp_at(record["initial_contour"], record["desired_contour"], center=record["center"],
-                            config=record["config"], hand=sel["hand"], px_per_mm=sel.get("px_per_mm"),
+            return grasp_at(record.initial_contour, record.desired_contour, center=record.center,
+                            config=record.config, hand=sel["hand"], px_per_mm=sel.get("px_per_mm"),
                             palm_center=sel.get("palm_center"))
-    return select_grasp(record["initial_contour"], record["desired_contour"], center=record["center"],
+    return select_grasp(record.initial_contour, record.desired_contour, center=record.center,
                         hand=sel["hand"], step_deg=sel["step_deg"], tolerance_deg=sel["tolerance_deg"],
                         min_spread_deg=sel["min_spread_deg"], method="paper")
 
@@ -519,7 +506,7 @@ class Recorder:
             from .recording import RunLog
 
             self.runlog = RunLog(out / "rosbag")
-            self.runlog.setup(setup)
+            self.runlog.setup(setup.to_dict())
             self.runlog.grasp(grasp)
         self._last_t = 0.0
         if video:

@@ -25,6 +25,7 @@ import numpy as np
 from .cameras import open_camera
 from .drivers import open_hand, stop_on_signals
 from .errors import InvalidInput
+from .runrecord import RunRecord
 from .segmentation import extract_object
 from .selection import select_grasp
 from .shaping import LoopConfig, ShapingLog, ShapingResult, StopReason, shape
@@ -115,7 +116,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     confirm, say : callable
         How to ask and tell the user (``input`` and ``print`` by default).
     """
-    from .experiment import SETUP_VERSION, Recorder, finger_paths, summarize
+    from .experiment import Recorder, finger_paths, summarize
     from .shapes import parse_target
     from .hands import load as load_hand
 
@@ -170,27 +171,21 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             with stop_on_signals(driver):
                 driver.initialize()
                 rotation, spread_deg, method, miss = _alignment(grasp, px_per_mm)
-                record = {
-                    "version": SETUP_VERSION,
-                    "object": {"name": "real object"},
-                    "target": str(target) if setup is None else "setup file",
-                    "seed": None,
-                    "alignment": {"method": method, "rotation_deg": rotation, "spread_deg": spread_deg,
-                                  "miss_mm": miss, "manual": not driver.has_wrist},
-                    "backend": "emulator" if dry_run else "robot",
-                    "method": grasp.method,
-                    "controller": loop.controller,
-                    "config": {"yaw_deg": rotation, "spread_deg": spread_deg},
-                    "px_per_mm": px_per_mm,
-                    "settings": {"loop": loop.to_dict(), "camera": str(camera),
-                                 "hand": "emulator" if dry_run else hand,
-                                 "frame_size": [first.shape[1], first.shape[0]]},
-                    "selection": selection | {"hand": grasp.hand, "method": grasp.method,
-                                              "px_per_mm": px_per_mm, "palm_center": list(grasp.center)},
-                    "center": list(grasp.center),
-                    "initial_contour": region.contour.tolist(),
-                    "desired_contour": np.asarray(desired).tolist(),
-                }
+                record = RunRecord(
+                    object={"name": "real object"},
+                    target=str(target) if setup is None else "setup file",
+                    seed=None, backend="emulator" if dry_run else "robot", hand=grasp.hand, method=grasp.method,
+                    controller=loop.controller, config={"yaw_deg": rotation, "spread_deg": spread_deg},
+                    alignment={"method": method, "rotation_deg": rotation, "spread_deg": spread_deg,
+                               "miss_mm": miss, "manual": not driver.has_wrist},
+                    px_per_mm=px_per_mm, palm_center_px=list(grasp.center),
+                    settings={"loop": loop.to_dict(), "camera": str(camera), "hand": "emulator" if dry_run else hand,
+                              "frame_size": [first.shape[1], first.shape[0]]},
+                    selection=selection | {"hand": grasp.hand, "method": grasp.method, "px_per_mm": px_per_mm,
+                                           "palm_center": list(grasp.center)},
+                    center=list(grasp.center), initial_contour=region.contour.tolist(),
+                    desired_contour=np.asarray(desired).tolist(),
+                )
                 recorder = None
                 if out is not None:  # the log holds the setup from here on, whatever happens next
                     out.mkdir(parents=True, exist_ok=True)
