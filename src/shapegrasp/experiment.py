@@ -237,28 +237,16 @@ def run_simulation(
     dict
         The summary (also written to ``summary.json``).
     """
-    from .simulation import collect_warnings
+    from .simulation import SimConfig, collect_warnings
 
     with collect_warnings() as mujoco_texts:  # MuJoCo's own warnings during this run, for the summary
-        from .simulation import SimConfig
-
         wall0 = time.perf_counter()
         loop = replace(loop or LoopConfig(), duration=duration, controller=controller,
                        max_regrasps=max_regrasps or (loop.max_regrasps if loop else 0))
         sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
-        if method not in ("reach", "paper"):
-            raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
-        model = hands.load(hand)
-        if method == "paper" and model.name != "barrett":
-            raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
-                               f"use method 'reach' with hand '{model.name}'")
+        model = _check_method(method, hand)
         soft = soft_objects.load(obj, **(material or {}))
-        out = Path(out) if out is not None else None
-        if out is not None:
-            try:
-                out.mkdir(parents=True, exist_ok=True)
-            except OSError as exc:
-                raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+        out = _output_folder(out)
         selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
         seg = dict(loop.segmentation)
         if setup is not None:
@@ -270,11 +258,7 @@ def run_simulation(
 
         # Setup, as a user would: click the object in the first frame, then select.
         scene = make_scene(backend, soft, sim_config, seed, hand=model.name)
-        scene.settle(SETTLE_SECONDS)
-        _, first = scene.camera.peek()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            region = extract_object(first, scene.object_click_px(), **seg)
+        first, region = _first_view(scene, seg)
         desired = parse_target(target, region.contour, region.centroid)
         t_sel = time.perf_counter()
         grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, model.name,
@@ -284,16 +268,10 @@ def run_simulation(
         # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
         scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
         scene.settle(SETTLE_SECONDS)
-        hand = scene.hand
-        touch = getattr(hand, "contact_threshold", 0.02)
-        early = [n for n, f in zip(hand.finger_names, hand.read().force) if f > touch]
+        early = _touching(scene.hand)
         paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
         if scene.px_per_mm and loop.px_per_rad == 0:
             loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
-
-        def regrasp(contour, carried):
-            return _regrasp_in_scene(scene, model, contour, carried, selection)
-
         record = RunRecord(
             object={"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
                     "friction": soft.friction, "thickness_m": soft.thickness},
@@ -313,39 +291,21 @@ def run_simulation(
         )
         recorder = (Recorder(out, grasp, region.contour, desired, scene.frame_size, scene.frame_rate, video, record)
                     if out is not None else None)
-        bar = None
-        if progress:
-            from tqdm import tqdm
 
-            bar = tqdm(total=round(duration, 1), unit="sim s", leave=False, disable=None,
-                       bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
-
-        def on_frame(t, frame, contour, row):
-            if recorder is not None:
-                recorder.frame(t, frame, contour, row)
-            if bar is not None:
-                bar.update(round(t, 1) - bar.n)
+        def regrasp(contour, carried):
+            return _regrasp_in_scene(scene, model, contour, carried, selection)
 
         camera = scene.camera if wrap_camera is None else wrap_camera(scene.camera, scene)
         scene.reset_timers()
-        try:
-            result = shape(camera, hand, grasp, loop, paths=paths, initial_contour=region.contour,
-                           desired_contour=desired, regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
-        except BaseException:
-            if recorder is not None:
-                recorder.abort()
-            raise
-        finally:
-            if bar is not None:
-                bar.close()
-        wall = time.perf_counter() - wall0
-        loop_wall = sum(result.timings.values())
+        result = _shape_recorded(camera, scene, grasp, loop, paths, region.contour, desired, regrasp, recorder,
+                                 progress)
         log = result.log.arrays()
         summary = summarize(record, grasp, log, str(result.stop_reason), result.message, result)
+        loop_wall = sum(result.timings.values())
         summary.update({
             "selection_ms": selection_ms,
             "early_contact": early,
-            "wall_seconds": wall,
+            "wall_seconds": time.perf_counter() - wall0,
             "loop_wall_seconds": loop_wall,
             "real_time_factor": summary["sim_seconds"] / loop_wall if loop_wall > 0 else None,
             "timings_s": {"physics": scene.timers.get("physics", 0.0), "render": scene.timers.get("render", 0.0),
@@ -355,6 +315,71 @@ def run_simulation(
         if recorder is not None:
             recorder.finish(summary, log, first, [f.name for f in grasp.fingers])
         return summary
+
+
+def _check_method(method, hand):
+    """The hand model, after checking that `method` applies to it."""
+    if method not in ("reach", "paper"):
+        raise InvalidInput(f"{method!r} is not a valid method, must be one of 'reach', 'paper'")
+    model = hands.load(hand)
+    if method == "paper" and model.name != "barrett":
+        raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
+                           f"use method 'reach' with hand '{model.name}'")
+    return model
+
+
+def _output_folder(out):
+    if out is None:
+        return None
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+    return out
+
+
+def _first_view(scene, seg):
+    """The settled scene's first frame and the object segmented at its projected centre."""
+    scene.settle(SETTLE_SECONDS)
+    _, first = scene.camera.peek()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        region = extract_object(first, scene.object_click_px(), **seg)
+    return first, region
+
+
+def _touching(hand):
+    """Fingers already touching the object before their approach (they should not be)."""
+    touch = getattr(hand, "contact_threshold", 0.02)
+    return [n for n, f in zip(hand.finger_names, hand.read().force) if f > touch]
+
+
+def _shape_recorded(camera, scene, grasp, loop, paths, initial, desired, regrasp, recorder, progress):
+    """The loop, with each frame recorded and a progress bar; the log is closed if it raises."""
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=round(loop.duration, 1), unit="sim s", leave=False, disable=None,
+                   bar_format="{l_bar}{bar}| {n:.1f}/{total} s")
+
+    def on_frame(t, frame, contour, row):
+        if recorder is not None:
+            recorder.frame(t, frame, contour, row)
+        if bar is not None:
+            bar.update(round(t, 1) - bar.n)
+
+    try:
+        return shape(camera, scene.hand, grasp, loop, paths=paths, initial_contour=initial, desired_contour=desired,
+                     regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
+    except BaseException:
+        if recorder is not None:
+            recorder.abort()
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 PX_PER_RAD_MM = 140.0  # (mm/rad) fingertip travel along its path per radian near contact (BH8 links, small angles)
