@@ -420,8 +420,8 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
     converge_time = float(log["t"][-1]) if stop_reason == "converged" and n else None
     return {
         "grasp": grasp.to_dict(),
-        **{key: getattr(record, key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend", "hand",
-                                            "method", "controller", "config")},
+        **{key: getattr(record, key) for key in ("object", "target", "seed", "alignment", "px_per_mm", "backend",
+                                                 "hand", "method", "controller", "config")},
         "initial_global_mse": initial,
         "final_global_mse": final,
         "best_global_mse": float(np.min(log["global_mse"][phase != "approach"])) if (phase != "approach").any()
