@@ -67,6 +67,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from .errors import InvalidInput, NoValidGrasp
+from .contours import perimeter, resample
 from .polar import densify, polar_profile
 
 __all__ = ["ReachSettings", "Evaluation", "search", "evaluate_config", "ray_hits", "edges"]
@@ -278,7 +279,11 @@ class _Problem:
         self.bump_half_deg = float(half_deg)
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
         self._edges = {"initial": edges(initial), "desired": edges(desired)}
+        # points for the binned profiles: every px for the fine bins, every 2 px for the coarse pass's
+        # (a 3 deg bin is 2 px wide 40 px from its anchor, nearer than any contact in the fingers' travel)
         self._dense = {"initial": densify(initial, 1.0), "desired": densify(desired, 1.0)}
+        self._sparse = {k: resample(v, max(3, int(perimeter(v) / 2.0))) for k, v in
+                        (("initial", initial), ("desired", desired))}
         self._profile_cache = {}
 
     # -- where rays meet the contours ---------------------------------------
@@ -297,7 +302,8 @@ class _Problem:
         return np.array([cache[k] for k in keys])
 
     def _profiles(self, anchors, n_bins, which):
-        pts = self._dense[which]
+        coarse = 360.0 / n_bins >= 2.0
+        pts = self._sparse[which] if coarse else self._dense[which]
         dx = pts[None, :, 0] - anchors[:, None, 0]
         dy = pts[None, :, 1] - anchors[:, None, 1]
         # rays from an anchor off the palm centre (a pivot) only matter in the half-plane facing away from
