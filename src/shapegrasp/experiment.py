@@ -274,7 +274,9 @@ def run_simulation(
             loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
         record = RunRecord(
             object={"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
-                    "friction": soft.friction, "thickness_m": soft.thickness},
+                    "friction": soft.friction, "thickness_m": soft.thickness,
+                    "n_vertices": getattr(scene, "layout", {}).get("n_vertices"),
+                    "n_tetrahedra": getattr(scene, "layout", {}).get("n_tetrahedra")},
             target=("setup file" if setup is not None
                     else str(target) if isinstance(target, (str, Path)) else "contour"),
             seed=seed, backend=backend, hand=model.name, method=method, controller=controller, config=hand_config,
