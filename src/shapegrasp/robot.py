@@ -158,6 +158,10 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                                      **(selection | {"step_deg": selection["step_deg"] or 1.0}))
         for w in caught:
             say(f"warning: {w.message}")
+        if setup is not None:  # the grasp the user picked in the setup window, if not the best
+            from .tasksetup import chosen_grasp
+
+            grasp = chosen_grasp(setup, grasp)
         if dry_run:
             from .drivers.bh262 import BH262
             from .drivers.emulator import HandEmulator
