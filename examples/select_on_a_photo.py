@@ -7,6 +7,8 @@ Run from the repository root (it reads the photo the tests use, tests/data/openc
 
 from pathlib import Path
 
+import numpy as np
+
 import shapegrasp
 from shapegrasp.plotting import write_selection_figures
 from shapegrasp.shapes import make_target
@@ -19,9 +21,12 @@ print(f"candy: {region.area:.0f} px, centroid ({region.centroid[0]:.1f}, {region
 
 # The desired shape: the candy's own outline pushed in by 6 px at three angles a Barrett hand can reach.
 desired = make_target("dent:at=30/150/270,depth=6,width=12", region.contour, region.centroid)
-grasp = shapegrasp.select_grasp(region.contour, desired, center=region.centroid, tolerance_deg=3.0)
+# The photo has no calibrated scale. To show the API, the candy is taken to be a 60 mm sponge-sized object
+# (a user would measure px_per_mm at the object instead).
+px_per_mm = np.sqrt(region.area / np.pi) / 30.0
+grasp = shapegrasp.select_grasp(region.contour, desired, center=region.centroid, px_per_mm=px_per_mm)
 for f in grasp.fingers:
-    print(f"{f.name}: theta {f.theta_deg:5.1f} deg, push {f.delta_r:4.1f} px")
+    print(f"{f.name}: theta {f.theta_deg:5.1f} deg, push {f.push_px:4.1f} px along its path")
 print(f"spread the hand to {grasp.commands['spread_deg']:g} deg and turn it by {grasp.commands['rotation_deg']:g} deg")
 
 for path in write_selection_figures("out/example-photo", grasp, image, region.contour, desired):

@@ -135,8 +135,8 @@ def build_parser():
 
     p = sub.add_parser("demo", help="the main job on built-in defaults: a simulated sponge shaping run "
                                     "(simulate's options, with --out out and --duration 8)")
-    _add_simulation_options(p)
-    p.set_defaults(run=cmd_simulate, out="out", duration=8.0)
+    _add_simulation_options(p, duration=8.0)
+    p.set_defaults(run=cmd_simulate, out="out")
 
     p = sub.add_parser("bench", help="the shaping benchmark: tasks x methods -> DIR/results.jsonl and DIR/report.md")
     p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
@@ -187,7 +187,7 @@ def _loop_config(args):
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px)
 
 
-def _add_simulation_options(p):
+def _add_simulation_options(p, duration=10.0):
     from .experiment import DEFAULT_TARGET
 
     p.add_argument("--object", default="sponge-disk",
@@ -196,7 +196,8 @@ def _add_simulation_options(p):
                    help=f"desired contour: JSON or mask in image pixels, or dent:at=A/B/C,depth=D[,width=W] "
                         f"(default {DEFAULT_TARGET})")
     p.add_argument("--setup", help="a setup file made on OUT/first_frame.png: its target and settings are used")
-    p.add_argument("--duration", type=float, default=10.0, help="loop time limit, simulated seconds (default 10)")
+    p.add_argument("--duration", type=float, default=duration,
+                   help=f"loop time limit, simulated seconds (default {duration:g})")
     p.add_argument("--seed", type=int, default=0, help="seeds placement jitter and camera noise (default 0)")
     p.add_argument("--out", metavar="DIR", help="write figures, run.mp4, summary.json and log.csv into DIR")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
@@ -345,7 +346,9 @@ def cmd_run(args):
     else:
         print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s, "
               f"{summary['frames']} frames")
-        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']} px^2")
+        final = summary["final_global_mse"]
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> "
+              + (f"{final:.1f} px^2" if final is not None else "no frame logged"))
         if args.out:
             print(f"outputs written to {args.out}")
     return EXIT_OK
@@ -365,7 +368,9 @@ def cmd_replay(args):
         state = "recovered from an unclosed log (the run was killed)" if summary["recovered"] else "closed log"
         print(f"{args.log}: {state}; {summary['frames']} frames, {summary['sim_seconds']:.2f} s; "
               f"stop: {summary['stop_reason']}")
-        print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']} px^2")
+        final = summary["final_global_mse"]
+        print(f"global MSE {summary['initial_global_mse']:.1f} -> "
+              + (f"{final:.1f} px^2" if final is not None else "no frame logged"))
         if "repaired_to" in summary:
             print(f"closed copy written to {summary['repaired_to']}")
         if args.out:

@@ -26,7 +26,7 @@ import numpy as np
 
 from .errors import InvalidInput
 
-__all__ = ["resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
+__all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
 COORD_LIMIT = 1e5  # (px) largest |x| or |y| of a contour point
@@ -86,7 +86,8 @@ def as_contour(points, name="contour"):
     if top > COORD_LIMIT:
         raise InvalidInput(f"{name} has coordinates up to {top:g} px, must lie within +-{COORD_LIMIT:g} px")
     if contour_area(arr) <= 1e-9:
-        raise InvalidInput(f"{name} has zero area: its points are collinear or repeated")
+        raise InvalidInput(f"{name} has zero area: its points are collinear or repeated, or it crosses itself "
+                           "(a figure eight)")
     return arr
 
 
@@ -125,6 +126,33 @@ def validate_contour(contour, center, name="contour"):
             "the polar transform needs its origin inside both contours"
         )
     return contour
+
+
+BINARY_FRACTION = 0.9  # a mask image: at least this share of its pixels black (0) or its brightest value
+
+
+def read_mask(path, name="mask image"):
+    """A binary mask from an image file: nonzero inside.
+
+    Raises
+    ------
+    InvalidInput
+        The file is missing or unreadable, or it is not a mask: fewer than
+        90% of its pixels are black or at its brightest value (a photo, say).
+    """
+    path = Path(path)
+    if not path.is_file():  # checked first: OpenCV would print its own warning on stderr
+        raise InvalidInput(f"{name} '{path}' does not exist")
+    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if mask is None or mask.size == 0:
+        raise InvalidInput(f"{name} '{path}' cannot be read")
+    top = int(mask.max())
+    two_level = np.count_nonzero((mask == 0) | (mask == top)) / mask.size
+    if top == 0 or two_level < BINARY_FRACTION:
+        raise InvalidInput(f"{name} '{path}' is not a binary mask (black outside, white inside): only "
+                           f"{100 * two_level:.0f}% of its pixels are black or white" if top else
+                           f"{name} '{path}' has no nonzero pixels")
+    return mask
 
 
 def mask_contour(mask, name="mask"):
@@ -188,10 +216,7 @@ def load_contour(source):
             data = data["points"]
         return as_contour(data, f"contour in '{path}'")
     if suffix in IMAGE_SUFFIXES:
-        mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-        if mask is None:
-            raise InvalidInput(f"mask image '{path}' cannot be read")
-        return mask_contour(mask, f"mask '{path}'")
+        return mask_contour(read_mask(path), f"mask '{path}'")
     raise InvalidInput(
         f"contour file '{path}' has an unknown type '{suffix}', must be .json or an image "
         f"({', '.join(sorted(IMAGE_SUFFIXES))})"

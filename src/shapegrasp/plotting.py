@@ -288,7 +288,7 @@ def plot_sequence(grasp, first_frame, initial, desired, snapshots, n_frames=4):
         t = np.deg2rad(theta)
         ax.plot([x0, x0 + scale * d * np.cos(t)], [y0, y0 + scale * d * np.sin(t)], color="#ffbf00", lw=1.8)
     ax.plot(x0, y0, "+", color="magenta", ms=10, mew=2)
-    ax.set_title(f"(a) {len(dr)} candidates", fontsize=9)
+    ax.set_title(f"(a) {len(dr)} candidate{'s' if len(dr) != 1 else ''}", fontsize=9)
     ax = axes[1]
     ax.imshow(first_frame[:, :, ::-1])
     draw_contour(ax, initial, CONTOUR_COLOURS["Ci"], r"$C_i$", lw=1.2)

@@ -82,14 +82,17 @@ def wrap_deg(angle):
     return np.mod(angle, 360.0)
 
 
+MIN_STEP_DEG = 0.01  # finest grid: 36,000 angles
+
+
 def n_bins(step_deg):
     """Number of grid angles for `step_deg`, which must divide 360."""
     try:
         step = float(step_deg)
     except (TypeError, ValueError):
         raise InvalidInput(f"step_deg must be a number, got {step_deg!r}") from None
-    if not np.isfinite(step) or not 0.0 < step <= 120.0:
-        raise InvalidInput(f"step_deg must be in (0, 120] degrees, got {step_deg!r}")
+    if not np.isfinite(step) or not MIN_STEP_DEG <= step <= 120.0:
+        raise InvalidInput(f"step_deg must be in [{MIN_STEP_DEG:g}, 120] degrees, got {step_deg!r}")
     n = int(round(360.0 / step))
     if abs(n * step - 360.0) > 1e-6:
         raise InvalidInput(f"step_deg must divide 360 exactly, got {step_deg!r}")

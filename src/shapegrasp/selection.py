@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import hands
-from .contours import validate_contour
+from .contours import contains, validate_contour
 from .errors import InvalidInput, NoValidGrasp, ScaleUnknown
 from .polar import PolarProfile, polar_profile
 from .reach import ReachSettings, evaluate_config, search
@@ -296,13 +296,13 @@ def _local_maxima(v):
     return (prev <= v) & (v > nxt)
 
 
-def _check_center(center):
+def _check_center(center, name="center"):
     try:
         c = np.asarray(center, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):
         c = np.zeros(0)
     if c.shape != (2,) or not np.isfinite(c).all():
-        raise InvalidInput(f"center must be two finite numbers (x, y), got {center!r}")
+        raise InvalidInput(f"{name} must be two finite numbers (x, y), got {center!r}")
     return float(c[0]), float(c[1])
 
 
@@ -502,7 +502,10 @@ def _reach_inputs(hand, initial, desired, center, palm_center, px_per_mm):
     center = _check_center(center)
     initial = validate_contour(initial, center, "initial contour")
     desired = validate_contour(desired, center, "desired contour")
-    palm = center if palm_center is None else _check_center(palm_center)
+    palm = center if palm_center is None else _check_center(palm_center, "palm_center")
+    if not contains(initial, palm):
+        raise InvalidInput(f"palm_center ({palm[0]:.1f}, {palm[1]:.1f}) is not inside the object's contour: "
+                           "the object lies on the palm, so its centre must be under the object")
     if px_per_mm is not None:
         try:
             px_per_mm = float(px_per_mm)

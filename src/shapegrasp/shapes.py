@@ -28,7 +28,7 @@ import numpy as np
 from dataclasses import dataclass
 from pathlib import Path
 
-from .contours import as_contour, contains, contour_area, load_contour, mask_contour, resample
+from .contours import as_contour, contains, contour_area, load_contour, mask_contour, read_mask, resample
 from .errors import InvalidInput
 from .registry import Registry
 
@@ -130,10 +130,7 @@ def _star(lobes, depth):
 def _mask(path):
     if not path:
         raise InvalidInput("shape 'mask' needs path=IMAGE")
-    image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if image is None:
-        raise InvalidInput(f"shape 'mask': image '{path}' cannot be read")
-    contour = mask_contour(image, f"mask '{path}'")
+    contour = mask_contour(read_mask(path, "shape 'mask': image"), f"mask '{path}'")
     center, angle = principal_pose(contour)
     local = _rotate(contour - center, -angle)  # its own principal axis along x
     return local
@@ -278,6 +275,7 @@ def parse_target(spec, contour, center):
     if not isinstance(spec, (str, Path)):
         return load_contour(spec)
     text = str(spec)
-    if Path(text).is_file() or text.partition(":")[0].strip() not in SHAPES:
+    name, colon, _ = text.partition(":")
+    if Path(text).is_file() or (name.strip() not in SHAPES and not (colon and "/" not in name and "\\" not in name)):
         return load_contour(spec)
-    return make_target(text, contour, center)
+    return make_target(text, contour, center)  # a spec: an unknown name is an error listing the shapes

@@ -466,7 +466,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     contact_force, max_force = _thresholds(config, hand)
     lo, hi = getattr(hand, "FINGER_RANGE", (0.0, np.inf))
     state = _LoopState(task=task, controller=_Controller(config, task, n), grasps=[grasp],
-                       command=np.asarray(hand.read().finger_rad, float).copy(), n=n)
+                       command=np.asarray(hand.read().finger_rad, float).copy(), n=n,
+                       force_unit=getattr(hand, "force_unit", "N"))
     log = ShapingLog()
     timings = {"perception": 0.0, "camera": 0.0, "control": 0.0}
     eg0 = float(np.mean(grasp.difference**2))
@@ -520,7 +521,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     except _Stop as stop:
         reason, message = stop.reason, stop.message
         if reason is StopReason.DIVERGING:  # back to the best state seen, and watch it settle
-            restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0)
+            restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+                                t0 + config.duration if t0 is not None else None)
             contour = contour if restored is None else restored
     except SegmentationError as exc:
         reason, message = StopReason.OBJECT_LOST, str(exc)
@@ -552,8 +554,9 @@ def _record(log, on_frame, t, frame, phase, state, m, q, force):
         on_frame(t, frame, m.region.contour, row.to_dict())
 
 
-def _restore(camera, hand, state, command, log, on_frame, click, t0):
-    """Command the best state's fingers and log the frames while they get there; the last contour."""
+def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None):
+    """Command the best state's fingers and log the frames while they get there (at most ``RESTORE_SECONDS``,
+    never past the loop's time limit `t_end`); the last contour."""
     state.command = hand.move_fingers(command)
     contour, start = None, None
     try:
@@ -565,7 +568,7 @@ def _restore(camera, hand, state, command, log, on_frame, click, t0):
             _record(log, on_frame, t - t0, frame, "restore", state, m, np.asarray(hs.finger_rad, float),
                     np.asarray(hs.force, float))
             contour, click = m.region.contour, m.region.centroid
-            if t - start >= RESTORE_SECONDS:
+            if t - start >= RESTORE_SECONDS or (t_end is not None and t >= t_end):
                 return contour
     except (_Stop, SegmentationError, EndOfStream):
         return contour
@@ -595,6 +598,7 @@ class _LoopState:
     stalled: int = 0
     diverging: int = 0
     regrasps: int = 0
+    force_unit: str = "N"
 
     def __post_init__(self):
         self.touching = np.zeros(self.n, bool)
@@ -627,7 +631,8 @@ def _check_pose(config, state, m, force, max_force, limits):
 def _check_force(config, state, m, force, max_force, limits):
     if force.max() > max_force:
         name = state.task.paths[int(force.argmax())].name
-        raise _Stop(StopReason.FORCE_LIMIT, f"{name} pushed with {force.max():.3g} (limit {max_force:g})")
+        raise _Stop(StopReason.FORCE_LIMIT, f"{name} pushed with {force.max():.3g} {state.force_unit} "
+                                            f"(limit {max_force:g})")
 
 
 def _check_limit(config, state, m, force, max_force, limits):

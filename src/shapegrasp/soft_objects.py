@@ -172,14 +172,10 @@ def from_mask(path_or_mask, size=0.07, name=None):
     size : float
         Longest side of the object (m).
     """
-    import cv2
-
-    from .contours import mask_contour
+    from .contours import mask_contour, read_mask
 
     if isinstance(path_or_mask, (str, Path)):
-        mask = cv2.imread(str(path_or_mask), cv2.IMREAD_GRAYSCALE)
-        if mask is None:
-            raise InvalidInput(f"object mask '{path_or_mask}' cannot be read")
+        mask = read_mask(path_or_mask, "object mask")
         name = name or Path(path_or_mask).stem
     else:
         mask = np.asarray(path_or_mask)

@@ -191,7 +191,7 @@ def chosen_grasp(setup, best):
             same = abs(opt.theta_c_deg - g["theta_c_deg"]) < 1e-6 and abs(opt.phi_deg - g["phi_deg"]) < 1e-6
         if same:
             return best.option(rank)
-    raise InvalidInput(f"the setup's grasp {rank + 1} (theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg) "
+    raise InvalidInput(f"the setup's grasp of rank {rank} (0 = best; theta_c {g['theta_c_deg']:g} deg, phi {g['phi_deg']:g} deg) "
                        f"is not at that rank among the {len(best.ranked)} grasps found now: "
                        "set it up again on this image")
 
