@@ -149,8 +149,9 @@ def write_report(records, out, command=None, plots=True):
              f"(total {sum(seconds):.0f} s of worker time); real-time factor of a worker's loop: median "
              f"{np.median(rtf) if rtf else 0:.2f}x (range {min(rtf, default=0):.2f}-{max(rtf, default=0):.2f}).", "",
              f"Success: final global MSE <= {SUCCESS_RATIO:g} x initial. 'found (a)': on reachable targets, every "
-             f"finger direction within {FOUND_TOLERANCE_DEG:g} deg of the hidden grasp's. Medians over the trials "
-             "that ran the loop; see `shapegrasp.bench.report`.", "",
+             f"finger direction within {FOUND_TOLERANCE_DEG:g} deg of the hidden grasp's. MSE ratio: the median "
+             "final/initial over all trials (a trial with no grasp leaves the object as it was: 1); IoU, Chamfer, "
+             "drift and rotation: medians over the trials that ran the loop; see `shapegrasp.bench.report`.", "",
              "## Methods", "", markdown_table(records), ""]
     swept = [r for r in records if r.get("sweep_chamfer_px") is not None]
     if swept:
