@@ -62,7 +62,7 @@ def as_contour(points, name="contour"):
     >>> as_contour([[0, 0], [1, 1], [2, 2]])
     Traceback (most recent call last):
     ...
-    shapegrasp.errors.InvalidInput: contour has zero area: its points are collinear or repeated
+    shapegrasp.errors.InvalidInput: contour has zero area: collinear or repeated points, or a figure eight
     >>> as_contour([[0, 0], [1e9, 0], [0, 1e9]])
     Traceback (most recent call last):
     ...
@@ -86,8 +86,7 @@ def as_contour(points, name="contour"):
     if top > COORD_LIMIT:
         raise InvalidInput(f"{name} has coordinates up to {top:g} px, must lie within +-{COORD_LIMIT:g} px")
     if contour_area(arr) <= 1e-9:
-        raise InvalidInput(f"{name} has zero area: its points are collinear or repeated, or it crosses itself "
-                           "(a figure eight)")
+        raise InvalidInput(f"{name} has zero area: collinear or repeated points, or a figure eight")
     return arr
 
 

@@ -409,8 +409,8 @@ def select_grasp(
     method puts the fingers on the dents along their real paths:
 
     >>> g = select_grasp(disk, dented, center=(100, 100), px_per_mm=1.5)
-    >>> [(f.name, round(f.theta_deg / 10) * 10) for f in g.fingers]
-    [('F1', 20), ('F2', 140), ('F3', 260)]
+    >>> sorted(round(f.theta_deg / 10) * 10 for f in g.fingers)  # three equal dents: any finger at any one
+    [20, 140, 260]
     """
     if method not in METHODS:
         allowed = ", ".join(f"'{m}'" for m in METHODS)
