@@ -1,7 +1,5 @@
 """How close a contour is to the desired one.
 
-* ``global_mse``: the paper's global error (equation (4)): the mean over all
-  grid angles of ``(C(theta) - Cd(theta))^2`` around a centre, px^2;
 * ``iou``: area of intersection over area of union of the two polygons;
 * ``chamfer``: the symmetric mean distance from each contour's points to
   the other contour's nearest point, px (divide by the scale for mm).
@@ -11,15 +9,8 @@ import cv2
 import numpy as np
 
 from .contours import perimeter, resample
-from .polar import polar_profile
 
-__all__ = ["global_mse", "iou", "chamfer", "squared_distances"]
-
-
-def global_mse(contour, desired_profile):
-    """The paper's global error of `contour` against a desired :class:`PolarProfile` (px^2)."""
-    current = polar_profile(contour, desired_profile.center, desired_profile.step_deg)
-    return float(np.mean((current.r - desired_profile.r) ** 2))
+__all__ = ["iou", "chamfer", "squared_distances"]
 
 
 def iou(a, b, scale=2.0):

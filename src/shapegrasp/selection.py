@@ -43,7 +43,7 @@ Settled ambiguities
 """
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -485,12 +485,8 @@ def _reach_settings(settings, step_deg, min_spread_deg, max_grasps):
     if max_grasps is not None:
         changes["max_grasps"] = max_grasps
     if changes:
-        from dataclasses import replace
-
         st = replace(st, **changes)
     if st.coarse_step_deg < st.step_deg:
-        from dataclasses import replace
-
         st = replace(st, coarse_step_deg=st.step_deg)
     return st
 
@@ -524,10 +520,8 @@ def _reach_grasp(model, ev, i, problem):
     config = _config_dict(model, ev.configs[i])
     contact, target = ev.contact()[i], ev.target()[i]
     travel = model.rays(ev.configs[i:i + 1], problem.palm, problem.px_per_mm).travel_px
-    cx, cy = problem.center
-    theta = np.rad2deg(np.arctan2(contact[:, 1] - cy, contact[:, 0] - cx)) % 360.0
+    theta, delta_r = _contact_angles(contact, problem)
     d = problem.prof_i.r - problem.prof_d.r
-    delta_r = np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
     k = problem.px_per_mm
     fingers = []
     for f, name in enumerate(model.finger_names):
@@ -566,13 +560,17 @@ def _reach_grasp(model, ev, i, problem):
     )
 
 
-def _options(model, ev, problem):
-    """The ranking of an evaluation, without building each grasp."""
-    contact = ev.contact()
+def _contact_angles(contact, problem):
+    """Each contact's angle around the centre (deg) and ``D`` there (px), for contacts ``(..., 2)``."""
     cx, cy = problem.center
     theta = np.rad2deg(np.arctan2(contact[..., 1] - cy, contact[..., 0] - cx)) % 360.0
     d = problem.prof_i.r - problem.prof_d.r
-    delta_r = np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
+    return theta, np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
+
+
+def _options(model, ev, problem):
+    """The ranking of an evaluation, without building each grasp."""
+    theta, delta_r = _contact_angles(ev.contact(), problem)
     out = []
     for i, values in enumerate(ev.configs):
         config = _config_dict(model, values)
@@ -591,8 +589,6 @@ def _config_dict(model, values):
 
 
 def _replace_ranking(grasp, ranked, count):
-    from dataclasses import replace
-
     return replace(grasp, ranked=tuple(ranked), valid_grasps=int(count))
 
 

@@ -332,6 +332,9 @@ class _Task:
         self.anchor = np.array([p.anchor for p in self.paths], float)
         self.direction = np.array([p.direction for p in self.paths], float)
         self.center = np.asarray(grasp.center, float)
+        # each finger's torque about the centre per unit push (any point of its path gives the same moment)
+        arm = self.anchor - self.center
+        self.torque = arm[:, 1] * self.direction[:, 0] - arm[:, 0] * self.direction[:, 1]
         self.desired = np.asarray(desired_contour, float)
         self.area0 = contour_area(np.asarray(initial_contour, float))
         self.tracker = Tracker(initial_contour, self.center)
@@ -386,9 +389,7 @@ def _hold_terms(task, pose, gain):
         return np.zeros(len(task.paths))
     drift = np.array([pose.dx, pose.dy])
     along = task.direction @ drift  # > 0: the object moved towards that finger
-    contact_arm = task.anchor - task.center  # a point on the path; the torque arm's moment is the same
-    torque = contact_arm[:, 0] * (-task.direction[:, 1]) - contact_arm[:, 1] * (-task.direction[:, 0])
-    return gain * (along - np.deg2rad(pose.angle_deg) * torque)
+    return gain * (along - np.deg2rad(pose.angle_deg) * task.torque)
 
 
 class _Controller:
