@@ -31,7 +31,7 @@ from .segmentation import extract_object
 from .selection import select_grasp
 from .runrecord import RunRecord
 from .shaping import LoopConfig, shape
-from .shapes import parse_target  # noqa: F401  (re-exported: experiment.parse_target is public)
+from .shapes import parse_target, principal_pose  # parse_target re-exported: experiment.parse_target is public
 
 __all__ = ["run_simulation", "replay", "summarize", "parse_target", "finger_paths", "make_scene", "Recorder",
            "DEFAULT_TARGET"]
@@ -390,7 +390,7 @@ REGRASP_OPEN_SECONDS = 0.8  # (s) for the fingers to open before the hand turns
 
 def _regrasp_in_scene(scene, model, contour, carried, selection):
     """Open (done by the loop), select on the current contour, turn and spread the hand."""
-    center = np.mean(contour, axis=0)
+    center, _ = principal_pose(contour)  # the area centroid (a mean of the vertices is biased by their spacing)
     reach_px = np.hypot(*(np.asarray(contour) - scene.palm_center_px).T).max()
     open_config = np.zeros((1, len(model.config_names)))
     clear_px = model.rays(open_config, scene.palm_center_px, scene.px_per_mm).travel_px[:, 1].min()
