@@ -47,20 +47,29 @@ reach gets a grasp.
 
 The search
 ----------
-1. A coarse grid (``coarse_step_deg``) over the whole configuration space,
-   with each anchor's farthest-crossing profile of ``Ci`` and ``Cd``
+1. A coarse grid (``coarse_step_deg``, 4 deg) over the whole configuration
+   space, with each anchor's farthest-crossing profile of ``Ci`` and ``Cd``
    computed once, by binning (as :func:`shapegrasp.polar.polar_profile`
-   does; an anchor off the palm centre bins the points ahead of it),
-   both contours and every anchor in one vectorised pass.
-2. The best ``candidates`` distinct coarse optima are refined on the
+   does; an anchor off the palm centre bins only the points ahead of it, a
+   run of the points sorted by angle about the palm centre), both contours
+   and every anchor in one vectorised pass.
+2. The best ``candidates`` (3) distinct coarse optima are refined on the
    ``step_deg`` grid: the whole neighbourhood of each, +-2.5 deg in every
    parameter (11 x 11 configurations for the Barrett hand, covering the
-   coarse cell), is scored at once from profiles binned at ``step_deg`` in
-   narrow windows around the rays involved.
+   coarse cell), is scored at once. Each finger's rays in a neighbourhood
+   are read off one profile, binned at ``step_deg`` in a narrow window from
+   the anchor of the neighbourhood's centre: a ray from an anchor
+   ``delta`` away crosses it shifted sideways by ``delta . n`` and along
+   itself by ``delta . u`` (second-order error in ``delta / s``; the
+   anchors are a few px apart). Short runs of empty bins, where a fine bin
+   is narrower than the points are apart, are interpolated.
 3. The refined optima, their coarse starts and the further distinct coarse
    optima are scored again with exact ray-polygon intersections (each ray
    tested only against the runs of edges whose bounding circle it meets),
-   which give the ranking and every number of the returned grasps.
+   which give the ranking and every number of the returned grasps. If none
+   of them is reachable (the binned passes can misjudge contacts at the
+   edge of the fingers' reach), the coarse pass's 500 best are tried exactly
+   before the object is called unreachable.
 
 The binned passes take angles from OpenCV's ``phase`` (within 0.01 deg):
 they only choose where to look; the exact pass decides.
@@ -113,7 +122,7 @@ class ReachSettings:
     """
 
     step_deg: float = 0.5
-    coarse_step_deg: float = 3.0
+    coarse_step_deg: float = 4.0
     min_spread_deg: float = 90.0
     graze_deg: float = 70.0
     spread_mm: float = 1.0
@@ -121,7 +130,7 @@ class ReachSettings:
     balance_weight: float = 0.3
     travel_weight: float = 0.5
     preload_px: float = 1.0
-    candidates: int = 4
+    candidates: int = 3
     max_grasps: int = 20
 
     def __post_init__(self):
@@ -247,22 +256,24 @@ def ray_hits(contour, origins, directions):
 def _cast(p, e, tangent, origins, directions, blocks=None):
     # Only a few edges can be crossed by each ray: either those whose ends are not both strictly on one side of
     # the ray's line (c[r, i] = cross(u_r, p_i - o_r)), or, with `blocks`, the edges of the runs of edges whose
-    # bounding circle the line meets. The exact test then runs on those (ray, edge) pairs only.
+    # bounding circle the line meets. The exact test then runs on those (ray, edge) pairs only. With blocks of
+    # K contours (see _stacked_edges), each ray is cast on each contour: the results are K * R long, contour by contour.
+    m = np.column_stack([-directions[:, 1], directions[:, 0]])
+    n_out = len(origins)
     if blocks is None:
-        m = np.column_stack([-directions[:, 1], directions[:, 0]])
         c = m @ p.T - np.einsum("ij,ij->i", m, origins)[:, None]
         c_next = np.concatenate((c[:, 1:], c[:, :1]), axis=1)
         eps = 1e-6  # (px) a vertex on the line within rounding counts as on both sides: the exact test decides
         ray, edge = np.nonzero((np.minimum(c, c_next) <= eps) & (np.maximum(c, c_next) >= -eps))
+        out = ray
     else:
-        centre, radius, size = blocks
-        m = np.column_stack([-directions[:, 1], directions[:, 0]])
+        centre, radius, size, owner, n_contours = blocks
         c = m @ centre.T - np.einsum("ij,ij->i", m, origins)[:, None]
         ray, block = np.nonzero(np.abs(c) <= radius)
-        ray = np.repeat(ray, size)
+        out = (ray + n_out * owner[block]).repeat(size)
+        ray = ray.repeat(size)
         edge = (block[:, None] * size + np.arange(size)).ravel()
-        inside = edge < len(p)
-        ray, edge = ray[inside], edge[inside]
+        n_out *= n_contours
     rel = p[edge] - origins[ray]
     d, ee = directions[ray], e[edge]
     denom = _cross(d, ee)
@@ -270,32 +281,40 @@ def _cast(p, e, tangent, origins, directions, blocks=None):
         s = _cross(rel, ee) / denom
         t = _cross(rel, d) / denom
     hit = (t >= 0) & (t < 1) & (s > 0) & np.isfinite(s)
-    ray, edge, s = ray[hit], edge[hit], s[hit]
-    dist = np.full(len(origins), -np.inf)
-    np.maximum.at(dist, ray, s)
-    best = np.zeros(len(origins), np.intp)
-    top = s == dist[ray]
-    best[ray[top][::-1]] = edge[top][::-1]  # the last write wins: the lowest edge index of each ray's farthest s
+    out, edge, s = out[hit], edge[hit], s[hit]
+    dist = np.full(n_out, -np.inf)
+    np.maximum.at(dist, out, s)
+    best = np.zeros(n_out, np.intp)
+    top = s == dist[out]
+    best[out[top][::-1]] = edge[top][::-1]  # the last write wins: the lowest edge index of each ray's farthest s
     tan = tangent[best]
     normal = np.column_stack([tan[:, 1], -tan[:, 0]])
     normal /= np.maximum(np.hypot(*normal.T), 1e-12)[:, None]
     return np.where(np.isfinite(dist), dist, np.nan), normal
 
 
-def _blocks(p, size=16):
-    """Bounding circles of the polygon's runs of `size` edges, for :func:`_cast`: ``(centres, radii, size)``.
-
-    A ray's line can cross an edge of a run only where it passes within the run's circle (radius grown by a
-    micro-pixel for rounding).
-    """
-    n = len(p)
-    start = np.arange(0, n, size)
-    idx = np.minimum(start[:, None] + np.arange(size + 1), n) % n  # each run's vertices, its last edge's end too
-    x, y = p[idx, 0], p[idx, 1]
-    lo = np.column_stack([x.min(axis=1), y.min(axis=1)])
-    hi = np.column_stack([x.max(axis=1), y.max(axis=1)])
-    radius = 0.5 * np.hypot(*(hi - lo).T) + 1e-6 * (1.0 + np.abs(hi).max(axis=1) + np.abs(lo).max(axis=1))
-    return 0.5 * (lo + hi), radius[None, :], size
+def _stacked_edges(contours, size=16):
+    """The edges of several polygons for one :func:`_cast`: ``(p, e, tangent)`` of all, each polygon padded to
+    whole runs of `size` edges (NaN edges, never crossed), and the runs' bounding circles ``(centres, radii,
+    size, owner, count)``: a ray's line can cross an edge of a run only where it passes within its circle
+    (radius grown by a micro-pixel for rounding)."""
+    parts, centres, radii, owner = [], [], [], []
+    for k, contour in enumerate(contours):
+        p, e, tangent = edges(contour)
+        n = len(p)
+        pad = -n % size
+        parts.append([np.vstack([a, np.full((pad, 2), np.nan)]) for a in (p, e, tangent)])
+        start = np.arange(0, n, size)
+        idx = np.minimum(start[:, None] + np.arange(size + 1), n) % n  # each run's vertices, its last edge's end too
+        x, y = p[idx, 0], p[idx, 1]
+        lo = np.column_stack([x.min(axis=1), y.min(axis=1)])
+        hi = np.column_stack([x.max(axis=1), y.max(axis=1)])
+        radii.append(0.5 * np.hypot(*(hi - lo).T) + 1e-6 * (1.0 + np.abs(hi).max(axis=1) + np.abs(lo).max(axis=1)))
+        centres.append(0.5 * (lo + hi))
+        owner.append(np.full(len(start), k, np.intp))
+    stacked = tuple(np.vstack([part[i] for part in parts]) for i in range(3))
+    blocks = (np.vstack(centres), np.concatenate(radii)[None, :], size, np.concatenate(owner), len(contours))
+    return stacked, blocks
 
 
 def _points(contours, origin):
@@ -339,19 +358,6 @@ def _angle_bins(dx, dy, n_bins):
     return ang.astype(np.int32)
 
 
-def _ahead(anchors, dx, dy):
-    """Whether points ``(dx, dy)`` from their anchors lie in the half-plane the anchor faces, away from the
-    palm centre (anchors are relative to it; one per row of `dx`, or per point).
-
-    The rays into the other half are never any finger's path (F1/F2 point at most 90 deg from their
-    pivot's side); an anchor at the palm centre sees every point.
-    """
-    ox, oy = (anchors[:, :1], anchors[:, 1:]) if dx.ndim == 2 else (anchors[:, 0], anchors[:, 1])
-    dot = dx * ox
-    dot += dy * oy
-    return dot >= -1e-9 * np.hypot(ox, oy)
-
-
 def _fill_gaps(out, circular):
     """A bin between two hit bins that no point fell in: interpolated (one-bin gaps only); NaN where none."""
     edge = (out[:, -1:], out[:, :1]) if circular else (np.full((len(out), 1), -1.0, out.dtype),) * 2
@@ -360,6 +366,27 @@ def _fill_gaps(out, circular):
     gap = np.minimum(prev, nxt) >= 0
     gap &= out < 0
     out = np.where(gap, 0.5 * (prev + nxt), out)
+    out[out < 0] = np.nan
+    return out
+
+
+def _fill_short_gaps(out, max_gap):
+    """Runs of at most `max_gap` empty bins between two hit bins, interpolated linearly; NaN where none.
+
+    Near an anchor a fine bin is narrower than the points are apart (a 0.5 deg bin is 0.4 px wide 45 px
+    away), so a ray that meets the contour can find its bin empty; a ray that misses it leaves a long run
+    at a window's edge.
+    """
+    w = out.shape[1]
+    idx = np.arange(w)
+    hit = out >= 0
+    prev = np.maximum.accumulate(np.where(hit, idx, -1), axis=1)
+    nxt = np.minimum.accumulate(np.where(hit, idx, w)[:, ::-1], axis=1)[:, ::-1]
+    gap = ~hit & (prev >= 0) & (nxt < w) & (nxt - prev <= max_gap + 1)
+    a = np.take_along_axis(out, np.maximum(prev, 0), axis=1)
+    b = np.take_along_axis(out, np.minimum(nxt, w - 1), axis=1)
+    t = (idx - prev) / np.maximum(nxt - prev, 1)
+    out = np.where(gap, a + (b - a) * t, out)
     out[out < 0] = np.nan
     return out
 
@@ -393,118 +420,158 @@ class _Problem:
         self.k2 = float(np.sum(k * k))
         self.bump_half_deg = float(half_deg)
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
-        self._edges = {"initial": edges(initial), "desired": edges(desired)}
-        self._blocks = {"initial": _blocks(initial), "desired": _blocks(desired)}
+        self._edges, self._blocks = _stacked_edges([initial, desired])
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
-        # coarse pass's (a 3 deg bin is 2 px wide 40 px from its anchor, nearer than any contact in the fingers'
-        # travel)
+        # coarse pass's (a 4 deg bin is 2.8 px wide 40 px from its anchor, nearer than most contacts)
         # (x, y) relative to the palm centre, float32: binning needs no more
         dense = [densify(initial, 1.0), densify(desired, 1.0)]
         self._dense = _points(dense, self.palm)
-        sparse = _points([v[::max(1, int(2.0 * len(v) / perimeter(c)))] for v, c in zip(dense, (initial, desired))],
-                         self.palm)  # noqa
-        self._sparse = sparse
+        sx, sy, snth = _points([v[::max(1, int(2.0 * len(v) / perimeter(c)))] for v, c in zip(dense, (initial, desired))],
+                               self.palm)
+        ang = _phase_deg(sx, sy).astype(float)
+        order = np.argsort(ang, kind="stable")
+        # sorted by angle about the palm centre, the angles twice over (+360 deg) for runs that wrap
+        twice = np.concatenate([order, order])
+        self._sparse = (sx[twice], sy[twice], snth[twice].astype(np.float32),
+                        np.concatenate([ang[order], ang[order] + 360.0, [1e9]]), float(np.hypot(sx, sy).max()))
 
     # -- where rays meet the contours ---------------------------------------
-    def cast(self, origins, directions, which):
-        """Exact farthest crossing of rays with a contour: distance (R,) and unit normal (R, 2)."""
-        return _cast(*self._edges[which], origins, directions, self._blocks[which])
+    def cast(self, origins, directions):
+        """Exact farthest crossing of rays with ``Ci`` and with ``Cd``: distances (2, R), unit normals (2, R, 2)."""
+        dist, normal = _cast(*self._edges, origins, directions, self._blocks)
+        return dist.reshape(2, -1), normal.reshape(2, -1, 2)
 
     def coarse_profiles(self, anchors, n_bins):
         """Each anchor's farthest crossing of ``Ci`` and ``Cd`` in every bin: two ``(A, n_bins)``, NaN if none."""
-        px, py, nth = self._sparse
+        px, py, nth, pang, rmax = self._sparse
         rel = (anchors - self.palm).astype(np.float32)
-        n_rows = len(anchors)
+        n_rows, n_pts = len(anchors), len(px) // 2
         width = n_bins + 1  # bin n_bins is bin 0 again: folded below
-        dx = px[None, :] - rel[:, :1]
-        dy = py[None, :] - rel[:, 1:]
-        # each point's slot: its angle bin, plus its row's and its contour's offsets (exact in float32: < 2^24)
+        # Only the points ahead of an anchor count: those in the half-plane it faces, away from the palm centre
+        # (F1/F2 point at most 90 deg from their pivot's side; an anchor at the palm centre sees every point).
+        # For an anchor rho from the palm centre, at angle beta about it, those lie within acos(rho / r_max) of
+        # beta: a run of the points sorted by angle.
+        rho = np.hypot(rel[:, 0], rel[:, 1]).astype(float)
+        beta = np.rad2deg(np.arctan2(rel[:, 1], rel[:, 0])) % 360.0
+        half = np.where(rho > 0, np.rad2deg(np.arccos(np.minimum(rho / max(rmax, 1e-9), 1.0))) + 1.0, 180.0)
+        half = np.minimum(half, 180.0)
+        start = (beta - half) % 360.0
+        lo = np.searchsorted(pang, start)
+        hi = np.searchsorted(pang, start + 2.0 * half)
+        count = np.minimum(hi, lo + n_pts) - lo
+        # every (anchor, point) pair of those: the points are stored twice over, so a run needs no wrapping
+        pair_pt = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - lo, count)
+        ax, ay = np.repeat(rel[:, 0], count), np.repeat(rel[:, 1], count)
+        dx = px.take(pair_pt) - ax
+        dy = py.take(pair_pt) - ay
+        # each pair's slot: its angle bin, plus its row's and its contour's offsets (exact in float32: < 2^24)
         pos = _phase_deg(dx, dy)
         pos *= n_bins / 360.0
-        pos += (np.arange(n_rows, dtype=np.float32) * width)[:, None]
-        pos += (nth * (n_rows * width) + 0.5).astype(np.float32)
+        pos += np.repeat(np.arange(n_rows, dtype=np.float32) * width + 0.5, count)
+        pos += (nth * np.float32(n_rows * width)).take(pair_pt)
         flat = pos.astype(np.int32)
-        # only the points ahead of the anchor (see _ahead) count; the test is a matrix product, (o . p) - (o . a)
-        dot = rel @ np.stack([px, py])
-        dot -= np.einsum("ij,ij->i", rel, rel)[:, None] + 1e-9 * np.hypot(rel[:, 0], rel[:, 1])[:, None]
-        ahead = dot >= 0
-        out = np.full(2 * n_rows * width, -1.0, np.float32)
-        np.maximum.at(out, flat[ahead], cv2.magnitude(dx, dy)[ahead])
-        prof = out.reshape(2 * n_rows, width)
+        # ahead: (p - a) . a >= 0
+        ax *= dx
+        ay *= dy
+        ax += ay
+        flat[ax < np.repeat((-1e-9 * rho).astype(np.float32), count)] = 2 * n_rows * width  # the spare slot
+        out = np.full(2 * n_rows * width + 1, -1.0, np.float32)
+        np.maximum.at(out, flat, cv2.magnitude(dx, dy).ravel())
+        prof = out[:-1].reshape(2 * n_rows, width)
         np.maximum(prof[:, 0], prof[:, n_bins], out=prof[:, 0])
         prof = _fill_gaps(prof[:, :n_bins], circular=True)
         return prof[:n_rows], prof[n_rows:]
 
-    def window_profiles(self, rays, group, centre, n_bins, h):
-        """Profiles in narrow windows, for rays that come in groups of nearby anchors and directions.
+    def group_profiles(self, rays, group, centre, n_bins, h):
+        """Profiles in narrow windows for groups of nearby rays, each group's seen from one reference anchor.
 
         Rays ``(Q, F)`` are split by `group` (an id per ray; `centre` gives each group's reference ray, an
-        index into the flattened rays). Each group's window covers its rays' bins with `h` + 1 to spare;
-        only the contour points that can fall in it from some anchor of the group are binned.
+        index into the flattened rays). A ray from another anchor of its group, ``delta`` from the reference
+        anchor, is read off the reference profile (:meth:`shifted_scores`): seen from the reference anchor,
+        ``delta`` moves the ray sideways by ``delta . n`` (an angle of ``delta . n / s`` at the crossing's
+        distance ``s``) and along itself by ``delta . u``. The anchors of one refinement are a few px apart
+        (within 2.5 deg of yaw), so the error is of second order in ``delta / s``.
 
-        Returns the profiles of ``Ci`` and ``Cd`` (``(R, W)``, NaN where none), each ray's row (Q, F) and
-        column (Q, F) of its bin.
+        Returns
+        -------
+        prof_i, prof_d : (G, W) float ndarray
+            Farthest crossings of ``Ci`` and ``Cd`` from each group's reference anchor in its window of `W`
+            bins (NaN where none).
+        rays_at : tuple of (Q, F) ndarrays
+            Each ray's group, its direction's fractional column in the window, and ``delta . u``,
+            ``delta . n`` (px).
         """
-        n = n_bins
-        aid = rays.anchor_id.ravel()
+        n, step = n_bins, 360.0 / n_bins
         g = group.ravel()
         n_groups = len(centre)
-        b = np.round(rays.direction_deg.ravel() * (n / 360.0)).astype(np.intp) % n
-        rel = (b - b[centre][g] + n // 2) % n - n // 2
-        lo_rel = np.full(n_groups, n)
-        hi_rel = np.full(n_groups, -n)
-        np.minimum.at(lo_rel, g, rel)
-        np.maximum.at(hi_rel, g, rel)
-        lo_rel -= h + 1
-        hi_rel += h + 1
-        width = int((hi_rel - lo_rel).max()) + 1
-        lo_bin = (b[centre] + lo_rel) % n
-        # rows: one per (group, anchor)
-        n_anchors = len(rays.anchors)
-        keys, row = np.unique(g * n_anchors + aid, return_inverse=True)
-        n_rows = len(keys)
-        row_group, row_anchor = keys // n_anchors, keys % n_anchors
-        row_start = np.searchsorted(row_group, np.arange(n_groups))
-        row_count = np.diff(row_start, append=n_rows)
-        anchors = (rays.anchors - self.palm).astype(np.float32)[row_anchor]
-        ref = anchors[row_start]  # each group's first anchor
-        eps = np.zeros(n_groups, np.float32)
-        np.maximum.at(eps, row_group, np.hypot(*(anchors - ref[row_group]).T))
-        # the points that can fall in a group's window: a point d px from the reference anchor moves by at most
-        # asin(eps / d) <= 90 eps / d deg seen from another anchor of the group (0.05 deg to spare for the
-        # angles' accuracy)
-        step = 360.0 / n
-        half = (0.5 * (hi_rel - lo_rel + 1) * step).astype(np.float32)
-        mid = ((lo_bin * step + half - 0.5 * step) % 360.0).astype(np.float32)
+        dirs = rays.direction_deg.ravel()
+        rel = (dirs - dirs[centre][g] + 180.0) % 360.0 - 180.0  # each ray's direction from its reference's
+        anchor = rays.anchors[rays.anchor_id.ravel()]
+        delta = anchor - anchor[centre][g]
+        u = _unit(dirs)
+        d_par = np.einsum("ij,ij->i", delta, u)
+        d_perp = _cross(u, delta)
+        # the window: the group's directions, their sideways shifts seen 30 px away, and h + 1 bins to spare
+        shift = np.zeros(n_groups)
+        np.maximum.at(shift, g, np.abs(d_perp))
+        shift = np.rad2deg(shift / 30.0)
+        lo, hi = np.full(n_groups, 360.0), np.full(n_groups, -360.0)
+        np.minimum.at(lo, g, rel)
+        np.maximum.at(hi, g, rel)
+        first = np.floor((dirs[centre] + lo - shift) / step + 0.5).astype(np.intp) - (h + 1)  # window's first bin
+        width = int(np.max(np.ceil((hi - lo + 2 * shift) / step) + 2 * (h + 1) + 2))
+        col = (dirs - first[g] * step) % 360.0 / step  # fractional: bin k is centred on k * step
+        # every dense point from every reference anchor (relative to the palm centre, float32)
         px, py, nth = self._dense
-        dxg = px[None, :] - ref[:, :1]
-        dyg = py[None, :] - ref[:, 1:]
-        slack = cv2.magnitude(dxg, dyg)
-        np.divide(90.0 * eps[:, None], slack, out=slack)
-        np.minimum(slack, 90.0, out=slack)
-        slack += half[:, None] + 0.05
-        off = _phase_deg(dxg, dyg) - mid[:, None]
-        off -= 360.0 * np.round(off * (1.0 / 360.0))  # into [-180, 180]
-        gi, pi = np.nonzero(np.abs(off) <= slack)
-        # every (row, point) pair of those
-        reps = row_count[gi]
-        pair_row = np.repeat(row_start[gi] - np.cumsum(reps) + reps, reps) + np.arange(reps.sum())
-        pair_pt = np.repeat(pi, reps)
-        dx = px[pair_pt] - anchors[pair_row, 0]
-        dy = py[pair_pt] - anchors[pair_row, 1]
+        ref = (anchor[centre] - self.palm).astype(np.float32)
+        dx = px[None, :] - ref[:, :1]
+        dy = py[None, :] - ref[:, 1:]
         k = _angle_bins(dx, dy, n)
-        k -= lo_bin[row_group].astype(np.int32)[pair_row]
-        k += n * (k < 0)
-        k -= n * (k >= n)
+        k -= (first % n).astype(np.int32)[:, None]
+        k %= n
         outside = k >= width
-        outside |= ~_ahead(anchors[pair_row], dx, dy)
-        k += (pair_row * width + nth[pair_pt] * (n_rows * width)).astype(np.int32)
-        k[outside] = 2 * n_rows * width  # the spare slot
-        prof = _bin_farthest(dx, dy, k, 2 * n_rows * width + 1)[:-1].reshape(2 * n_rows, width)
-        prof = _fill_gaps(prof, circular=False)
-        col = rel - lo_rel[g]
+        # only the points ahead of the anchor (see coarse_profiles): (p - a) . a >= 0, to rounding
+        dot = dx * ref[:, :1]
+        dot += dy * ref[:, 1:]
+        outside |= dot < (-1e-9 * np.hypot(ref[:, 0], ref[:, 1])).astype(np.float32)[:, None]
+        k += (np.arange(n_groups, dtype=np.int32) * width)[:, None] + nth * np.int32(n_groups * width)
+        k[outside] = 2 * n_groups * width  # the spare slot
+        prof = _bin_farthest(dx, dy, k, 2 * n_groups * width + 1)[:-1].reshape(2 * n_groups, width)
+        prof = _fill_short_gaps(prof, max(1, int(round(2.0 / step))))  # up to 2 deg: 1 px seen 29 px away
         shape = rays.anchor_id.shape
-        return prof[:n_rows], prof[n_rows:], row.reshape(shape), col.reshape(shape)
+        at = (g.reshape(shape), col.reshape(shape), d_par.reshape(shape), d_perp.reshape(shape))
+        return prof[:n_groups], prof[n_groups:], at
+
+    def shifted_scores(self, rays, prof_i, prof_d, at, step_deg):
+        """Scores of configurations from :meth:`group_profiles`: each ray's crossings read off its group's
+        reference profile where the ray, shifted, crosses it (linear between bins)."""
+        h = max(1, int(round(2.0 / step_deg)))  # slope over +-2 deg, as binned_scores
+        width = prof_i.shape[1]
+        g, col, d_par, d_perp = (a.T for a in at)  # (F, Q): numpy is fast along the long axis
+        base = g * width
+        to_bins = np.rad2deg(1.0) / step_deg
+
+        def read(prof, x):
+            i = np.clip(np.floor(x), 0, width - 2).astype(np.intp)
+            w = np.clip(x - i, 0.0, 1.0)
+            flat = prof.ravel()
+            return flat.take(base + i) * (1.0 - w) + flat.take(base + i + 1) * w, i + (w > 0.5)
+
+        crossing = []
+        for prof in (prof_i, prof_d):
+            s0, _ = read(prof, col)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                x = col + d_perp / s0 * to_bins
+            x = np.where(np.isfinite(x), x, col)  # a ray that misses reads its own (empty) bin
+            s, nearest = read(prof, x)
+            crossing.append((s, nearest))
+        (s_ref, nearest), (s_t, _) = crossing
+        flat = prof_i.ravel()
+        lo = base + np.clip(nearest - h, 0, width - 1)
+        hi = base + np.clip(nearest + h, 0, width - 1)
+        slope = (flat.take(hi) - flat.take(lo)) * (1.0 / np.deg2rad(2 * h * step_deg))
+        cos_inc = s_ref / np.sqrt(s_ref * s_ref + slope * slope)
+        return self._score(rays, s_ref - d_par, s_t - d_par, cos_inc)
 
     def evaluate(self, configs):
         """The exact model at `configs`, every number of it (ray-polygon crossings)."""
@@ -515,8 +582,7 @@ class _Problem:
         anchor = rays.anchors[rays.anchor_id]
         direction = _unit(rays.direction_deg)
         o, d = anchor.reshape(-1, 2), direction.reshape(-1, 2)
-        s_c, normal = self.cast(o, d, "initial")
-        s_t, _ = self.cast(o, d, "desired")
+        (s_c, s_t), (normal, _) = self.cast(o, d)
         s_c, s_t = s_c.reshape(q, f), s_t.reshape(q, f)
         cos_inc = np.abs(np.einsum("ij,ij->i", normal, d)).reshape(q, f)
         lo, hi = rays.travel_px[:, 0], rays.travel_px[:, 1]
@@ -696,8 +762,8 @@ def _refine(problem, starts, bounds, radius=5, rounds=1):
         f = rays.anchor_id.shape[1]
         group = np.repeat(np.arange(k), m)[:, None] * f + np.arange(f)
         centre = ((np.arange(k) * m + middle)[:, None] * f + np.arange(f)).ravel()
-        prof_i, prof_d, row, col = problem.window_profiles(rays, group, centre, n_bins, h)
-        scores = problem.binned_scores(rays, prof_i, prof_d, row, col, step).reshape(k, m)
+        prof_i, prof_d, at = problem.group_profiles(rays, group, centre, n_bins, h)
+        scores = problem.shifted_scores(rays, prof_i, prof_d, at, step).reshape(k, m)
         if round_ == 0:
             best_score = scores[:, middle].copy()
         i = np.argmax(scores, axis=1)
@@ -754,6 +820,11 @@ def search(model, initial, desired, center, palm, px_per_mm, settings=ReachSetti
     # to its refinement on the binned profiles), duplicates dropped
     configs = np.vstack([refined, grid[starts]])
     final = problem.evaluate(configs)
+    if not np.isfinite(final.score).any():
+        # On the edge of the fingers' reach the binned passes can see contacts the exact model rejects: before
+        # calling the object unreachable, every configuration the coarse pass found is tried exactly.
+        configs = grid[order[: 25 * settings.max_grasps]]
+        final = problem.evaluate(configs)
     keep = np.argsort(-final.score, kind="stable")
     keep = keep[np.isfinite(final.score[keep])]
     keep = np.array(_distinct(configs, keep, settings.step_deg * 1.5, names, periodic, settings.max_grasps), np.intp)
