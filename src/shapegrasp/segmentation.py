@@ -47,6 +47,9 @@ COARSE_PX = 40_000  # crops larger than this are first segmented at a lower reso
 LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)
 GREY = 1000.0  # the hue distance given to such pixels: they never match
 SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
+RIM_PX = 1  # (px, in x and y) pixels this near the region's edge, either side, are redrawn at half coverage
+RIM_SAMPLE_PX = (3, 6)  # (px, in x and y) the local object and background colours: pixels this far in, out
+RIM_WINDOW_PX = 8  # (px) half side of the square those colours are averaged over, around each rim pixel
 
 
 @dataclass(frozen=True)
@@ -428,11 +431,77 @@ def _grabcut(crop, filled_crop, rng_seed=0):
     return np.where((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD), 255, 0).astype(np.uint8)
 
 
-def _blurred_lab(img, opts):
-    """8-bit Lab of `img` after the light blur against sensor noise."""
+def _blurred(img, opts):
+    """`img` after the light blur against sensor noise."""
     if opts.smooth_px:
         img = cv2.GaussianBlur(img, (2 * opts.smooth_px + 1,) * 2, SMOOTH_SIGMA * opts.smooth_px)
-    return cv2.cvtColor(img, TO_LAB[opts.color_order])
+    return img
+
+
+def _blurred_lab(img, opts):
+    """8-bit Lab of `img` after the light blur against sensor noise."""
+    return cv2.cvtColor(_blurred(img, opts), TO_LAB[opts.color_order])
+
+
+def _local_sums(img, selected, half):
+    """``float32`` sums of the colours of the `selected` pixels (``uint8`` 0/1) in the square of half side
+    `half` around each pixel, and their counts."""
+    size = (2 * half + 1,) * 2
+    masked = np.zeros_like(img)
+    cv2.copyTo(img, selected, masked)
+    total = cv2.boxFilter(masked, cv2.CV_32F, size, normalize=False, borderType=cv2.BORDER_CONSTANT)
+    return total, cv2.boxFilter(selected, cv2.CV_32F, size, normalize=False, borderType=cv2.BORDER_CONSTANT)
+
+
+def _square(op, mask, radius):
+    """`mask` eroded or dilated (`op`) by a square of half side `radius` (separable, so cheap)."""
+    return op(mask, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * radius + 1,) * 2))
+
+
+def _half_cover_step(img, mask):
+    """`mask` (``uint8``) with its rim redrawn: a pixel within ``RIM_PX`` of the edge is object when
+    its colour is at least halfway from the local background colour to the local object colour.
+
+    `img` is the (blurred) colour image; the local colours are the means of the pixels ``RIM_SAMPLE_PX``
+    inside and outside the edge within ``RIM_WINDOW_PX``. A mixed pixel's colour is the mix of the two
+    in proportion to its coverage, so the rule keeps the pixels the object covers at least half of.
+    """
+    shrunk = [_square(cv2.erode, mask, r) for r in (RIM_PX, RIM_SAMPLE_PX[0], RIM_SAMPLE_PX[1])]
+    grown = [_square(cv2.dilate, mask, r) for r in (RIM_PX, RIM_SAMPLE_PX[0], RIM_SAMPLE_PX[1])]
+    obj, n_obj = _local_sums(img, cv2.subtract(shrunk[1], shrunk[2]) // 255, RIM_WINDOW_PX)
+    bg, n_bg = _local_sums(img, cv2.subtract(grown[2], grown[1]) // 255, RIM_WINDOW_PX)
+    rim = cv2.subtract(grown[0], shrunk[0])
+    found = cv2.findNonZero(rim)
+    if found is None:
+        return mask
+    xs, ys = found.reshape(-1, 2).T
+    keep = (n_obj[ys, xs] > 0) & (n_bg[ys, xs] > 0)
+    ys, xs = ys[keep], xs[keep]
+    obj = obj[ys, xs] / n_obj[ys, xs, None]
+    bg = bg[ys, xs] / n_bg[ys, xs, None]
+    span = obj - bg
+    along = np.einsum("ij,ij->i", img[ys, xs] - bg, span)
+    out = mask.copy()
+    out[ys, xs] = np.where(along >= 0.5 * np.maximum(np.einsum("ij,ij->i", span, span), 1e-6), 255, 0)
+    return out
+
+
+def _half_cover(crop, found, cx, cy, opts):
+    """The region `found` (crop pixels) with its rim at half coverage (``_half_cover_step``): the component
+    at crop pixel ``(cx, cy)``, holes filled; `found` itself if the point is lost."""
+    bx, by, bw, bh = found.bbox
+    margin = int(RIM_SAMPLE_PX[1] + RIM_WINDOW_PX) + 2
+    x0, y0 = max(bx - margin, 0), max(by - margin, 0)
+    x1, y1 = min(bx + bw + margin, crop.shape[1]), min(by + bh + margin, crop.shape[0])
+    mask = np.zeros((y1 - y0, x1 - x0), np.uint8)
+    mask[by - y0 : by - y0 + bh, bx - x0 : bx - x0 + bw] = found.filled
+    redrawn = _half_cover_step(_blurred(crop[y0:y1, x0:x1], opts), mask)
+    region = _pick(redrawn, cx - x0, cy - y0, opts.neighbourhood // 2, None)
+    if region is None:
+        return found
+    f = _fill(region)
+    fx, fy, fw, fh = f.bbox
+    return _Filled(f.outer + (x0, y0), (fx + x0, fy + y0, fw, fh), f.filled, f.moments)
 
 
 def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=None):
@@ -658,9 +727,13 @@ def extract_object(
         found, hsv_ref, lab_ref, threshold, why, (wx, wy) = fast
         return _region(image, (x0 + wx, y0 + wy), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why,
                        opts)
-    found, hsv_ref, lab_ref, threshold, why = _segment(
-        crop, cx, cy, opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill)
-    )
+    def too_large(f):
+        return _too_large(f, (x0, y0), rect, opts.max_fill)
+
+    found, hsv_ref, lab_ref, threshold, why = _segment(crop, cx, cy, opts, too_large)
+    if found is not None and why is None and opts.tolerances is None:
+        found = _half_cover(crop, found, cx, cy, opts)
+        why = too_large(found)
     return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
 
 
@@ -703,7 +776,7 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     region = _pick(_close(near, opts.close_px), cx - wx0, cy - wy0, half, None)
     if region is None:
         return None
-    found = _fill(region)
+    found = _half_cover(window, _fill(region), cx - wx0, cy - wy0, opts)
     fx, fy, fw, fh = found.bbox
     if (fx == 0 and wx0 > 0) or (fy == 0 and wy0 > 0) or (fx + fw == wx1 - wx0 and wx1 < rw) \
             or (fy + fh == wy1 - wy0 and wy1 < rh):
