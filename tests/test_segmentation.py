@@ -75,14 +75,25 @@ def test_real_photos_against_hand_labelled_masks(entry):
         refined = extract_object(img, entry["click"], refine=True)
     n_regions, _ = cv2.connectedComponents(refined.mask.astype(np.uint8))
     assert n_regions == 2  # background and one region
-    # Measured floors, not the goal of 0.97: the candies reach IoU 0.96-0.995 plain (10 of 11 >= 0.97;
-    # red3, 0.964, beside the brown candy's shadow) and 0.92-0.995 refined (GrabCut takes red3's shadow
-    # wedge); the labels' rim is at half coverage, a pixel on a 26 px radius being 4% of IoU. The fruit's
-    # shaded sides (the orange's dark side is grey, L* 31 a* 0 b* 1, as its dark table and background
-    # are) are as far from the clicked colour as the background.
-    plain_floor, refined_floor = {"orange": (0.6, 0.6), "apple": (0.85, 0.88)}.get(entry["mask"][:-4], (0.96, 0.92))
+    # The issue's goal of 0.97 for the candies (measured 0.985-1.0 plain, the rim redrawn at half coverage as
+    # the labels' rim is; 0.95-1.0 refined: GrabCut takes red3's shadow wedge). The fruit's floors are measured,
+    # not the goal: their shaded sides (the orange's dark side is grey, L* 31 a* 0 b* 1, as its dark table and
+    # background are; the apple's dark bottom is nearer the table's colour than the clicked one) are as far
+    # from the clicked colour as the background (orange 0.64, apple 0.88 plain).
+    plain_floor, refined_floor = {"orange": (0.6, 0.6), "apple": (0.85, 0.88)}.get(entry["mask"][:-4], (0.97, 0.94))
     assert iou(plain.mask, truth) >= plain_floor
     assert iou(refined.mask, truth) >= refined_floor
+
+
+@pytest.mark.parametrize("colour_bgr", [(30, 30, 220), (60, 200, 40), (200, 120, 40), (90, 90, 90)])
+def test_rim_is_at_half_coverage(colour_bgr):
+    # an anti-aliased disk (radius 52.75 px) on a light background: the region is the pixels the disk covers
+    # at least half of, whatever the colours (Otsu's threshold alone sits nearer one side: IoU 0.994 on red)
+    big = np.zeros((960, 1280), np.uint8)
+    cv2.circle(big, (640, 480), 211, 255, -1)
+    cover = cv2.resize(big.astype(np.float32) / 255.0, (320, 240), interpolation=cv2.INTER_AREA)[:, :, None]
+    img = np.round(240.0 * (1.0 - cover) + cover * np.array(colour_bgr)).astype(np.uint8)
+    assert iou(extract_object(img, (160, 120)).mask, cover[:, :, 0] >= 0.5) >= 0.998
 
 
 @pytest.mark.parametrize("name, plain_floor, refined_floor", [("apple", 0.96, 0.97), ("orange", 0.72, 0.62)])
