@@ -5,7 +5,9 @@ each pixel's distance to the clicked colour is measured in CIE Lab (all
 three channels, lightness weighted by ``l_weight``), and the threshold on
 that distance adapts to the image: Otsu's threshold on the distance
 histogram. The connected region containing the point is kept, its holes are
-filled, and its outer contour and centroid are returned. Fixed HSV
+filled, its rim is redrawn at half coverage (a pixel at the edge is object
+when its colour is at least halfway from the local background colour to the
+local object colour), and its outer contour and centroid are returned. Fixed HSV
 tolerances (``hue_tol``, ``sat_tol``, ``val_tol``) override the adaptive
 rule when given; an optional GrabCut pass refines the edge.
 
@@ -712,6 +714,12 @@ def extract_object(
     threshold of the distance histogram are kept. If the region at the
     point is then too large (see Raises), the near class is split again by
     its own Otsu threshold, up to ``OTSU_RETRIES`` times, before giving up.
+    The rim (pixels within ``RIM_PX`` of the region's edge, either side) is
+    then redrawn at half coverage: a mixed pixel's colour is the mix of the
+    object's and the background's in proportion to its coverage, so a rim
+    pixel is object when its colour, projected on the line from the local
+    background colour to the local object colour (means of the pixels
+    ``RIM_SAMPLE_PX`` outside and inside the edge), is at least halfway.
     """
     _check_image(image)
     opts = _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight,
