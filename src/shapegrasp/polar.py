@@ -8,9 +8,10 @@ Binning
 -------
 Bin ``k`` is centred on ``theta_k = k * step_deg`` and holds the angles in
 ``[theta_k - step_deg / 2, theta_k + step_deg / 2)``. Before binning, contour
-edges longer than ``densify_px`` are subdivided, so a contour given by a few
-vertices (a drawn polygon) is sampled like the list of boundary pixels the
-paper uses. Each bin keeps the point of largest ``r`` (the paper's rule for
+edges longer than ``densify_px`` and than a bin is wide at their nearer end
+are subdivided, so a contour given by a few vertices (a drawn polygon) is
+sampled like the list of boundary pixels the paper uses, and every bin an
+edge crosses gets a point. Each bin keeps the point of largest ``r`` (the paper's rule for
 noisy, overlapping contours). Bins that no point falls in are filled by
 linear interpolation in ``theta``, circularly.
 
@@ -136,7 +137,7 @@ def _closing(sizes):
 
 def _densify(xy, nxt, densify_px):
     """Subdivide the edges ``xy -> xy[:, nxt]`` of closed polygons (``xy``: ``(2, N)``, x and y rows) to at most
-    `densify_px` long.
+    `densify_px` long (a number, or one per edge).
 
     Returns the points (``(2, M)``) and the index of the vertex each starts from (None when nothing was
     subdivided).
@@ -145,16 +146,17 @@ def _densify(xy, nxt, densify_px):
     step -= xy
     sq = step[0] * step[0]
     sq += step[1] * step[1]
-    if sq.max() <= densify_px * densify_px:
+    if not (sq > np.square(densify_px)).any():
         return xy, None
-    counts = np.ceil(np.sqrt(sq) * (1.0 / densify_px)).astype(np.intp)
+    counts = np.ceil(np.sqrt(sq) / densify_px).astype(np.intp)
     np.maximum(counts, 1, out=counts)
     ends = np.cumsum(counts)
     total = int(ends[-1])
     if total > MAX_DENSE_POINTS:
+        px = float(np.min(densify_px))
         raise InvalidInput(
-            f"the contour is {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} px "
-            f"allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
+            f"the contour is over {total * px:.3g} px long, longer than the {MAX_DENSE_POINTS * px:.3g} px "
+            f"allowed at densify_px={px:g}: give a smaller contour or a larger densify_px"
         )
     owner = np.repeat(np.arange(len(counts)), counts)
     ends -= counts  # each edge's first point
@@ -181,12 +183,12 @@ def _angle_bins(dx, dy, n):
     pos *= n / 360.0
     pos += 0.5  # >= 0.5: truncation is floor
     k = pos.astype(np.intp)
-    pos -= k
+    pos -= k  # the position within the bin, in [0, 1)
     pos -= 0.5
-    near = np.flatnonzero(np.abs(pos) > 0.5 - margin)
+    near = np.flatnonzero(np.abs(pos, out=pos) > 0.5 - margin)
     if len(near):
         k[near] = np.floor(np.arctan2(dy[near], dx[near]) * (n / (2.0 * np.pi)) + 0.5).astype(np.intp) % n
-    k[k == n] = 0
+    np.putmask(k, k >= n, 0)
     return k
 
 
@@ -252,32 +254,44 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     n = n_bins(step_deg)
     x0, y0 = float(center[0]), float(center[1])
     arrays = [np.asarray(c, dtype=np.float64) for c in contours]
-    sizes = np.array([len(c) for c in arrays])
+    sizes = [len(c) for c in arrays]
     stacked = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
     rel = np.empty((2, len(stacked)))  # a new array: the inputs are never modified
     np.subtract(stacked[:, 0], x0, out=rel[0])
     np.subtract(stacked[:, 1], y0, out=rel[1])
-    which = np.repeat(np.arange(len(arrays)), sizes)
-    dense, owner = _densify(rel, _closing(sizes), densify_px) if densify_px else (rel, None)
-    if owner is not None:
-        which = which.take(owner)
-    dx, dy = dense
+    dx, dy = rel
     r = np.sqrt(dx * dx + dy * dy)
+    owner = None
+    if densify_px:
+        # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
+        nxt = _closing(np.array(sizes))
+        limit = np.minimum(r, r.take(nxt))
+        limit *= np.deg2rad(360.0 / n)
+        np.maximum(limit, float(densify_px), out=limit)
+        dense, owner = _densify(rel, nxt, limit)
+        if owner is not None:
+            dx, dy = dense
+            r = np.sqrt(dx * dx + dy * dy)
     k = _angle_bins(dx, dy, n)
     if len(arrays) > 1:
-        k += which * n
+        offset = np.repeat(np.arange(len(arrays)) * n, sizes)
+        k += offset if owner is None else offset.take(owner)
     binned = np.full((len(arrays), n), -1.0)
     np.maximum.at(binned.reshape(-1), k, r)
-    for row in binned:
-        filled = row >= 0.0
-        if not filled.all():
-            idx = np.flatnonzero(filled)
-            row[:] = np.interp(np.arange(n), idx, row[idx], period=n)
+    if (binned < 0.0).any():
+        for row in binned:
+            filled = row >= 0.0
+            if not filled.all():
+                idx = np.flatnonzero(filled)
+                row[:] = np.interp(np.arange(n), idx, row[idx], period=n)
     binned.flags.writeable = False
     theta = _theta(n)
-    starts = np.cumsum(sizes) - sizes
-    return tuple(PolarProfile(theta_deg=theta, r=binned[i], center=(x0, y0), step_deg=360.0 / n,
-                              vertices=rel[:, starts[i]:starts[i] + sizes[i]]) for i in range(len(arrays)))
+    out, start = [], 0
+    for i, size in enumerate(sizes):
+        out.append(PolarProfile(theta_deg=theta, r=binned[i], center=(x0, y0), step_deg=360.0 / n,
+                                vertices=rel[:, start:start + size]))
+        start += size
+    return tuple(out)
 
 
 @lru_cache(maxsize=64)
