@@ -42,6 +42,7 @@ Settled ambiguities
   ``total_delta_r``, the ranking score, sums the matched peaks' ``delta_r``.
 """
 
+import math
 import warnings
 from dataclasses import dataclass, field, replace
 
@@ -306,13 +307,16 @@ def _check_center(center, name="center"):
     return float(c[0]), float(c[1])
 
 
-def _fingers(hand, finger_theta_deg, initial, desired):
-    ci = initial.at(finger_theta_deg)
-    cd = desired.at(finger_theta_deg)
+def _fingers(hand, finger_theta_deg, initial, desired, bins=None):
+    """The fingers at the given angles (`bins`: the same as grid indices, read directly)."""
+    if bins is None:
+        ci, cd = initial.at(finger_theta_deg), desired.at(finger_theta_deg)
+    else:
+        ci, cd = initial.r[bins].tolist(), desired.r[bins].tolist()
     x0, y0 = initial.center
     out = []
     for name, theta, r_i, r_d in zip(hand.finger_names, finger_theta_deg, ci, cd):
-        c, s = np.cos(np.deg2rad(theta)), np.sin(np.deg2rad(theta))
+        c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
         out.append(
             Finger(
                 name=name,
@@ -656,7 +660,7 @@ def _select_paper(initial, desired, *, center, hand, step_deg, tolerance_deg, mi
         theta_c_deg=best.theta_c_deg,
         phi_deg=best.phi_deg,
         total_delta_r=best.total_delta_r,
-        fingers=_fingers(model, best.finger_theta_deg, prof_i, prof_d),
+        fingers=_fingers(model, best.finger_theta_deg, prof_i, prof_d, found.finger_bins[0]),
         commands=model.commands({"theta_c_deg": best.theta_c_deg, "phi_deg": best.phi_deg}),
         center=center,
         candidate_theta_deg=peak_deg,

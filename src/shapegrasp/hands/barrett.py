@@ -44,6 +44,8 @@ each finger's real top-view path from :mod:`shapegrasp.kinematics.bh8`,
 which holds the hand's geometry.
 """
 
+from functools import lru_cache
+
 import numpy as np
 
 from ..errors import InvalidInput
@@ -116,10 +118,17 @@ def _no_grasps():
 SMALL_PEAKS = 24  # up to this many peaks, every ordered triplet is checked at once (faster than the search's set-up)
 
 
+@lru_cache(maxsize=SMALL_PEAKS + 1)
+def _triplets(npk):
+    """Every ordered triplet ``(c, plus, minus)`` of `npk` indices (read-only ``(3, npk^3)``)."""
+    out = np.stack([a.ravel() for a in np.meshgrid(*[np.arange(npk)] * 3, indexing="ij")])
+    out.flags.writeable = False
+    return out
+
+
 def _find_few(p, v, n, dmax, o_min, o_max, max_grasps):
     """:meth:`BarrettHand.find_grasps` for a few peaks: the same grasps, in the same order, by brute force."""
-    npk = len(p)
-    c, plus, minus = (a.ravel() for a in np.meshgrid(*[np.arange(npk)] * 3, indexing="ij"))
+    c, plus, minus = _triplets(len(p))
     o = (p[plus] - p[c]) % n  # the + side finger's (F2) offset from the centre
     o2 = (p[c] - p[minus]) % n  # the - side's (F1)
     ok = (o >= o_min) & (o <= o_max) & (o2 >= np.maximum(o - dmax, 1)) & (o2 <= np.minimum(o + dmax, o_max))
