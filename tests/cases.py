@@ -16,7 +16,7 @@ import numpy as np
 
 from shapegrasp import hands
 from shapegrasp.contours import mask_contour
-from shapegrasp.reach import ray_hits
+from shapegrasp.reach import evaluate_config, ray_hits
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,9 @@ def planted_case(rng, max_tries=200):
             continue
         if np.any(np.abs(np.einsum("ij,ij->i", normal, u)) < np.cos(np.deg2rad(50.0))):
             continue  # a planted contact the fingers would graze: not a fair case
-        contacts = anchor + s[:, None] * u
+        # where the fingers touch: beside their lines for the Barrett's rounded pads (the reach model's exact pass)
+        ev, _ = evaluate_config(model, smooth, smooth, center, palm, k, [config["yaw_deg"], config["spread_deg"]])
+        contacts = ev.contact()[0]
         depth = rng.uniform(6.0, 14.0, 3)
         width = rng.uniform(5.0, 8.0) * k
         desired = smooth.copy()

@@ -101,17 +101,23 @@ def make_scene(backend, soft, sim_config, seed, hand_pose=None, hand="barrett"):
     raise InvalidInput(f"{backend!r} is not a valid backend, must be one of " + ", ".join(f"'{b}'" for b in BACKENDS))
 
 
-def finger_paths(model, config, palm_px, px_per_mm):
-    """The real paths (:class:`shapegrasp.shaping.FingerPath`) of a hand configuration, in the image."""
+def finger_paths(model, config, palm_px, px_per_mm, grasp=None):
+    """The real paths (:class:`shapegrasp.shaping.FingerPath`) of a hand configuration, in the image.
+
+    With the `grasp` chosen for it, each path's ``offset_px`` is its finger's (``Finger.offset_px``: where a
+    rounded pad touches, beside the path), so the loop measures each error where that finger dents.
+    """
     from .shaping import FingerPath
 
     values = np.array([[config[name] for name in model.config_names]], float)
     rays = model.rays(values, palm_px, px_per_mm)
+    offsets = [0.0] * len(model.finger_names) if grasp is None else [f.offset_px or 0.0 for f in grasp.fingers]
     out = []
     for f, name in enumerate(model.finger_names):
         anchor = rays.anchors[rays.anchor_id[0, f]]
         t = np.deg2rad(rays.direction_deg[0, f])
-        out.append(FingerPath(name, (float(anchor[0]), float(anchor[1])), (float(np.cos(t)), float(np.sin(t)))))
+        out.append(FingerPath(name, (float(anchor[0]), float(anchor[1])), (float(np.cos(t)), float(np.sin(t))),
+                              float(offsets[f])))
     return out
 
 
@@ -309,7 +315,7 @@ def run_simulation(
         # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
         scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
         scene.settle(SETTLE_SECONDS)
-        paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm)
+        paths = finger_paths(model, hand_config, scene.palm_center_px, scene.px_per_mm, grasp)
         preshape = backend == "mujoco" and model.name == "barrett"  # the fake scene's fingers start at their contacts
         if preshape:
             scene.hand.move_fingers(ready_angles(grasp, paths, scene.px_per_mm))
@@ -519,7 +525,7 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
     if spread is not None:
         scene.hand.set_spread(spread)
     scene.settle(ALIGN_SECONDS)
-    paths = finger_paths(model, grasp.config, scene.palm_center_px, scene.px_per_mm)
+    paths = finger_paths(model, grasp.config, scene.palm_center_px, scene.px_per_mm, grasp)
     if preshape:
         scene.hand.move_fingers(ready_angles(grasp, paths, scene.px_per_mm))
         scene.settle(PRESHAPE_SECONDS)

@@ -21,6 +21,20 @@ from an anchor of the hand (:class:`shapegrasp.hands.base.FingerRays`):
   beyond ``graze_deg`` are not allowed. The surface moves in by the
   *indentation* ``push * cos(incidence)``.
 
+A hand whose fingertips end in a rounded pad (``model.pad``, a
+:class:`shapegrasp.hands.base.Pad`: the Barrett's) does not touch the object
+on its line when it meets the side at an angle, but on a corner of the pad,
+a few millimetres to the side where the contour lies farther out. Then the
+finger's contact, target, push and incidence are all taken on the
+*touch line*: the line parallel to its path through the point the pad
+first touches (``Evaluation.lateral_px`` from the path); that is where it
+dents the object, and where the loop measures its error
+(:class:`shapegrasp.shaping.FingerPath`'s ``offset_px``). The exact pass
+finds that point among the contour's points (the first one the pad's end
+meets as it closes); the binned passes use the touch on a circle of the
+object's mean radius crossed at the same incidence
+(:meth:`~shapegrasp.hands.base.Pad.touch_on_circle`).
+
 A configuration is **reachable** when every finger meets ``Ci`` within its
 travel (its open position outside the object) at an allowed incidence.
 
@@ -78,6 +92,8 @@ import numpy as np
 from .contours import perimeter
 from .errors import InvalidInput, NoValidGrasp
 from .polar import densify, polar_profiles
+
+TOUCH_DEPTH_MM = 0.5  # (mm) a pad's first touch is the middle of the contour points it would indent this far
 
 __all__ = ["ReachSettings", "Evaluation", "search", "evaluate_config", "ray_hits", "edges"]
 
@@ -162,6 +178,9 @@ class Evaluation:
         Push beyond the finger's travel.
     incidence_deg : (Q, F) float ndarray
     reachable : (Q, F) bool ndarray
+    lateral_px : (Q, F) float ndarray
+        The touch line's distance from the finger's ray, positive on its
+        left (``+90 deg`` from its direction); 0 for a hand without a pad.
     reduction : (Q,) float ndarray
         Predicted reduction of the global MSE (px^2).
     net_force : (Q, 2) float ndarray, net_torque : (Q,) float ndarray
@@ -185,12 +204,20 @@ class Evaluation:
     net_torque: np.ndarray
     imbalance: np.ndarray
     score: np.ndarray
+    lateral_px: np.ndarray = None
+
+    def touch_anchor(self):
+        """The touch line's point abreast of each finger's anchor: ``(Q, F, 2)``."""
+        if self.lateral_px is None:
+            return self.anchor
+        left = np.stack([-self.direction[..., 1], self.direction[..., 0]], axis=-1)
+        return self.anchor + self.lateral_px[..., None] * left
 
     def contact(self):
-        return self.anchor + self.s_contact[..., None] * self.direction
+        return self.touch_anchor() + self.s_contact[..., None] * self.direction
 
     def target(self):
-        return self.anchor + (self.s_contact - self.push_px)[..., None] * self.direction
+        return self.touch_anchor() + (self.s_contact - self.push_px)[..., None] * self.direction
 
 
 def _unit(deg):
@@ -390,9 +417,13 @@ class _Problem:
         padded = np.concatenate([d[-len(j) // 2 + 1:], d, d[: len(j) // 2]]) if len(j) > 1 else d
         self.kd = np.convolve(padded, k[::-1], mode="valid")[: self.n]
         self._kd_ext = np.concatenate([self.kd, self.kd[:2]])  # for _kd_at, which reads bins i and i + 1 <= n
+        self._d_ext = np.concatenate([d, d[:2]])
         self.k2 = float(np.sum(k * k))
         self.bump_half_deg = float(half_deg)
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
+        self.pad = model.pad.scaled(px_per_mm) if model.pad is not None and px_per_mm is not None else None
+        self._touch_points = densify(initial, 1.0) if self.pad is not None else None
+        self.touch_depth = TOUCH_DEPTH_MM * px_per_mm if px_per_mm is not None else 0.0
         self._edges = {"initial": edges(initial), "desired": edges(desired)}
         self._blocks = {"initial": _blocks(initial), "desired": _blocks(desired)}
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
@@ -515,20 +546,25 @@ class _Problem:
         anchor = rays.anchors[rays.anchor_id]
         direction = _unit(rays.direction_deg)
         o, d = anchor.reshape(-1, 2), direction.reshape(-1, 2)
+        lateral = self.touch_lateral(o, d)
+        left = np.column_stack([-d[:, 1], d[:, 0]])
+        o = o + lateral[:, None] * left  # the touch line (the ray itself without a pad)
         s_c, normal = self.cast(o, d, "initial")
         s_t, _ = self.cast(o, d, "desired")
-        s_c, s_t = s_c.reshape(q, f), s_t.reshape(q, f)
+        s_c, s_t, lateral = s_c.reshape(q, f), s_t.reshape(q, f), lateral.reshape(q, f)
         cos_inc = np.abs(np.einsum("ij,ij->i", normal, d)).reshape(q, f)
+        s_face = s_c if self.pad is None else s_c - self.pad.drop(lateral)  # the pad's leading face at the touch
         lo, hi = rays.travel_px[:, 0], rays.travel_px[:, 1]
         with np.errstate(invalid="ignore"):
-            reachable = np.isfinite(s_c) & (s_c >= lo) & (s_c <= hi) & (np.nan_to_num(cos_inc) >= self.graze_cos)
+            reachable = (np.isfinite(s_face) & (s_face >= lo) & (s_face <= hi)
+                         & (np.nan_to_num(cos_inc) >= self.graze_cos))
         target_s = np.where(np.isfinite(s_t), s_t, lo)
         wanted = s_c - target_s
-        push = np.minimum(wanted, s_c - lo)
+        push = np.minimum(wanted, s_face - lo)
         over = np.maximum(wanted - push, 0.0)
         cos_inc = np.nan_to_num(cos_inc)
         delta = np.maximum(np.nan_to_num(push), 0.0) * cos_inc
-        contact = anchor + np.nan_to_num(s_c)[..., None] * direction
+        contact = o.reshape(q, f, 2) + np.nan_to_num(s_c)[..., None] * direction
         arm = contact - self.center
         theta = np.rad2deg(np.arctan2(arm[..., 1], arm[..., 0])) % 360.0
         kd = np.interp(theta, self.prof_i.theta_deg, self.kd, period=360.0)
@@ -548,8 +584,35 @@ class _Problem:
             configs=configs, anchor=anchor, direction=direction, s_contact=s_c, s_target=s_t,
             push_px=push, over_px=over, incidence_deg=np.rad2deg(np.arccos(np.clip(cos_inc, 0, 1))),
             reachable=reachable, reduction=reduction, net_force=net_force, net_torque=net_torque,
-            imbalance=imbalance, score=score,
+            imbalance=imbalance, score=score, lateral_px=lateral,
         )
+
+    def touch_lateral(self, origins, directions):
+        """Where each finger's pad first touches ``Ci``: its distance from the ray (px, + on the left), ``(R,)``.
+
+        The point of ``Ci`` (every px of it) ahead of the anchor and within the pad's width that the pad's end
+        meets first as it closes along the ray: the greatest ``s - drop(w)``, ``s`` along the ray and ``w``
+        across it; the middle of the points within ``TOUCH_DEPTH_MM`` of it (the patch of its first
+        indentation: on a side met square-on, the flat face's middle, not a pixel's jaggy). 0 without a pad,
+        or where no point lies under the pad.
+        """
+        if self.pad is None:
+            return np.zeros(len(origins))
+        p = self._touch_points
+        out = np.zeros(len(origins))
+        for start in range(0, len(origins), 64):  # (64, N) at a time
+            o, u = origins[start:start + 64], directions[start:start + 64]
+            rx = p[None, :, 0] - o[:, :1]
+            ry = p[None, :, 1] - o[:, 1:]
+            s = rx * u[:, :1] + ry * u[:, 1:]
+            w = ry * u[:, :1] - rx * u[:, 1:]
+            key = np.where(s > 0, s - self.pad.drop(w), -np.inf)
+            top = key.max(axis=1, keepdims=True)
+            patch = key >= top - self.touch_depth  # the first touch's patch: a pixel's jaggies do not move it
+            n = patch.sum(axis=1)
+            mean = np.where(patch, w, 0.0).sum(axis=1) / np.maximum(n, 1)
+            out[start:start + 64] = np.where(np.isfinite(top[:, 0]), mean, 0.0)
+        return out
 
     def binned_scores(self, rays, prof_i, prof_d, row, col, step_deg):
         """Scores of configurations from binned profiles: each ray's crossings are ``prof[row, col]``.
@@ -568,33 +631,51 @@ class _Problem:
         pi, pd = prof_i.ravel(), prof_d.ravel()
         s_c, s_t = pi.take(flat), pd.take(flat)
         slope = (pi.take(flat + h) - pi.take(flat - h)) * (1.0 / np.deg2rad(2 * h * step_deg))
-        cos_inc = s_c / np.sqrt(s_c * s_c + slope * slope)
-        return self._score(rays, s_c, s_t, cos_inc)
+        norm = 1.0 / np.sqrt(s_c * s_c + slope * slope)
+        cos_inc = s_c * norm
+        return self._score(rays, s_c, s_t, cos_inc, sin_inc=slope * norm)
 
-    def _score(self, rays, s_c, s_t, cos_inc):
+    def _score(self, rays, s_c, s_t, cos_inc, sin_inc=None):
         """The score alone (the search's passes), from each finger's crossings and incidence, all ``(F, Q)``.
 
-        The same model as :meth:`evaluate`, computed for the reachable configurations only.
+        The same model as :meth:`evaluate`, computed for the reachable configurations only. `sin_inc` (signed:
+        > 0 where the contour lies farther out on the ray's left) places a pad's touch
+        (:meth:`~shapegrasp.hands.base.Pad.touch_on_circle` on the object's mean radius); without it, or
+        without a pad, the finger touches on its ray.
         """
         st = self.settings
         lo, hi = rays.travel_px[:, :1], rays.travel_px[:, 1:]
+        s_face = s_c
+        lateral = None
+        if self.pad is not None and sin_inc is not None:
+            lateral, along, sin_b = self.pad.touch_on_circle(sin_inc, self.r_mean)
+            cos_inc = np.sqrt(1.0 - sin_b * sin_b)  # the incidence where the pad touches
+            s_face = s_c + along - self.pad.drop(lateral)
+            s_c = s_c + along  # the touch, along the ray
         with np.errstate(invalid="ignore"):
-            ok = ((s_c >= lo) & (s_c <= hi) & (cos_inc >= self.graze_cos)).all(axis=0)
+            ok = ((s_face >= lo) & (s_face <= hi) & (cos_inc >= self.graze_cos)).all(axis=0)
         out = np.full(len(ok), -np.inf)
         if not ok.any():
             return out
-        s_c, s_t, cos_inc = s_c[:, ok], s_t[:, ok], cos_inc[:, ok]
+        s_c, s_t, cos_inc, s_face = s_c[:, ok], s_t[:, ok], cos_inc[:, ok], s_face[:, ok]
         ux, uy = _unit_fast(rays.direction_deg[ok].T)
         aid = rays.anchor_id[ok].T
         target_s = np.where(np.isfinite(s_t), s_t, lo)
         wanted = s_c - target_s
-        push = np.minimum(wanted, s_c - lo)
+        ax = rays.anchors[:, 0].take(aid) + s_c * ux - self.center[0]  # the contact's arm about the centre
+        ay = rays.anchors[:, 1].take(aid) + s_c * uy - self.center[1]
+        if lateral is not None:  # the touch, beside the ray; its push is D there, along the finger
+            lateral = lateral[:, ok]
+            ax -= lateral * uy
+            ay += lateral * ux
+        theta = _phase_deg(ax, ay)
+        if lateral is not None:
+            wanted = self._kd_at(theta, self._d_ext) / np.maximum(cos_inc, 0.5)
+        push = np.minimum(wanted, s_face - lo)
         over = np.maximum(wanted - push, 0.0)
         pushed = np.maximum(push, 0.0)
         delta = pushed * cos_inc
-        ax = rays.anchors[:, 0].take(aid) + s_c * ux - self.center[0]  # the contact's arm about the centre
-        ay = rays.anchors[:, 1].take(aid) + s_c * uy - self.center[1]
-        kd = self._kd_at(_phase_deg(ax, ay))
+        kd = self._kd_at(theta)
         reduction = ((2 * delta * kd - delta * delta * self.k2) * (1.0 / self.n)).sum(axis=0)
         m = delta + st.preload_px
         fx, fy = -m * ux, -m * uy
@@ -609,13 +690,15 @@ class _Problem:
         out[ok] = score
         return out
 
-    def _kd_at(self, theta_deg):
-        """The bump-weighted D at angles in [0, 360) deg, linearly interpolated on its regular grid, circularly."""
+    def _kd_at(self, theta_deg, table=None):
+        """The bump-weighted D (or `table`, D itself) at angles in [0, 360) deg, linearly interpolated on its
+        regular grid, circularly."""
+        table = self._kd_ext if table is None else table
         x = theta_deg * (self.n / 360.0)
         i = np.floor(x)
         w = x - i
         i = i.astype(np.intp)
-        return self._kd_ext.take(i) * (1.0 - w) + self._kd_ext.take(i + 1) * w
+        return table.take(i) * (1.0 - w) + table.take(i + 1) * w
 
 
 def _wrap(configs, bounds, names, periodic):

@@ -216,7 +216,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     paths = None
                     if px_per_mm is not None:
                         paths = finger_paths(load_hand(grasp.hand), {"yaw_deg": rotation, "spread_deg": spread_deg},
-                                             grasp.center, px_per_mm)
+                                             grasp.center, px_per_mm, grasp)
                         # from Barrett's zero (open, in the palm plane) close to just outside the object first
                         driver.move_fingers(ready_angles(grasp, paths, px_per_mm))
                     result = shape(cam, driver, grasp, loop, paths=paths, initial_contour=region.contour,

@@ -68,9 +68,12 @@ class Finger:
     theta_deg : float
         Finger path angle.
     contact : tuple of float
-        ``(x, y)`` where the path meets the initial contour ``Ci``.
+        ``(x, y)`` where the path meets the initial contour ``Ci``; for a
+        hand whose fingertip ends in a rounded pad (``reach`` only), where
+        the pad first touches it, ``offset_px`` beside the path.
     target : tuple of float
-        ``(x, y)`` where it meets the desired contour ``Cd``.
+        ``(x, y)`` where it meets the desired contour ``Cd`` (on the line
+        through the contact, parallel to the path).
     delta_r : float
         ``D(theta_deg)``: how far the finger should push, in pixels.
     path : tuple of 2 (x, y) tuples, optional
@@ -81,6 +84,10 @@ class Finger:
         known).
     incidence_deg : float, optional
         Angle between the path and the contour's normal at the contact.
+    offset_px : float, optional
+        The contact's distance from the path (px, positive on its left:
+        ``+90 deg`` from its closed-to-open direction in the image angle
+        convention); 0 on the path (``reach`` only).
     """
 
     name: str
@@ -92,6 +99,7 @@ class Finger:
     push_px: float = None
     push_mm: float = None
     incidence_deg: float = None
+    offset_px: float = None
 
     def to_dict(self):
         return {
@@ -104,6 +112,7 @@ class Finger:
             "push_px": self.push_px,
             "push_mm": self.push_mm,
             "incidence_deg": self.incidence_deg,
+            "offset_px": self.offset_px,
         }
 
 
@@ -535,6 +544,7 @@ def _reach_grasp(model, ev, i, problem):
             name=name, theta_deg=float(theta[f]), contact=tuple(map(float, contact[f])),
             target=tuple(map(float, target[f])), delta_r=float(delta_r[f]), path=path, push_px=push,
             push_mm=push / k if k else None, incidence_deg=float(ev.incidence_deg[i, f]),
+            offset_px=float(ev.lateral_px[i, f]),
         ))
     commands = model.config_commands(config)
     yaw = config.get("yaw_deg", 0.0)

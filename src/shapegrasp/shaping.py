@@ -107,19 +107,33 @@ class StopReason(str, Enum):
 
 @dataclass(frozen=True)
 class FingerPath:
-    """A finger's path in the image: ``anchor + s * direction``; it closes along ``-direction``."""
+    """A finger's path in the image: ``anchor + s * direction``; it closes along ``-direction``.
+
+    ``offset_px`` moves the line the loop measures the finger's error on
+    sideways, parallel to the path (px, positive on its left: ``+90 deg``
+    from `direction` in the image angle convention): a rounded fingertip
+    pad that meets the side at an angle touches, and dents, beside its path
+    (:class:`shapegrasp.hands.base.Pad`), and the grasp's ``offset_px`` says
+    where.
+    """
 
     name: str
     anchor: tuple
     direction: tuple
+    offset_px: float = 0.0
 
     @classmethod
     def from_finger(cls, finger):
-        """The path of a :class:`shapegrasp.selection.Finger` that has one."""
+        """The path of a :class:`shapegrasp.selection.Finger` that has one (and its contact's offset)."""
         (x1, y1), (x0, y0) = finger.path
         u = np.array([x1 - x0, y1 - y0], float)
         u /= np.hypot(*u)
-        return cls(finger.name, (float(x0), float(y0)), (float(u[0]), float(u[1])))
+        return cls(finger.name, (float(x0), float(y0)), (float(u[0]), float(u[1])), float(finger.offset_px or 0.0))
+
+    def measured_anchor(self):
+        """The point of the measured line abreast of `anchor`: ``(2,)`` px."""
+        u = np.asarray(self.direction, float)
+        return np.asarray(self.anchor, float) + self.offset_px * np.array([-u[1], u[0]])
 
 
 @dataclass(frozen=True)
@@ -343,7 +357,7 @@ class _Task:
     def __init__(self, grasp, paths, initial_contour, desired_contour, seg):
         self.grasp = grasp
         self.paths = list(paths)
-        self.anchor = np.array([p.anchor for p in self.paths], float)
+        self.anchor = np.array([p.measured_anchor() for p in self.paths], float)  # on the line each error is read
         self.direction = np.array([p.direction for p in self.paths], float)
         self.center = np.asarray(grasp.center, float)
         # each finger's torque about the centre per unit push (any point of its path gives the same moment)

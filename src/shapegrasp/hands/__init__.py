@@ -16,9 +16,9 @@ New hands subclass :class:`HandModel` and register with
 """
 
 from ..registry import Registry
-from .base import GraspSet, HandModel
+from .base import GraspSet, HandModel, Pad
 
-__all__ = ["GraspSet", "HandModel", "register", "load", "names"]
+__all__ = ["GraspSet", "HandModel", "Pad", "register", "load", "names"]
 
 _HANDS = Registry("hand", attribute="name")
 register = _HANDS.register

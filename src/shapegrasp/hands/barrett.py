@@ -49,7 +49,7 @@ import numpy as np
 from ..errors import InvalidInput
 from ..kinematics import bh8
 from . import register
-from .base import FingerRays, GraspSet, HandModel
+from .base import FingerRays, GraspSet, HandModel, Pad
 
 __all__ = ["BarrettHand", "algorithm1"]
 
@@ -273,6 +273,9 @@ class BarrettHand(HandModel):
     config_names = ("yaw_deg", "spread_deg")
     periodic = ("yaw_deg",)
     contact_width_mm = 1e3 * bh8.TIP_RADIUS  # (mm) the dent model's patch (docs/bh262_kinematics.md: the selection model)
+    # the distal link's rounded end, at the height where it meets a vertical side: a capsule of radius D3 across the
+    # 23 mm pad (bh262.xml), 2 mm of flat middle each side of the line
+    pad = Pad(flat_half=1e3 * bh8.PAD_FLAT_HALF, radius=1e3 * bh8.D3)
 
     def config_bounds(self, min_spread_deg=0.0):
         """``yaw_deg`` in [-180, 180), ``spread_deg`` in [0, 180 - min_spread_deg]."""

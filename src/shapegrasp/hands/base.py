@@ -64,6 +64,87 @@ class FingerRays:
     travel_px: np.ndarray
 
 
+@dataclass(frozen=True)
+class Pad:
+    """A fingertip's end seen from above: where it touches a side it closes on.
+
+    The end is a *stadium* across the finger: a flat face ``flat_half`` on
+    each side of the finger's line, then rounded corners of ``radius`` (the
+    BH8's distal link ends in a capsule across its pad; ``flat_half = 0``
+    is a disc). Met at an angle, it touches the object on a corner, to the
+    side of its line, not on it. Lengths in any one unit (the hand models
+    give millimetres; :meth:`scaled` turns them into pixels).
+
+    Examples
+    --------
+    >>> pad = Pad(flat_half=2.0, radius=9.5)
+    >>> pad.drop(np.array([0.0, 2.0, 11.5, 12.0])).tolist()
+    [0.0, 0.0, 9.5, inf]
+    >>> w, ds, sin_b = pad.touch_on_circle(np.sin(np.deg2rad(43.0)), 35.0)  # the demo's F1 on the 35 mm disk
+    >>> round(float(w), 1), round(float(ds), 1), round(float(np.rad2deg(np.arcsin(sin_b))), 1)
+    (6.7, 4.9, 29.4)
+    """
+
+    flat_half: float
+    radius: float
+
+    def __post_init__(self):
+        for name in ("flat_half", "radius"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+
+    @property
+    def half_width(self):
+        """Half the pad's width across the finger."""
+        return self.flat_half + self.radius
+
+    def scaled(self, factor):
+        """The same pad with every length multiplied by `factor` (e.g. px per mm)."""
+        return Pad(self.flat_half * factor, self.radius * factor)
+
+    def drop(self, lateral):
+        """How far the pad's end lies behind its leading face at `lateral` from the finger's line.
+
+        0 on the flat face, ``radius - sqrt(radius^2 - (|lateral| - flat_half)^2)`` on a corner, ``inf``
+        beyond the pad. `lateral` is an array; the result has its shape.
+        """
+        e = np.maximum(np.abs(np.asarray(lateral, float)) - self.flat_half, 0.0)
+        with np.errstate(invalid="ignore"):
+            h = self.radius - np.sqrt(self.radius**2 - e * e)
+        return np.where(e <= self.radius, h, np.inf)
+
+    def touch_on_circle(self, sin_incidence, curvature_radius):
+        """Where the pad first touches a round side, from where its line crosses it.
+
+        The side is a circle of `curvature_radius` that the finger's line
+        crosses at incidence ``i`` (``sin_incidence = sin i``, signed: > 0
+        when the side lies farther out on the line's left, the ``+90 deg``
+        side of its outward direction). The pad touches it where the
+        circle's normal meets a corner: at ``sin b = (R sin i - flat_half) /
+        (R + radius)`` (on the flat face, ``b = 0``, when ``R sin i`` is
+        less than ``flat_half``).
+
+        Returns
+        -------
+        lateral : ndarray
+            The touch's distance from the line, signed as `sin_incidence`.
+        along : ndarray
+            How much farther out along the line the touch lies than the
+            crossing (>= 0).
+        sin_touch : ndarray
+            ``sin b``, the incidence where the pad touches, signed as
+            `sin_incidence`.
+        """
+        si = np.asarray(sin_incidence, float)
+        big_r = np.asarray(curvature_radius, float)
+        a = np.abs(si) * big_r
+        sin_b = np.clip((a - self.flat_half) / (big_r + self.radius), 0.0, 1.0)
+        lateral = np.sign(si) * (a - big_r * sin_b)
+        along = big_r * (np.sqrt(1.0 - sin_b * sin_b) - np.sqrt(np.maximum(1.0 - si * si, 0.0)))
+        return lateral, np.maximum(along, 0.0), np.sign(si) * sin_b
+
+
 class HandModel:
     """Base class of hand models.
 
@@ -79,6 +160,7 @@ class HandModel:
     finger_names = ()
     config_names = ()  # the configuration's parameters, degrees unless the name says otherwise
     contact_width_mm = 10.0  # (mm) width of a finger's contact patch
+    pad = None  # the fingertip's end in the top view (a Pad, mm); None: a point contact on the finger's line
     periodic = ()  # configuration parameters that wrap at 360 deg
 
     def config_bounds(self, min_spread_deg=0.0):

@@ -65,7 +65,7 @@ import numpy as np
 from ..errors import InvalidInput
 
 __all__ = [
-    "AW", "A1", "A2", "A3", "D3", "PHI2", "PHI3", "DH_SIGNS", "DISTAL_COUPLING", "PAD_WIDTH", "PAD_THICKNESS",
+    "AW", "A1", "A2", "A3", "D3", "PHI2", "PHI3", "DH_SIGNS", "DISTAL_COUPLING", "PAD_WIDTH", "PAD_THICKNESS", "PAD_FLAT_HALF",
     "PIVOT_OFFSET", "PALM_OFFSET", "PROXIMAL_LENGTH", "DISTAL_LENGTH", "PROXIMAL_RANGE_DEG", "SPREAD_RANGE_DEG",
     "TIP_RADIUS", "TRAVEL", "CONTACT_ANGLE_DEG", "PALM_TO_HAND",
     "dh_transform", "finger_frames", "fingertip", "reach", "proximal_for_reach", "finger_lines", "align",
@@ -83,6 +83,7 @@ DH_SIGNS = {"F1": (-1, 1), "F2": (1, 1), "F3": (0, -1)}  # (r, j) of each finger
 DISTAL_COUPLING = 1.0 / 3.0  # distal angle per proximal angle (the BH8's 140 : 48 deg, about 1/3)
 PAD_WIDTH = 0.023  # (m) the fingertip pad across the finger, about 23 mm (not in the table; issue 13's model check)
 PAD_THICKNESS = 2 * D3  # (m) the distal link as modelled: its axis midway between pad and back
+PAD_FLAT_HALF = PAD_WIDTH / 2 - D3  # (m) the rounded end's flat middle, each side of the line (its capsule's half-length)
 
 PROXIMAL_RANGE_DEG = (0.0, 140.0)
 SPREAD_RANGE_DEG = (0.0, 180.0)
