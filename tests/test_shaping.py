@@ -7,7 +7,7 @@ import pytest
 from common import dented, pixel_disk, rotate
 from shapegrasp.errors import EndOfStream, SimulationUnstable
 from shapegrasp.experiment import run_simulation
-from shapegrasp.shaping import LoopConfig, StopReason
+from shapegrasp.shaping import FingerPath, LoopConfig, StopReason
 from shapegrasp.tracking import Pose, Tracker
 
 DENTS = "dent:at=30/150/270,depth=12,width=20"
@@ -176,8 +176,10 @@ def test_a_finger_or_shadow_across_the_object_neither_splits_nor_swallows_it(tmp
     # Measured before: segmenting each frame afresh at the click lost the object within a frame (split by
     # the bar, or halved by the shadow); tracking without keeping what an occluder over the core hides lost
     # it to the bar within 7 frames (the edge under the bar eaten a step a frame until the core split).
-    clean = fake(duration=3.0, out=tmp_path / "clean")
-    covered = fake(duration=3.0, out=tmp_path / "covered", wrap_camera=lambda cam, scene: Wrapped(cam, 1.0, occluder))
+    loop = LoopConfig(tolerance_px=0.05)  # never converged in the 3 s: every frame of both runs is compared
+    clean = fake(duration=3.0, out=tmp_path / "clean", loop=loop)
+    covered = fake(duration=3.0, out=tmp_path / "covered", loop=loop,
+                   wrap_camera=lambda cam, scene: Wrapped(cam, 1.0, occluder))
     assert covered["stop_reason"] == clean["stop_reason"] == "time_limit"
     assert covered["frames"] == clean["frames"]
 
@@ -188,3 +190,18 @@ def test_a_finger_or_shadow_across_the_object_neither_splits_nor_swallows_it(tmp
 
     np.testing.assert_allclose(column("covered", "iou"), column("clean", "iou"), atol=0.02)
     np.testing.assert_allclose(column("covered", "global_mse"), column("clean", "global_mse"), rtol=0.15, atol=2.0)
+
+
+def test_a_finger_path_measures_on_the_line_through_its_pads_touch():
+    """A rounded pad touches beside its path: the loop reads that finger's error on the parallel line there."""
+    from shapegrasp.selection import Finger
+
+    f = Finger(name="F1", theta_deg=0.0, contact=(10.0, 4.0), target=(6.0, 4.0), delta_r=4.0,
+               path=((30.0, 0.0), (0.0, 0.0)), offset_px=4.0)
+    p = FingerPath.from_finger(f)
+    assert p.anchor == (0.0, 0.0) and p.direction == (1.0, 0.0) and p.offset_px == 4.0
+    # left of +x in image coordinates (y down on screen) is +y: the line through the contact
+    assert p.measured_anchor().tolist() == [0.0, 4.0]
+    assert FingerPath("F3", (0.0, 0.0), (0.0, 1.0)).measured_anchor().tolist() == [0.0, 0.0]
+    assert FingerPath.from_finger(Finger("F2", 0.0, (1.0, 0.0), (0.0, 0.0), 1.0, path=((2.0, 0.0), (0.0, 0.0)))
+                                  ).offset_px == 0.0
