@@ -10,13 +10,14 @@ points and the palm centre up to 1 mm off the centroid.
 """
 
 from dataclasses import dataclass
+from itertools import permutations
 
 import cv2
 import numpy as np
 
 from shapegrasp import hands
 from shapegrasp.contours import mask_contour
-from shapegrasp.reach import ray_hits
+from shapegrasp.reach import evaluate_config, ray_hits
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,9 @@ def planted_case(rng, max_tries=200):
             continue
         if np.any(np.abs(np.einsum("ij,ij->i", normal, u)) < np.cos(np.deg2rad(50.0))):
             continue  # a planted contact the fingers would graze: not a fair case
-        contacts = anchor + s[:, None] * u
+        # where the fingers touch: beside their lines for the Barrett's rounded pads (the reach model's exact pass)
+        ev, _ = evaluate_config(model, smooth, smooth, center, palm, k, [config["yaw_deg"], config["spread_deg"]])
+        contacts = ev.contact()[0]
         depth = rng.uniform(6.0, 14.0, 3)
         width = rng.uniform(5.0, 8.0) * k
         desired = smooth.copy()
@@ -81,7 +84,12 @@ def planted_case(rng, max_tries=200):
 
 
 def recovered(grasp, case, tolerance_mm=3.0):
-    """Whether every finger of `grasp` touches within `tolerance_mm` of its planted contact."""
+    """Whether `grasp` touches every planted contact within `tolerance_mm`, one finger on each.
+
+    Which finger takes which dent is free: three dents a Barrett can reach
+    one way can often be reached with the fingers turned round (another
+    yaw and spread), and the model may score that higher.
+    """
     got = np.array([f.contact for f in grasp.fingers])
-    miss = np.hypot(*(got - case.contacts).T) / case.px_per_mm
-    return bool(np.all(miss <= tolerance_mm))
+    worst = min(np.hypot(*(got[list(p)] - case.contacts).T).max() for p in permutations(range(len(got))))
+    return bool(worst / case.px_per_mm <= tolerance_mm)
