@@ -5,6 +5,8 @@ import os
 import secrets
 from pathlib import Path
 
+from .errors import InvalidInput
+
 NEW_FILE_MODE = 0o666  # (octal) before the umask, as open() and every other tool create files
 
 
@@ -38,7 +40,10 @@ def atomic_path(path):
     tmp = _create_beside(path)
     try:
         yield tmp
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:  # e.g. a folder of that name
+            raise InvalidInput(f"cannot write '{path}': {exc.strerror}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise

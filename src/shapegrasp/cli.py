@@ -7,6 +7,7 @@ unsaved, 1 an internal error (a bug: please report).
 
 import argparse
 import json
+import re
 import sys
 import warnings
 
@@ -37,6 +38,16 @@ def _pair(text, name, count):
 
 def _point(text):
     return _pair(text, "--point", 2)
+
+
+def _seed(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got '{text}'")
+    return value
 
 
 def _roi(text):
@@ -142,7 +153,7 @@ def build_parser():
     p.add_argument("--tasks", type=int, default=100, metavar="N", help="number of tasks (default 100)")
     p.add_argument("--methods", default="paper,reach,random,spaced,oracle",
                    help="comma-separated methods (default paper,reach,random,spaced,oracle)")
-    p.add_argument("--seed", type=int, default=0, help="seeds the task set and the methods (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="seeds the task set and the methods (default 0)")
     p.add_argument("--backend", choices=("fake", "mujoco", "sweep"), default="fake",
                    help="fake: the numpy contour model (fast); mujoco: the full simulation; sweep: MuJoCo with the "
                         "contour projected from the object's state, not rendered (default fake)")
@@ -198,7 +209,7 @@ def _add_simulation_options(p, duration=10.0):
     p.add_argument("--setup", help="a setup file made on OUT/first_frame.png: its target and settings are used")
     p.add_argument("--duration", type=float, default=duration,
                    help=f"loop time limit, simulated seconds (default {duration:g})")
-    p.add_argument("--seed", type=int, default=0, help="seeds placement jitter and camera noise (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="seeds placement jitter and camera noise (default 0)")
     p.add_argument("--out", metavar="DIR", help="write figures, run.mp4, summary.json and log.csv into DIR")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--misalign", type=_three, default=[0.0, 0.0, 0.0], metavar="F1,F2,F3",
@@ -479,13 +490,28 @@ def cmd_select(args):
     return EXIT_OK
 
 
+LIST_OPTIONS = ("--palm", "--point", "--roi", "--contact", "--gains", "--misalign")  # comma-separated numbers
+
+
+def _join_negative_lists(argv):
+    """``--misalign -20,0,0`` as ``--misalign=-20,0,0``: argparse would take a value that starts with '-' and
+    holds a comma for an option, and say the option has no value."""
+    out = []
+    for arg in argv:
+        if out and out[-1] in LIST_OPTIONS and re.fullmatch(r"-[0-9.].*,.*", arg):
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv=None):
     import logging
 
     # MuJoCo's solver notes go to the summary ("mujoco_warnings"), not the terminal
     logging.getLogger("shapegrasp.mujoco").setLevel(logging.ERROR)
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else list(argv)))
     message = None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -605,8 +605,7 @@ def replay(log_path, out=None):
     if out is not None:
         import cv2
 
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
+        out = _output_folder(out)
         initial = np.asarray(record.initial_contour)
         desired = np.asarray(record.desired_contour)
         rec = Recorder(out, grasp, initial, desired, None, None, False, None)

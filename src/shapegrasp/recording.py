@@ -394,12 +394,16 @@ def _iter_raw(path, schemas=None):
     schemas = {} if schemas is None else schemas
     if (path / "metadata.yaml").is_file():
         from rosbags.rosbag2 import Reader
+        from rosbags.rosbag2.errors import ReaderError
 
-        with Reader(path) as reader:
-            for conn in reader.connections:
-                schemas[conn.msgtype] = conn.msgdef.data
-            for conn, ns, raw in reader.messages():
-                yield conn.topic, conn.msgtype, ns, raw
+        try:
+            with Reader(path) as reader:
+                for conn in reader.connections:
+                    schemas[conn.msgtype] = conn.msgdef.data
+                for conn, ns, raw in reader.messages():
+                    yield conn.topic, conn.msgtype, ns, raw
+        except ReaderError as exc:
+            raise InvalidInput(f"run log '{path}' cannot be read: {exc}") from None
         return
     files = sorted(path.glob("*.mcap")) if path.is_dir() else [path]
     if not files:
@@ -456,6 +460,11 @@ def read_log(path):
     path = Path(path)
     if not path.exists():
         raise InvalidInput(f"run log '{path}' does not exist")
+    if path.is_file() and path.suffix == ".mcap" and (path.parent / "metadata.yaml").is_file():
+        path = path.parent  # a closed log's .mcap: read the whole log (its folder)
+    if path.is_dir() and not (path / "metadata.yaml").is_file() and not any(path.glob("*.mcap")) \
+            and (path / "rosbag").is_dir():
+        raise InvalidInput(f"'{path}' is a run's output folder, not its log: give '{path / 'rosbag'}'")
     messages, skipped = _load(path)
     data = LogData(recovered=not (path / "metadata.yaml").is_file(), skipped=skipped)
     for topic, ns, msg in messages:

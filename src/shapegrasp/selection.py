@@ -371,8 +371,8 @@ def select_grasp(
         (:mod:`shapegrasp.reach`). ``"paper"``: the paper's algorithm as
         settled in this module's docstring.
     step_deg : float, optional
-        Angular grid step, dividing 360 (default 1 for ``paper``, 0.5 for
-        ``reach``).
+        Angular grid step, dividing 360, at most ``MAX_STEP_DEG`` (5) deg
+        (default 1 for ``paper``, 0.5 for ``reach``).
     tolerance_deg : float
         ``paper``: largest mismatch between the two side angles of a grasp
         (Algorithm 1's ``t``), exclusive.
@@ -428,6 +428,7 @@ def select_grasp(
     if method not in METHODS:
         allowed = ", ".join(f"'{m}'" for m in METHODS)
         raise InvalidInput(f"{method!r} is not a valid method, must be one of {allowed}")
+    _check_step(step_deg)
     if method == "paper":
         return _select_paper(initial, desired, center=center, hand=hand, step_deg=1.0 if step_deg is None else step_deg,
                              tolerance_deg=tolerance_deg, min_spread_deg=min_spread_deg,
@@ -438,6 +439,21 @@ def select_grasp(
     configs, ev, problem = search(model, initial, desired, center, palm, px_per_mm, st)
     grasp = _reach_grasp(model, ev, 0, problem)
     return _replace_ranking(grasp, _options(model, ev, problem), len(configs))
+
+
+MAX_STEP_DEG = 5.0  # coarsest selection grid: a finger's contact is placed to the grid step
+
+
+def _check_step(step_deg):
+    if step_deg is None:
+        return
+    try:
+        step = float(step_deg)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"step_deg must be a number, got {step_deg!r}") from None
+    if not (np.isfinite(step) and 0.0 < step <= MAX_STEP_DEG):
+        raise InvalidInput(f"step_deg must be in (0, {MAX_STEP_DEG:g}] degrees for selection (a finger's contact "
+                           f"is placed to the grid step), got {step_deg!r}")
 
 
 def grasp_at(initial, desired, *, center, config, hand="barrett", px_per_mm=None, palm_center=None, settings=None,
