@@ -19,8 +19,7 @@ from shapegrasp.recording import MSG_DEFS, RunLog, msg_package_files, read_log, 
 pytestmark = pytest.mark.slow  # a MuJoCo run and a killed subprocess; make test runs them
 
 COARSE = {"mesh_size": 0.01}
-LIVE_ONLY = {"wall_seconds", "loop_wall_seconds", "real_time_factor", "timings_s", "mujoco_warnings", "selection_ms",
-             "early_contact", "grasps", "thresholds"}  # regrasps and the stop thresholds are not in the log yet
+LIVE_ONLY = set()  # every key of the live summary comes back from the log (timings and thresholds with the stop)
 
 
 @pytest.fixture(scope="module")
@@ -177,7 +176,7 @@ def test_qos_frame_ids_sequences_and_the_stop_type(tmp_path):
     assert all(ids and "" not in ids for ids in frame_ids.values())
     assert frame_ids["/shapegrasp/hand_state"] == {"hand"} and frame_ids["/shapegrasp/error"] == {"camera"}
     data = read_log(tmp_path / "bag")
-    assert data.stop == {"stop_reason": "converged", "stop_message": "done", "frames": 4}
+    assert data.stop == {"stop_reason": "converged", "stop_message": "done", "frames": 4, "details": {}}
     assert [r["seq"] for r in data.rows] == [0, 1, 2, 3]
 
 

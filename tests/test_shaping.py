@@ -6,7 +6,8 @@ import pytest
 
 from common import dented, pixel_disk, rotate
 from shapegrasp.errors import EndOfStream, SimulationUnstable
-from shapegrasp.experiment import run_simulation
+from shapegrasp.experiment import replay, run_simulation
+from shapegrasp.recording import read_log
 from shapegrasp.shaping import FingerPath, LoopConfig, StopReason
 from shapegrasp.tracking import Pose, Tracker
 
@@ -126,11 +127,21 @@ def test_time_limit():
     assert s["stop_reason"] == "time_limit" and s["sim_seconds"] == pytest.approx(0.5, abs=0.05)
 
 
-def test_regrasp_opens_reselects_and_is_logged():
+def test_regrasp_opens_reselects_and_is_logged(tmp_path):
     # a uniform shrink asks for more than three pushes can give: the fingers settle with the error still high
-    s = fake("circle:scale=0.85", duration=12.0, max_regrasps=1, loop=LoopConfig(regrasp_above=0.3))
+    s = fake("circle:scale=0.85", duration=12.0, max_regrasps=1, loop=LoopConfig(regrasp_above=0.3),
+             out=tmp_path / "run")
     assert len(s["grasps"]) == 2, s["stop_reason"]
     assert s["grasps"][1]["config"] != s["grasps"][0]["config"]
+    # the log holds both grasps, the second when it was made, with its configuration
+    data = read_log(tmp_path / "run" / "rosbag")
+    assert [dict(zip(g["config_names"], g["config_values"])) for g in data.grasps] == [
+        g["config"] for g in s["grasps"]]
+    assert len(data.grasps[1]["path_xy"]) == 12  # open and closed ends of 3 fingers
+    # replay gives the live summary back, the thresholds and both grasps included
+    replayed = replay(tmp_path / "run" / "rosbag", tmp_path / "replay")
+    for key, value in s.items():
+        assert replayed[key] == value, key
 
 
 def test_diverging_with_a_regrasp_left_goes_back_then_tries_another_grasp(tmp_path):

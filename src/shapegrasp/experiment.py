@@ -27,6 +27,7 @@ import numpy as np
 from . import hands, soft_objects
 from ._files import atomic_path
 from .errors import InvalidInput, NoValidGrasp
+from .reach import ReachSettings
 from .segmentation import extract_object
 from .selection import grasp_at, select_grasp
 from .runrecord import RunRecord
@@ -427,9 +428,16 @@ def _shape_recorded(camera, scene, grasp, loop, paths, initial, desired, regrasp
         if bar is not None:
             bar.update(round(t, 1) - bar.n)
 
+    def regrasp_recorded(contour, carried):
+        out = regrasp(contour, carried)
+        if recorder is not None:
+            recorder.regrasp(out[0])
+        return out
+
     try:
         return shape(camera, scene.hand, grasp, loop, paths=paths, initial_contour=initial, desired_contour=desired,
-                     regrasp=regrasp, on_frame=on_frame, health_check=scene.check)
+                     regrasp=None if regrasp is None else regrasp_recorded, on_frame=on_frame,
+                     health_check=scene.check)
     except BaseException:
         if recorder is not None:
             recorder.abort()
@@ -579,10 +587,13 @@ SUCCESS_FRACTION = 0.5  # a run succeeds when its final global error is at most 
 def replay(log_path, out=None):
     """Rebuild a run's figures and summary from its log alone.
 
-    The grasp is selected again from the logged contours and settings (the
-    selection is deterministic); every other number comes from the logged
-    frames. A log left by a crash is recovered; its stop reason is
-    ``"crashed"``.
+    Each grasp (the first and every regrasp) is rebuilt from the hand
+    configuration the log gives for it (older logs without one: the first
+    grasp is selected again from the logged contours and settings); every
+    other number comes from the logged frames, and what the frames cannot
+    give (the stop thresholds, every grasp's record, timings) from the stop
+    message's details, as the live run logged them. A log left by a crash
+    is recovered; its stop reason is ``"crashed"``.
 
     Returns
     -------
@@ -593,14 +604,15 @@ def replay(log_path, out=None):
 
     data = read_log(log_path)
     record = RunRecord.from_dict(data.setup, f"run log '{log_path}'")
-    grasp = _logged_grasp(record)
+    grasps = _logged_grasps(record, data.grasps)
     from .shaping import LOG_FIELDS
 
     log = {k: np.array([row.get(k, np.nan) for row in data.rows]) for k in LOG_FIELDS}
     if not data.rows:
         log = {k: np.zeros(0) for k in log}
     stop = data.stop or {"stop_reason": "crashed", "stop_message": "the log ends without a stop: the run was killed"}
-    summary = summarize(record, grasp, log, stop["stop_reason"], stop["stop_message"])
+    summary = summarize(record, grasps[0], log, stop["stop_reason"], stop["stop_message"])
+    summary.update({key: value for key, value in stop.get("details", {}).items() if key in LOGGED_DETAILS})
     summary.update({"replayed_from": str(log_path), "recovered": data.recovered})
     if out is not None:
         import cv2
@@ -608,15 +620,45 @@ def replay(log_path, out=None):
         out = _output_folder(out)
         initial = np.asarray(record.initial_contour)
         desired = np.asarray(record.desired_contour)
-        rec = Recorder(out, grasp, initial, desired, None, None, False, None)
+        rec = Recorder(out, grasps[0], initial, desired, None, None, False, None)
         first = None
         for (t, jpeg), contour, row in zip(data.frames, data.contours, data.rows):
             frame = cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR)
             first = frame if first is None else first
+            index = int(row.get("grasp_index", 0) or 0)
+            rec.grasp = grasps[min(max(index, 0), len(grasps) - 1)]  # the grasp this frame was shaped with
             rec.frame(t, frame, contour, row)
         if first is not None:
-            rec.finish(summary, log, first, [f.name for f in grasp.fingers])
+            rec.finish(summary, log, first, [f.name for f in grasps[0].fingers])
     return summary
+
+
+def _logged_grasps(record, logged):
+    """The run's grasps again: each from its logged hand configuration (the reach model there), the first of a
+    ``paper`` run or of an older log (no configuration logged) selected again from the record."""
+    sel = record.selection
+    step = sel.get("step_deg")
+    settings = ReachSettings(min_spread_deg=float(sel.get("min_spread_deg", 90.0)),
+                             **({"step_deg": float(step)} if step else {}))
+    out = []
+    for i, fields in enumerate(logged):
+        names, values = fields.get("config_names"), fields.get("config_values")
+        config = ({str(n): float(v) for n, v in zip(names, values)}
+                  if names and values is not None and len(names) == len(values) else None)
+        if i == 0:  # selected again (the same record); at its logged configuration if the selection has changed since
+            first = _logged_grasp(record)
+            if config is None or first.method != "reach" or all(
+                    abs(first.config.get(k, np.inf) - v) < 1e-6 for k, v in config.items()):
+                out.append(first)
+                continue
+        if config is None:
+            break
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            out.append(grasp_at(record.initial_contour, record.desired_contour, center=record.center,
+                                config=config, hand=sel["hand"], px_per_mm=sel.get("px_per_mm"),
+                                palm_center=sel.get("palm_center"), settings=settings))
+    return out if out else [_logged_grasp(record)]
 
 
 def _logged_grasp(record):
@@ -640,11 +682,17 @@ def _logged_grasp(record):
                         min_spread_deg=sel["min_spread_deg"], method="paper")
 
 
+# what a run's summary holds beyond its frames: logged with the stop, given back by replay
+LOGGED_DETAILS = ("grasps", "thresholds", "selection_ms", "early_contact", "wall_seconds", "loop_wall_seconds",
+                  "real_time_factor", "timings_s", "mujoco_warnings")
+
+
 class Recorder:
     """Writes the video as frames arrive, keeps snapshots, then the figures."""
 
     def __init__(self, out, grasp, initial, desired, frame_size, fps, video, setup):
         self.out, self.grasp, self.initial, self.desired = out, grasp, initial, desired
+        self.first = grasp  # the figures' grasp; `grasp` is the one drawn on the frames (each regrasp's)
         self.snapshots = []
         self._next_snapshot = 0.0
         self._writer = self._video_tmp = None
@@ -684,6 +732,12 @@ class Recorder:
                 self.snapshots.append((t, annotated))
                 self._next_snapshot += SNAPSHOT_EVERY
 
+    def regrasp(self, grasp):
+        """A new grasp from now on: drawn on the frames that follow, and logged."""
+        self.grasp = grasp
+        if self.runlog is not None:
+            self.runlog.grasp(grasp, self._last_t)
+
     def abort(self):
         """Close the log and the video after an error (the log keeps its frames; no figures)."""
         if self.runlog is not None:
@@ -696,7 +750,8 @@ class Recorder:
         from .plotting import save_figure, plot_errors, plot_profiles, plot_sequence
 
         if self.runlog is not None:
-            self.runlog.stop(summary["stop_reason"], summary["stop_message"], self._last_t)
+            details = {key: summary[key] for key in LOGGED_DETAILS if key in summary}
+            self.runlog.stop(summary["stop_reason"], summary["stop_message"], self._last_t, details)
             self.runlog.close()
         if self._writer is not None:
             self._writer.close()
@@ -705,8 +760,8 @@ class Recorder:
 
         with atomic_path(self.out / "first_frame.png") as tmp:  # what `shapegrasp setup` can be run on
             cv2.imwrite(str(tmp), first)
-        save_figure(plot_profiles(self.grasp), self.out / "fig4_profiles.png")
-        save_figure(plot_sequence(self.grasp, first, self.initial, self.desired, self.snapshots),
+        save_figure(plot_profiles(self.first), self.out / "fig4_profiles.png")
+        save_figure(plot_sequence(self.first, first, self.initial, self.desired, self.snapshots),
                     self.out / "fig5_sequence.png")
         save_figure(plot_errors(log, names, summary), self.out / "fig6_errors.png")
         _write_csv(self.out / "log.csv", log, names)

@@ -7,7 +7,7 @@ open. Topics:
 topic                            type                                  when            QoS offered
 ===============================  ====================================  ==============  =====================
 ``/shapegrasp/setup``            ``shapegrasp_msgs/msg/TaskSetup``     once, first     transient local, 1
-``/shapegrasp/grasp``            ``shapegrasp_msgs/msg/Grasp``         once            transient local, 1
+``/shapegrasp/grasp``            ``shapegrasp_msgs/msg/Grasp``         each grasp      transient local, 1
 ``/camera/image/compressed``     ``sensor_msgs/msg/CompressedImage``   every frame     reliable, volatile
 ``/shapegrasp/hand_state``       ``sensor_msgs/msg/JointState``        every frame     reliable, volatile
 ``/shapegrasp/command``          ``sensor_msgs/msg/JointState``        every frame     reliable, volatile
@@ -35,8 +35,13 @@ Fields and units:
   hand, ``"strain count"`` for the BH8-262: ``|SG - baseline|``), which is
   also where the force has a field of its own (``ShapingError.force``).
   Command: the commanded angles (rad).
-- Setup: JSON of the task's settings and contours. Stop: the stop reason
-  and message.
+- Setup: JSON of the task's settings and contours. Grasp: the first grasp
+  at t = 0, then each regrasp when it is made (the frames' ``grasp_index``
+  counts them), with its hand configuration (``config_names``,
+  ``config_values``) and finger paths (``path_xy``: open end, closed end,
+  per finger). Stop: the stop reason and message, and in ``details`` (JSON)
+  what the run's summary holds beyond the frames (the stop thresholds,
+  every grasp, timings).
 
 The custom types are defined once, in :data:`MSG_DEFS`; the per-frame
 fields of ``ShapingError`` come from :data:`ERROR_FIELDS` (row key = field
@@ -102,9 +107,10 @@ MSG_DEFS = {
         "std_msgs/Header header\nstring hand\nfloat64 theta_c_deg\nfloat64 phi_deg\nfloat64 total_delta_r\n"
         "string[] finger_names\nfloat64[] finger_theta_deg\nfloat64[] contact_xy\nfloat64[] target_xy\n"
         "float64[] finger_delta_r\nfloat64[] candidate_theta_deg\nfloat64[] candidate_delta_r\nuint32 valid_grasps\n"
+        "string method\nstring[] config_names\nfloat64[] config_values\nfloat64[] path_xy\n"
     ),
     "shapegrasp_msgs/msg/ShapingError": shaping_error_def(ERROR_FIELDS),
-    "shapegrasp_msgs/msg/Stop": "std_msgs/Header header\nstring reason\nstring message\nuint32 frames\n",
+    "shapegrasp_msgs/msg/Stop": "std_msgs/Header header\nstring reason\nstring message\nuint32 frames\nstring details\n",
 }
 TOPICS = {
     "setup": ("/shapegrasp/setup", "shapegrasp_msgs/msg/TaskSetup"),
@@ -266,8 +272,10 @@ class RunLog:
         self._flush()
 
     def grasp(self, grasp, t=0.0):
+        """Log a grasp: the first one, and each regrasp at the time it is made."""
         header, ns = self._header("grasp", t)
         f = grasp.fingers
+        config = dict(getattr(grasp, "config", None) or {})
         if self.finger_names is None:
             self.finger_names = [x.name for x in f]
         msg = self.store.types[TOPICS["grasp"][1]](
@@ -278,6 +286,10 @@ class RunLog:
             finger_delta_r=np.array([x.delta_r for x in f]),
             candidate_theta_deg=np.asarray(grasp.candidate_theta_deg, float),
             candidate_delta_r=np.asarray(grasp.candidate_delta_r, float), valid_grasps=int(grasp.valid_grasps),
+            method=str(getattr(grasp, "method", "") or ""), config_names=list(config),
+            config_values=np.array([float(v) for v in config.values()]),
+            path_xy=np.array([c for x in f if getattr(x, "path", None) is not None for end in x.path for c in end],
+                             float),
         )
         self._write("grasp", msg, ns)
         self._flush()
@@ -331,10 +343,12 @@ class RunLog:
         self.frames += 1
         self._flush()
 
-    def stop(self, reason, message, t):
+    def stop(self, reason, message, t, details=None):
+        """Log the stop; `details` (JSON-ready dict): what the run's summary holds that the frames do not."""
         header, ns = self._header("stop", t)
         self._write("stop", self.store.types[TOPICS["stop"][1]](
-            header=header, reason=str(reason), message=str(message), frames=self.frames), ns)
+            header=header, reason=str(reason), message=str(message), frames=self.frames,
+            details=json.dumps(details or {}, default=str)), ns)
 
     def close(self):
         if not self._closed:
@@ -350,7 +364,9 @@ class LogData:
     ----------
     setup : dict
     grasp : dict
-        Every field of the Grasp message but the header.
+        Every field of the first Grasp message but the header.
+    grasps : list of dict
+        Every Grasp message's fields: the first grasp and each regrasp.
     frames : list of (float, bytes)
         Frame time (s from the start) and JPEG.
     rows : list of dict
@@ -359,7 +375,9 @@ class LogData:
         ShapingError holds.
     contours : list of (N, 2) ndarray or None
     stop : dict
-        ``stop_reason``, ``stop_message``, ``frames``.
+        ``stop_reason``, ``stop_message``, ``frames`` and ``details`` (what
+        the live summary held beyond the frames: thresholds, grasps,
+        timings; empty in older logs).
     finger_names : list of str
     force_unit : str
     start_ns : int
@@ -373,6 +391,7 @@ class LogData:
 
     setup: dict = None
     grasp: dict = None
+    grasps: list = field(default_factory=list)
     frames: list = field(default_factory=list)
     rows: list = field(default_factory=list)
     contours: list = field(default_factory=list)
@@ -481,10 +500,13 @@ def read_log(path):
         if key == "stop":
             if hasattr(msg, "reason"):
                 data.stop = {"stop_reason": msg.reason, "stop_message": msg.message, "frames": int(msg.frames)}
+                details = getattr(msg, "details", "")  # logs before it carried none
+                data.stop["details"] = json.loads(details) if details else {}
             else:  # logs before the Stop type carried JSON
                 data.stop = json.loads(msg.json)
         elif key == "grasp":
-            data.grasp = _fields(msg)
+            data.grasps.append(_fields(msg))
+            data.grasp = data.grasps[0]
         elif key in ("image", "state", "command", "error"):
             pending.setdefault(ns, {})[key] = msg
             if len(pending[ns]) == 4:  # a whole frame: image, state, command, error

@@ -11,3 +11,7 @@ float64[] finger_delta_r
 float64[] candidate_theta_deg
 float64[] candidate_delta_r
 uint32 valid_grasps
+string method
+string[] config_names
+float64[] config_values
+float64[] path_xy
