@@ -59,7 +59,7 @@ def _add_selection_options(p, scale=True):
                    help="grasp selection: 'reach' searches the hand's configurations on its real finger paths "
                         "(default); 'paper' is the paper's Algorithm 1")
     p.add_argument("--step-deg", type=float, default=None,
-                   help="angular grid step, dividing 360 (default 0.5 for reach, 1 for paper)")
+                   help="angular grid step, dividing 360, at most 5 (default 0.5 for reach, 1 for paper)")
     p.add_argument("--tolerance-deg", type=float, default=2.0, help="paper: Algorithm 1 tolerance (default 2)")
     p.add_argument("--min-spread-deg", type=float, default=90.0, help="smallest phi kept (default 90)")
     p.add_argument("--hand", choices=hands.names(), default="barrett")
@@ -202,10 +202,11 @@ def _add_simulation_options(p, duration=10.0):
     from .experiment import DEFAULT_TARGET
 
     p.add_argument("--object", default="sponge-disk",
-                   help="object name (sponge-disk, sponge-rect, foam-ball) or a mask image (default sponge-disk)")
+                   help="object name (sponge-disk, sponge-rect, foam-ball) or a mask image: its largest region, "
+                        "scaled to 70 mm across (default sponge-disk)")
     p.add_argument("--target", default=DEFAULT_TARGET,
-                   help=f"desired contour: JSON or mask in image pixels, or dent:at=A/B/C,depth=D[,width=W] "
-                        f"(default {DEFAULT_TARGET})")
+                   help=f"desired contour: JSON or mask in image pixels, dent:at=A/B/C,depth=D[,width=W], or a "
+                        f"shape spec (circle:scale=0.8, star:lobes=5, ...) (default {DEFAULT_TARGET})")
     p.add_argument("--setup", help="a setup file made on OUT/first_frame.png: its target and settings are used")
     p.add_argument("--duration", type=float, default=duration,
                    help=f"loop time limit, simulated seconds (default {duration:g})")
@@ -244,6 +245,11 @@ def cmd_simulate(args):
         from .errors import InvalidInput
 
         raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
+    if args.alignment != "lines" and args.method != "paper":
+        from .errors import InvalidInput
+
+        raise InvalidInput(f"--alignment {args.alignment} applies to --method paper only (a reach grasp is on the "
+                           "real finger lines already)")
     material = {k: getattr(args, k) for k in ("young", "poisson", "friction", "damping")
                 if getattr(args, k) is not None}
     setup = None
@@ -470,8 +476,8 @@ def cmd_select(args):
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"centre ({grasp.center[0]:.1f}, {grasp.center[1]:.1f}) px, {len(grasp.candidate_theta_deg)} candidates, "
-              f"{grasp.valid_grasps} valid grasps")
+        print(f"centre ({grasp.center[0]:.1f}, {grasp.center[1]:.1f}) px, {len(grasp.candidate_theta_deg)} peaks of D "
+              f"(the paper's candidates), {grasp.valid_grasps} valid grasps")
         if grasp.method == "reach":
             cfg = ", ".join(f"{k} {v:.1f}" for k, v in grasp.config.items())
             print(f"grasp ({grasp.method}): {cfg}; predicted global error reduction {grasp.predicted_reduction:.1f} "

@@ -30,7 +30,8 @@ Stop reasons (:class:`StopReason`) tell the truth:
 
 * ``converged``: every ``|E|`` under ``tolerance_px`` for ``settle_frames``
   frames **and** ``E_g`` below its start and within ``converge_margin`` of
-  its best;
+  its best (plus ``margin_px2`` for pixel noise, at most ``converge_margin``
+  of the start);
 * ``shape_not_reached``: the fingers are on their targets but the global
   error did not improve enough (and no regrasp is left);
 * ``no_progress``: ``E_g`` has not fallen ``progress_fraction`` below its
@@ -158,7 +159,8 @@ class LoopConfig:
     settle_frames : int
         Frames the bound must hold.
     converge_margin : float
-        ``converged`` needs ``E_g <= best * (1 + margin) + margin_px2``.
+        ``converged`` needs ``E_g <= best * (1 + margin) + min(margin_px2, margin * E_g0)``
+        (``E_g0`` the start).
     margin_px2 : float
     diverge_fraction : float
         ``diverging`` when ``E_g > best * (1 + fraction) + margin_px2``...
@@ -722,7 +724,10 @@ def _check_shape(config, state, m, q, eg0, best, t):
         raise _Stop(StopReason.NO_PROGRESS, f"the global error has not fallen {100 * config.progress_fraction:g}% "
                                             f"below its best ({best['mse']:.1f} px^2, start {eg0:.1f}) for "
                                             f"{config.progress_s:g} s")
-    near_best = m.global_mse <= best["mse"] * (1 + config.converge_margin) + config.margin_px2
+    # the absolute allowance (for pixel noise) is at most the margin's share of the start: on a small error it
+    # would otherwise let the shape double from its best and still converge
+    near_best = m.global_mse <= best["mse"] * (1 + config.converge_margin) + min(config.margin_px2,
+                                                                                  config.converge_margin * eg0)
     if m.global_mse < eg0 and near_best and m.global_mse <= config.regrasp_above * eg0:
         raise _Stop(StopReason.CONVERGED, f"every |E| stayed under {config.tolerance_px:g} px for {state.settled} "
                                           f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2")

@@ -16,6 +16,7 @@ Any silhouette can be an object: ``soft_objects.load("shape.png")`` (or
 longest side is ``size`` metres.
 """
 
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -164,7 +165,8 @@ def _foam_ball():
 
 
 def from_mask(path_or_mask, size=0.07, name=None):
-    """An object whose outline is the largest region of a mask image.
+    """An object whose outline is the largest region of a mask image (a warning names any other regions),
+    scaled so that its longest side is `size`.
 
     Parameters
     ----------
@@ -181,6 +183,12 @@ def from_mask(path_or_mask, size=0.07, name=None):
         mask = np.asarray(path_or_mask)
     if not (np.isfinite(size) and 0.02 <= size <= 0.09):
         raise InvalidInput(f"object size must be in [0.02, 0.09] m (the hand's reach), got {size!r}")
+    import cv2
+
+    count, _ = cv2.connectedComponents((np.asarray(mask) > 0).astype(np.uint8))
+    if count > 2:
+        warnings.warn(f"the object mask has {count - 1} separate regions: only the largest is the object",
+                      stacklevel=2)
     contour = mask_contour(mask)
     contour = _simplify(contour, 1.0)
     scale = size / np.ptp(contour, axis=0).max()
