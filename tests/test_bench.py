@@ -174,3 +174,15 @@ def test_sweep_camera_matches_the_rendered_one():
     assert sweep["validated_frames"] >= 5
     assert sweep["chamfer_px_mean"] < 1.5 and sweep["iou_min"] > 0.95  # the projected contour is the rendered one
     assert s["stop_reason"] not in ("unstable", "object_lost")
+
+
+def _bench(out, *extra, methods="spaced,random", duration="0.5"):
+    return main(["bench", "--tasks", "1", "--methods", methods, "--backend", "fake", "--workers", "1",
+                 "--no-progress", "--out", str(out), *(["--duration", duration] if duration else []), *extra])
+
+
+def test_a_method_given_twice_is_refused(tmp_path, capsys):
+    assert _bench(tmp_path / "dup", methods="spaced,spaced") == 2
+    err = capsys.readouterr().err
+    assert "'spaced' is given twice" in err and err.count("\n") == 1
+    assert not (tmp_path / "dup" / "results.jsonl").exists()

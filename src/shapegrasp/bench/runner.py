@@ -87,6 +87,9 @@ def _check(methods, executor, workers):
     unknown = [m for m in methods if m not in METHODS]
     if unknown or not methods:
         raise InvalidInput(f"{(unknown or [''])[0]!r} is not a benchmark method, must be one of {', '.join(METHODS)}")
+    twice = [m for i, m in enumerate(methods) if m in methods[:i]]
+    if twice:
+        raise InvalidInput(f"method {twice[0]!r} is given twice, each method must appear once")
     if executor not in EXECUTORS:
         raise InvalidInput(f"{executor!r} is not an executor, must be one of {', '.join(EXECUTORS)}")
     if not isinstance(workers, int) or workers < 1:
