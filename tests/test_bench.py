@@ -181,6 +181,54 @@ def _bench(out, *extra, methods="spaced,random", duration="0.5"):
                  "--no-progress", "--out", str(out), *(["--duration", duration] if duration else []), *extra])
 
 
+def test_resume_keeps_the_stored_settings_and_the_report_says_them(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert _bench(out) == 0
+    results = out / "results.jsonl"
+    first = read_results(results)
+    assert [(r["duration"], r["backend"]) for r in first] == [(0.5, "fake")] * 2
+    results.write_text(json.dumps(first[0]) + "\n")  # as if interrupted after one trial
+    capsys.readouterr()
+    refused = [((), "1", "--duration 0.5, not --duration 1"),  # another duration
+               ((), None, "--duration 0.5, not --duration 10"),  # the default is not the stored one
+               (("--backend", "mujoco"), "0.5", "--backend fake, not --backend mujoco")]
+    for extra, duration, message in refused:
+        assert _bench(out, "--resume", *extra, duration=duration) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert _bench(out, "--resume", methods="random") == 2  # a stored method left out
+    assert "'spaced' is missing" in capsys.readouterr().err
+    assert read_results(results) == first[:1]  # nothing ran
+    with pytest.raises(InvalidInput, match="--seed 0, not --seed 3"):  # the same tasks under another seed
+        run_bench(make_tasks(1, seed=0), ["spaced"], out, seed=3, resume=True, duration=0.5, progress=False)
+    # the same settings: the missing trial runs, and an added method runs under them too
+    assert _bench(out, "--resume", methods="spaced,random,paper") == 0
+    records = read_results(results)
+    assert len(records) == 3 and {r["duration"] for r in records} == {0.5}
+    assert records[0] == first[0] and sorted(r["method"] for r in records) == ["paper", "random", "spaced"]
+    assert _strip(r for r in records if r["method"] == "random") == _strip(first[1:])  # as the first run had it
+    report = (out / "report.md").read_text()
+    assert "--methods paper,random,spaced --seed 0 --backend fake --duration 0.5 --workers 1 --resume" in report
+    assert "Note" not in report
+
+
+def test_report_command_comes_from_the_records(tmp_path):
+    from shapegrasp.bench.report import bench_command
+
+    records = run_bench(make_tasks(1, seed=0), ["spaced"], tmp_path / "a", duration=0.5, progress=False)
+    assert bench_command(records, "a") == ("shapegrasp bench --tasks 1 --methods spaced --seed 0 --backend fake "
+                                           "--duration 0.5 --out a")
+    mixed = records + [{**records[0], "method": "random", "key": "x", "duration": 20.0}]
+    text = write_report(mixed, tmp_path / "a", command=bench_command(mixed, "a"), plots=False).read_text()
+    assert "--duration 0.5|20" in text and "different settings (duration 0.5|20)" in text
+    old = [{k: v for k, v in r.items() if k != "duration"} for r in records]  # written by an older shapegrasp
+    text = write_report(old, tmp_path / "a", command=bench_command(old, "a"), plots=False).read_text()
+    assert "--duration ?" in text and "1 of 1 trials do not record their duration" in text
+    (tmp_path / "a" / "results.jsonl").write_text(json.dumps(old[0]) + "\n")
+    with pytest.raises(InvalidInput, match="do not record their duration"):
+        run_bench(make_tasks(1, seed=0), ["spaced"], tmp_path / "a", resume=True, duration=0.5, progress=False)
+
+
 def test_a_method_given_twice_is_refused(tmp_path, capsys):
     assert _bench(tmp_path / "dup", methods="spaced,spaced") == 2
     err = capsys.readouterr().err

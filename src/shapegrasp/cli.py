@@ -383,7 +383,7 @@ def cmd_bench(args):
     import shlex
 
     from .bench import make_tasks, run_bench, write_report
-    from .bench.report import markdown_table
+    from .bench.report import bench_command, markdown_table
 
     if not 0 < args.duration <= 600:
         raise InvalidInput(f"--duration must be in (0, 600] seconds, got {args.duration:g}")
@@ -399,10 +399,9 @@ def cmd_bench(args):
                         workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
                         progress=not args.no_progress)
     where = f"--scheduler {shlex.quote(args.scheduler)}" if args.scheduler else "--dask" if args.dask else ""
-    command = " ".join(filter(None, [
-        f"shapegrasp bench --tasks {args.tasks} --methods {','.join(methods)} --seed {args.seed}",
-        f"--backend {args.backend} --workers {workers}", where, f"--duration {args.duration:g}",
-        f"--out {shlex.quote(str(args.out))}"]))
+    # the trials' settings from their records; the executor (wall times only) is this invocation's
+    command = bench_command(records, args.out, " ".join(filter(None, [f"--workers {workers}", where,
+                                                                      "--resume" if args.resume else ""])))
     report = write_report(records, args.out, command=command)
     print(markdown_table(records))
     print(f"{len(records)} trials in {os.path.join(args.out, 'results.jsonl')}; report: {report}")

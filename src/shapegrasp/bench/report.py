@@ -3,7 +3,9 @@
 ``write_report(records, out)`` writes ``OUT/report.md`` and, beside it,
 ``ratio_by_method.png`` (final / initial global MSE per method, one box per
 method, log scale) and ``success_by_family.png`` (success rate per method
-and target family).
+and target family). ``bench_command(records, out)`` is the command line
+the report shows, with the settings the trials record (:func:`run_settings`),
+not the last invocation's: a resumed run's report says how its trials ran.
 
 Aggregates
 ----------
@@ -19,6 +21,8 @@ Aggregates
   labelling).
 """
 
+import shlex
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +30,7 @@ import numpy as np
 from .._files import atomic_path
 from .trial import FOUND_TOLERANCE_DEG, METHODS, SUCCESS_RATIO
 
-__all__ = ["aggregate", "write_report", "markdown_table"]
+__all__ = ["aggregate", "write_report", "markdown_table", "run_settings", "bench_command", "RunSettings"]
 
 COLUMNS = (
     ("trials", "trials"), ("success", "success"), ("ratio", "MSE ratio"), ("iou", "IoU"),
@@ -67,6 +71,66 @@ def aggregate(records):
         "unstable": sum(1 for r in records if r.get("stop_reason") == "unstable"),
         "crashed": sum(1 for r in records if r.get("stop_reason") == "crashed"),
     }
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """How a set of trials ran, from their records: each setting's distinct values, sorted.
+
+    ``durations`` holds ``None`` for trials that do not record their duration
+    (results written before records carried it).
+    """
+
+    tasks: int
+    methods: tuple
+    seeds: tuple
+    backends: tuple
+    durations: tuple
+
+    def mixed(self):
+        """The names of the settings with more than one value."""
+        return [name for name in ("seeds", "backends", "durations") if len(getattr(self, name)) > 1]
+
+
+def _distinct(records, name):
+    values = {r.get(name) for r in records}
+    return tuple(sorted(values - {None})) + ((None,) if None in values else ())
+
+
+def run_settings(records):
+    """The :class:`RunSettings` of a list of records."""
+    return RunSettings(tasks=len({r["task"] for r in records}), methods=tuple(_methods(records)),
+                       seeds=_distinct(records, "seed"), backends=_distinct(records, "backend"),
+                       durations=_distinct(records, "duration"))
+
+
+def _values(values):
+    """One setting's values on a command line: ``a|b`` when they differ, ``?`` for unrecorded."""
+    return "|".join("?" if v is None else f"{v:g}" if isinstance(v, float) else str(v) for v in values) or "?"
+
+
+def bench_command(records, out, options=""):
+    """The ``shapegrasp bench`` command line of the records' settings; `options`: the executor's (workers)."""
+    s = run_settings(records)
+    return " ".join(filter(None, [
+        f"shapegrasp bench --tasks {s.tasks} --methods {','.join(s.methods)} --seed {_values(s.seeds)}",
+        f"--backend {_values(s.backends)} --duration {_values(s.durations)}", options,
+        f"--out {shlex.quote(str(out))}"]))
+
+
+def _settings_note(records):
+    """A warning line when the trials ran with different or unrecorded settings, else None."""
+    s = run_settings(records)
+    unknown = sum(1 for r in records if r.get("duration") is None)
+    notes = [f"{name[:-1]} {_values(getattr(s, name))}" for name in s.mixed()]
+    text = []
+    if notes:
+        text.append("the trials ran with different settings (" + "; ".join(notes) + "): their numbers are not "
+                    "comparable")
+    if unknown:
+        text.append(f"{unknown} of {len(records)} trials do not record their duration (written by an older "
+                    "shapegrasp): '?' on the command line")
+    return ("**Note:** " + "; ".join(text) + ".") if text else None
 
 
 def _fmt(key, value):
@@ -141,6 +205,9 @@ def write_report(records, out, command=None, plots=True):
     text = ["# Shaping benchmark", ""]
     if command:
         text += [f"Command: `{command}`", ""]
+    note = _settings_note(records)
+    if note:
+        text += [note, ""]
     tasks = {r["task"] for r in records}
     backends = sorted({r.get("backend", "?") for r in records})
     rtf = [r["real_time_factor"] for r in records if r.get("real_time_factor")]

@@ -6,7 +6,12 @@ most the trials still running. ``resume=True`` reads the file back, drops
 a torn last line (a line cut by the kill: it is truncated away before
 anything is appended), and runs only the trials whose key
 (``task|method|seed``) is not there yet. The task set is written first to
-``OUT/tasks.json``; a resumed run must have the same one.
+``OUT/tasks.json``; a resumed run must have the same one, and the settings
+its stored trials record (:data:`SETTINGS`: ``seed``, ``backend``,
+``duration``) and every stored method: it may add methods, whose trials
+then run under the same settings. A results file whose trials do not
+record their duration (written before records carried it) cannot be
+resumed.
 
 Executors: ``"process"`` (a local process pool of `workers`; one worker
 runs the trials in this process; if a worker process dies the run stops
@@ -33,6 +38,7 @@ EXECUTORS = ("process", "dask", "scheduler")
 BACKENDS = ("fake", "mujoco", "sweep")
 RESULTS = "results.jsonl"
 TASKS = "tasks.json"
+SETTINGS = ("seed", "backend", "duration")  # recorded by every trial; besides task and method, they fix its outcome
 
 
 def read_results(path, repair=False):
@@ -96,7 +102,38 @@ def _check(methods, executor, workers):
         raise InvalidInput(f"workers must be a positive integer, got {workers!r}")
 
 
-def _prepare(out, tasks, resume):
+def _flag(name, value):
+    return f"--{name} {value:g}" if isinstance(value, float) else f"--{name} {value}"
+
+
+def _check_settings(results, records, settings):
+    """Refuse to resume stored trials under other settings (a dict of :data:`SETTINGS`)."""
+    for name in SETTINGS:
+        values = {r.get(name) for r in records}
+        if None in values:
+            raise InvalidInput(f"'{results}' holds trials that do not record their {name} (an older shapegrasp "
+                               f"wrote them), so they cannot be resumed: choose another --out")
+        stored = sorted(values)
+        if len(stored) > 1:
+            raise InvalidInput(f"'{results}' holds trials run with different settings "
+                               f"({', '.join(_flag(name, v) for v in stored)}), so it cannot be resumed: "
+                               f"choose another --out")
+        if stored and stored[0] != settings[name]:
+            raise InvalidInput(f"'{results}' holds trials run with {_flag(name, stored[0])}, not "
+                               f"{_flag(name, settings[name])}: resume with {_flag(name, stored[0])}, or choose "
+                               f"another --out")
+
+
+def _check_methods(results, records, methods):
+    """Refuse a resume that leaves out a stored method (it may add methods)."""
+    stored = list(dict.fromkeys(r.get("method") for r in records))
+    missing = [m for m in stored if m not in methods]
+    if missing:
+        raise InvalidInput(f"'{results}' holds trials of --methods {','.join(map(str, stored))}: a resume must "
+                           f"name every one of them (it may add others), {missing[0]!r} is missing")
+
+
+def _prepare(out, tasks, resume, methods, settings):
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -109,6 +146,9 @@ def _prepare(out, tasks, resume):
     if resume and (out / TASKS).is_file():
         if json.loads((out / TASKS).read_text()) != json.loads(json.dumps(task_dicts)):
             raise InvalidInput(f"'{out / TASKS}' holds another task set: resume with the same --tasks and --seed")
+    stored = read_results(results)
+    _check_settings(results, stored, settings)
+    _check_methods(results, stored, methods)
     with atomic_path(out / TASKS) as tmp:
         tmp.write_text(json.dumps(task_dicts))
     done = {r["key"] for r in read_results(results, repair=True) if "key" in r}
@@ -149,7 +189,8 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
         A progress bar on stderr (tqdm).
     trial_fn : callable
         ``trial_fn(task_dict, method, seed, backend, duration) -> record``
-        (importable by the workers).
+        (importable by the workers); the record has ``key``, ``method``
+        and the :data:`SETTINGS` it ran with.
 
     Returns
     -------
@@ -161,7 +202,8 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     if backend not in BACKENDS:
         raise InvalidInput(f"{backend!r} is not a back end, must be one of {', '.join(BACKENDS)}")
     tasks = [t if isinstance(t, Task) else Task.from_dict(t) for t in tasks]
-    results, done = _prepare(out, tasks, resume)
+    settings = {"seed": seed, "backend": backend, "duration": float(duration)}
+    results, done = _prepare(out, tasks, resume, methods, settings)
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
     total = len(tasks) * len(methods)
     bar = _progress(total, total - len(todo), progress)
@@ -185,11 +227,12 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     return read_results(results)
 
 
-def _lost(task, method, seed, backend, exc):
+def _lost(task, method, seed, backend, duration, exc):
     """The record of a trial whose worker died."""
     return {"key": trial_key(task["id"], method, seed), "task": task["id"], "method": method, "seed": seed,
-            "backend": backend, "object": task["object"], "object_family": task["object_family"],
-            "target_family": task["target_family"], "scene_seed": task["scene_seed"], "stop_reason": "crashed",
+            "backend": backend, "duration": float(duration), "object": task["object"],
+            "object_family": task["object_family"], "target_family": task["target_family"],
+            "scene_seed": task["scene_seed"], "stop_reason": "crashed",
             "stop_message": f"its worker died: {type(exc).__name__}: {exc}", "error": repr(exc), "success": False,
             "initial_global_mse": None, "final_global_mse": None, "mse_ratio": None, "found_hidden": None}
 
@@ -247,7 +290,7 @@ def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, b
                 record = future.result()
             except Exception as exc:  # the trial never raises: its worker died (Dask's KilledWorker), record it
                 task, method = futures[future]
-                record = _lost(task, method, seed, backend, exc)
+                record = _lost(task, method, seed, backend, duration, exc)
             _emit(record, sink, bar)
     finally:
         client.close()

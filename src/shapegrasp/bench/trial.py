@@ -292,15 +292,15 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
     -------
     dict
         A flat, JSON-ready record: ``key``, ``task``, ``method``, ``seed``,
-        ``initial_global_mse``, ``final_global_mse``, ``mse_ratio``,
-        ``success``, ``stop_reason``, ... (see the README's benchmark
-        section).
+        ``backend``, ``duration``, ``initial_global_mse``,
+        ``final_global_mse``, ``mse_ratio``, ``success``, ``stop_reason``,
+        ... (see the README's benchmark section).
     """
     task = task if isinstance(task, Task) else Task.from_dict(task)
     wall0 = time.perf_counter()
     record = {"key": trial_key(task.id, method, seed), "task": task.id, "method": method, "seed": seed,
-              "backend": backend, "object": task.object, "object_family": task.object_family,
-              "target_family": task.target_family, "scene_seed": task.scene_seed}
+              "backend": backend, "duration": float(duration), "object": task.object,
+              "object_family": task.object_family, "target_family": task.target_family, "scene_seed": task.scene_seed}
     fields = SUMMARY_FIELDS
     try:
         out = _trial(task, method, seed, backend, duration)
