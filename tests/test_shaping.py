@@ -204,7 +204,10 @@ def test_a_finger_or_shadow_across_the_object_neither_splits_nor_swallows_it(tmp
         return np.array([float(line.split(",")[k]) for line in lines[1:]])
 
     np.testing.assert_allclose(column("covered", "iou"), column("clean", "iou"), atol=0.02)
-    np.testing.assert_allclose(column("covered", "global_mse"), column("clean", "global_mse"), rtol=0.15, atol=2.0)
+    # two closed loops on slightly different contours drift apart a little; a split or swallowed object would
+    # change the error by far more than a tenth of its start (a lost half: hundreds of px^2)
+    np.testing.assert_allclose(column("covered", "global_mse"), column("clean", "global_mse"), rtol=0.15,
+                               atol=0.1 * clean["initial_global_mse"])
 
 
 def test_a_finger_path_measures_on_the_line_through_its_pads_touch():

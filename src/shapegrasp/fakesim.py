@@ -14,7 +14,9 @@ simulation's frame seen from above). The object is its rest outline
 a rigid pose ``(x, y, theta)``, plus an elastic displacement of every
 outline point.
 
-* **Fingers.** Each fingertip is a disc of ``tip_radius_mm`` moving along
+* **Fingers.** Each fingertip is the BH8's pad seen from above (a stadium:
+  a flat middle ``pad_flat_half_mm`` each side of the line, then corners of
+  ``tip_radius_mm``; :class:`shapegrasp.hands.base.Pad`) moving along
   its real top-view line, :func:`shapegrasp.kinematics.bh8.finger_lines`
   (F3 through the palm centre, F1 and F2 through pivots 25 mm off it): its
   centre is at ``s(q) = open_mm - mm_per_rad * q`` from the line's anchor,
@@ -35,9 +37,10 @@ outline point.
   angles that hand reported (it starts from ``hand.read()``), so the two
   are never mixed; but a fake run's ``finger_rad`` log columns and a
   MuJoCo run's are not comparable.
-* **Indentation.** A finger's indentation ``delta`` is how far its disc's
-  leading edge has passed the *undeformed* outline (in its current pose)
-  along its line; its force is ``stiffness * delta`` (N), the stiffness
+* **Indentation.** A finger's indentation ``delta`` is how far its pad's
+  end has passed the *undeformed* outline (in its current pose) along its
+  line, at the outline point it met first (met at an angle, a corner,
+  beside the line: its *touch*, the contact that pushes); its force is ``stiffness * delta`` (N), the stiffness
   ``stiffness_n_per_mm * (young / 15 kPa) * (thickness / 20 mm)`` (linear in
   the modulus and the thickness, as a slab's indentation stiffness is; the
   200 kPa foam ball is 17x the sponge and, as in MuJoCo, can meet the
@@ -47,7 +50,7 @@ outline point.
   ``ds`` its arc distance from the contact, summed over fingers; the
   displacement relaxes towards that with time constant ``relax_s`` (so a
   retracting finger lets the object spring back), and points still inside a
-  disc are then pushed radially out of it.
+  pad are then pushed out of it along its line.
 * **Rigid motion.** The fingers' net force and torque about the object's
   centroid, beyond a static-friction threshold (``support_friction_n``
   times the object's friction; for torque ``support_torque_nmm`` plus
@@ -119,6 +122,10 @@ class FakeConfig:
     mm_per_rad : float
         Fingertip travel per radian of proximal angle (mm/rad).
     tip_radius_mm : float
+        Radius of the fingertip's rounded end (mm).
+    pad_flat_half_mm : float
+        The end's flat middle, each side of the line (mm): the BH8's pad,
+        a stadium ``2 (flat + radius)`` wide (0: a disc).
     misalign_deg : tuple of 3 float
         Misalignment of F1, F2, F3 about the palm centre (deg, image
         convention: clockwise on the image).
@@ -162,6 +169,7 @@ class FakeConfig:
     closed_mm: float = 1e3 * (bh8.TRAVEL[0] + bh8.TIP_RADIUS)
     mm_per_rad: float = 140.0  # as the loop's PX_PER_RAD_MM
     tip_radius_mm: float = 1e3 * bh8.TIP_RADIUS
+    pad_flat_half_mm: float = 1e3 * bh8.PAD_FLAT_HALF
     misalign_deg: tuple = (0.0, 0.0, 0.0)
     finger_speed: float = 1.5
     wrist_speed: float = 3.0
@@ -431,10 +439,26 @@ class FakeScene:
         rest = self._rest_world()
         out = np.full(3, np.nan)
         for i, (p, d) in enumerate(self.finger_lines().values()):
-            t, _, _ = _line_crossings(rest, p, d, self._next)
-            if len(t):
-                out[i] = (cfg.open_mm - cfg.tip_radius_mm - t.max()) / cfg.mm_per_rad
+            key, _ = self._touch(rest, p, d)
+            if np.isfinite(key):
+                out[i] = (cfg.open_mm - cfg.tip_radius_mm - key) / cfg.mm_per_rad
         return out
+
+    def _drop(self, lateral):
+        """How far the pad's end lies behind its leading face at `lateral` from its line (mm; inf beside it)."""
+        cfg = self.config
+        e = np.maximum(np.abs(lateral) - cfg.pad_flat_half_mm, 0.0)
+        with np.errstate(invalid="ignore"):
+            return np.where(e <= cfg.tip_radius_mm, cfg.tip_radius_mm - np.sqrt(cfg.tip_radius_mm**2 - e * e), np.inf)
+
+    def _touch(self, points, p, d):
+        """Where a pad closing along ``p + t d`` first meets `points`: its leading face's ``t`` then, and the
+        point's index (``-inf``, -1 when no point lies ahead under the pad)."""
+        rel = points - p
+        t = rel @ d
+        key = np.where(t > 0, t - self._drop(rel[:, 1] * d[0] - rel[:, 0] * d[1]), -np.inf)
+        k = int(np.argmax(key))
+        return (float(key[k]), k) if np.isfinite(key[k]) else (-np.inf, -1)
 
     # -- model ----------------------------------------------------------------
     def _update_contacts(self):
@@ -449,15 +473,15 @@ class FakeScene:
         self._chord = np.full(3, np.inf)
         for i, f in enumerate(Hand.finger_names):
             p, d = lines[f]
-            t, idx, lam = _line_crossings(rest, p, d, self._next)
-            if len(t) == 0:
+            key, k = self._touch(rest, p, d)
+            if k < 0:
                 continue
-            k = int(np.argmax(t))
             lead = (tips[i] - p) @ d - cfg.tip_radius_mm
-            self.indent[i] = max(0.0, float(t[k] - lead))
-            self._contact[i] = p + d * t[k]
-            self._contact_arc[i] = self._arc[idx[k]] + lam[k] * self._seg[idx[k]]
-            self._chord[i] = float(t[k] - t.min()) if len(t) > 1 else np.inf
+            self.indent[i] = max(0.0, key - lead)
+            self._contact[i] = rest[k]
+            self._contact_arc[i] = self._arc[k]
+            t, _, _ = _line_crossings(rest, p, d, self._next)
+            self._chord[i] = float(t.max() - t.min()) if len(t) > 1 else np.inf
         self.force = self.stiffness * self.indent
 
     def _step(self, dt):
@@ -501,13 +525,14 @@ class FakeScene:
         current = self.displacement @ rot.T
         current += (target - current) * (1.0 - np.exp(-dt / cfg.relax_s))
         world = self._rest_world() + current
-        for tip in self.tip_centres():
-            rel = world - tip
-            dist = np.hypot(*rel.T)
-            inside = dist < cfg.tip_radius_mm
+        for tip, (p, d) in zip(self.tip_centres(), (lines[f] for f in Hand.finger_names)):
+            rel = world - p
+            t = rel @ d
+            centre = float((tip - p) @ d)
+            surface = centre - cfg.tip_radius_mm + self._drop(rel[:, 1] * d[0] - rel[:, 0] * d[1])
+            inside = (t > surface) & (t < centre + cfg.tip_radius_mm)
             if inside.any():
-                safe = np.maximum(dist[inside], 1e-9)
-                world[inside] = tip + rel[inside] * (cfg.tip_radius_mm / safe)[:, None]
+                world[inside] -= (t[inside] - surface[inside])[:, None] * d
         self.displacement = (world - self._rest_world()) @ rot
         self._deformed = bool(np.abs(self.displacement).max() > 1e-6)
         if not self._deformed:
