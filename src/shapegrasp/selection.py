@@ -212,8 +212,9 @@ class Grasp:
 
     def option(self, rank):
         """The grasp ranked `rank` (0 is the best) as a full :class:`Grasp`."""
-        if not 0 <= rank < len(self.ranked):
-            raise InvalidInput(f"rank must be in [0, {len(self.ranked)}), got {rank!r}")
+        if isinstance(rank, (bool, np.bool_)) or not isinstance(rank, (int, np.integer)) \
+                or not 0 <= rank < len(self.ranked):
+            raise InvalidInput(f"rank must be an integer in [0, {len(self.ranked)}), got {rank!r}")
         opt = self.ranked[rank]
         if self.method == "reach":
             st = self.settings
@@ -532,12 +533,13 @@ def _reach_inputs(hand, initial, desired, center, palm_center, px_per_mm):
         raise InvalidInput(f"palm_center ({palm[0]:.1f}, {palm[1]:.1f}) is not inside the object's contour: "
                            "the object lies on the palm, so its centre must be under the object")
     if px_per_mm is not None:
+        given = px_per_mm
         try:
-            px_per_mm = float(px_per_mm)
+            px_per_mm = float("nan") if isinstance(given, (bool, np.bool_)) else float(given)
         except (TypeError, ValueError):
             px_per_mm = float("nan")
         if not (np.isfinite(px_per_mm) and px_per_mm > 0):
-            raise InvalidInput(f"px_per_mm must be a positive number, got {px_per_mm!r}")
+            raise InvalidInput(f"px_per_mm must be a positive number, got {given!r}")
     else:
         warnings.warn("the image scale (px_per_mm) is unknown: the fingers are modelled on rays through the palm "
                       "centre (the paper's radial model), not on the hand's real paths", ScaleUnknown, stacklevel=3)
