@@ -191,7 +191,8 @@ def test_a_finger_or_shadow_across_the_object_neither_splits_nor_swallows_it(tmp
     # Measured before: segmenting each frame afresh at the click lost the object within a frame (split by
     # the bar, or halved by the shadow); tracking without keeping what an occluder over the core hides lost
     # it to the bar within 7 frames (the edge under the bar eaten a step a frame until the core split).
-    loop = LoopConfig(tolerance_px=0.05)  # never converged in the 3 s: every frame of both runs is compared
+    # never converged nor stopped in the 3 s: every frame of both runs is compared
+    loop = LoopConfig(tolerance_px=0.05, diverge_frames=1000, progress_s=100.0)
     clean = fake(duration=3.0, out=tmp_path / "clean", loop=loop)
     covered = fake(duration=3.0, out=tmp_path / "covered", loop=loop,
                    wrap_camera=lambda cam, scene: Wrapped(cam, 1.0, occluder))

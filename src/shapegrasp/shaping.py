@@ -203,8 +203,8 @@ class LoopConfig:
     settle_frames: int = 15
     converge_margin: float = 0.10
     margin_px2: float = 2.0
-    diverge_fraction: float = 0.25
-    diverge_frames: int = 30
+    diverge_fraction: float = 0.15
+    diverge_frames: int = 8
     progress_s: float = 3.0
     progress_fraction: float = 0.05
     max_rotation_deg: float = 20.0
