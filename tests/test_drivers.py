@@ -141,8 +141,9 @@ def test_ctrl_c_aborts_a_move_midway():
     with HandEmulator(time_scale=0.0) as emu:
         hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
         hand.initialize()
-        emu.time_scale = 1.0
-        timer = threading.Timer(0.4, _thread.interrupt_main)  # Ctrl-C while the fingers close (1.7 s)
+        emu.time_scale = 2.0  # the move takes 3.4 s: a timer late under load still lands inside it
+        ctrl_c_s = 1.0
+        timer = threading.Timer(ctrl_c_s, _thread.interrupt_main)  # Ctrl-C while the fingers close
         t0 = time.monotonic()
         timer.start()
         with pytest.raises(KeyboardInterrupt):
@@ -150,7 +151,7 @@ def test_ctrl_c_aborts_a_move_midway():
         hand.stop()
         stopped = time.monotonic() - t0
         assert emu.received[-2:] == ["^C", "T"]
-        assert stopped < 1.2
+        assert stopped < ctrl_c_s + 0.8
         state = hand.read()  # the hand answers again, fingers where the abort left them
         assert (counts(state.finger_rad) > 2000).all() and (counts(state.finger_rad) < 9000).all()
         hand.close()
@@ -287,7 +288,7 @@ def test_hand_emulator_command_prints_a_usable_device():
             h.close()
         finally:
             proc.send_signal(signal.SIGINT)
-            proc.wait(timeout=10)
+            proc.wait(timeout=30)
     assert proc.returncode == 0
 
 
