@@ -2,7 +2,8 @@
 
 Both methods run on the same inputs in the same process. The planted cases
 come from the tests' own generator (tests/cases.py: smooth random objects
-with a hidden reachable Barrett grasp, pixel noise and jitter).
+with a hidden reachable Barrett grasp whose pushes balance, pixel noise and
+jitter); recovery is also printed for hidden grasps whatever their balance.
 
 Run: .venv/bin/python benchmarks/bench_reach.py [N_CASES]
 """
@@ -40,18 +41,21 @@ def main(n_cases=100):
           f"(range {min(reach_ms):.1f}-{max(reach_ms):.1f})")
     print(f"  paper, 0.5 deg grid:                        {statistics.median(paper_ms):.2f} ms "
           f"(range {min(paper_ms):.2f}-{max(paper_ms):.2f})")
-    found = {"reach": 0, "paper": 0}
-    no_grasp = {"reach": 0, "paper": 0}
-    for c in cases:
-        g = select_grasp(c.initial, c.desired, center=c.center, px_per_mm=c.px_per_mm, palm_center=c.palm)
-        found["reach"] += recovered(g, c)
-        try:
-            found["paper"] += recovered(_paper(c, 1.0), c)
-        except NoValidGrasp:
-            no_grasp["paper"] += 1
-    for m in ("reach", "paper"):
-        print(f"planted contacts recovered within 3 mm, {m}: {found[m]}/{n_cases} ({100 * found[m] / n_cases:.0f}%)"
-              + (f"; no grasp in {no_grasp[m]}" if no_grasp[m] else ""))
+    unbalanced = [planted_case(np.random.default_rng(7 + i), max_imbalance=None) for i in range(n_cases)]
+    for title, group in (("balanced hidden grasps (the tests' generator)", cases),
+                         ("hidden grasps whatever their balance", unbalanced)):
+        found = {"reach": 0, "paper": 0}
+        no_grasp = {"reach": 0, "paper": 0}
+        for c in group:
+            g = select_grasp(c.initial, c.desired, center=c.center, px_per_mm=c.px_per_mm, palm_center=c.palm)
+            found["reach"] += recovered(g, c)
+            try:
+                found["paper"] += recovered(_paper(c, 1.0), c)
+            except NoValidGrasp:
+                no_grasp["paper"] += 1
+        for m in ("reach", "paper"):
+            print(f"{title}: planted contacts recovered within 3 mm, {m}: {found[m]}/{len(group)} "
+                  f"({100 * found[m] / len(group):.0f}%)" + (f"; no grasp in {no_grasp[m]}" if no_grasp[m] else ""))
 
 
 def _paper(c, step):

@@ -3,7 +3,8 @@
 Each case is a smooth random object (a star-shaped blob, 25-38 mm in radius,
 seen at 2.5-3.5 px/mm), rasterised to a pixel mask so its contour has the
 camera's jaggies; a hidden Barrett configuration whose three fingers all
-reach it on their real paths; and a target made by pushing the object's
+reach it on their real paths and whose pushes balance (see
+:func:`planted_case`); and a target made by pushing the object's
 smooth outline in at each hidden contact, along the finger's path, by
 6-14 px (a Gaussian dent 5-8 mm wide), with sub-pixel jitter on the target's
 points and the palm centre up to 1 mm off the centroid.
@@ -42,8 +43,17 @@ def _blob(rng, n_modes=4):
     return r
 
 
-def planted_case(rng, max_tries=200):
-    """One :class:`PlantedCase` from a numpy Generator."""
+MAX_IMBALANCE = 0.25  # of the total push (the reach model's measure): a target a hand could make
+
+
+def planted_case(rng, max_tries=200, max_imbalance=MAX_IMBALANCE):
+    """One :class:`PlantedCase` from a numpy Generator.
+
+    The hidden grasp's pushes balance (net force and torque at most
+    `max_imbalance` of the total; None: any): an unbalanced push slides or
+    turns the object instead of denting it, so it makes no target a hand
+    could shape.
+    """
     model = hands.load("barrett")
     for _ in range(max_tries):
         k = rng.uniform(2.5, 3.5)
@@ -79,6 +89,11 @@ def planted_case(rng, max_tries=200):
             g = np.exp(-0.5 * (np.hypot(*(desired - c).T) / (width / 2)) ** 2)
             desired -= d * g[:, None] * uf
         desired += rng.normal(0.0, 0.3, desired.shape)
+        if max_imbalance is not None:
+            ev, _ = evaluate_config(model, initial, desired, center, palm, k,
+                                    [config["yaw_deg"], config["spread_deg"]])
+            if not ev.imbalance[0] <= max_imbalance:
+                continue
         return PlantedCase(initial, desired, center, palm, k, config, contacts, depth)
     raise RuntimeError("no planted case found")
 

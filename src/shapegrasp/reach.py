@@ -143,7 +143,7 @@ class ReachSettings:
     graze_deg: float = 70.0
     spread_mm: float = 1.0
     spread_deg: float = 10.0
-    balance_weight: float = 0.3
+    balance_weight: float = 0.9
     travel_weight: float = 0.5
     preload_px: float = 1.0
     candidates: int = 3
@@ -869,8 +869,12 @@ def _distinct(configs, order, min_sep_deg, names, periodic, limit, chunk=128):
     return chosen
 
 
-def _refine(problem, starts, bounds, radius=5, rounds=1):
-    """The best configuration on the fine grid near each of `starts`: ``(configs, scores)``.
+REFINED_KEPT = 6  # configurations of each refined neighbourhood scored exactly: its binned best and next 5
+
+
+def _refine(problem, starts, bounds, radius=5, rounds=1, keep=1):
+    """The best configuration on the fine grid near each of `starts`: ``(configs, scores)``; with ``keep > 1``
+    also the next best of each neighbourhood (first round; ``(K * keep, C)``, best first within each start).
 
     The whole ``(2 radius + 1)^C`` neighbourhood of every start is scored in one call (+-2.5 deg by default:
     the coarse cell with 1 deg to spare). With ``rounds > 1``, a start whose best neighbour lies on the
@@ -901,6 +905,10 @@ def _refine(problem, starts, bounds, radius=5, rounds=1):
         scores = problem.shifted_scores(rays, prof_i, prof_d, at, step).reshape(k, m)
         if round_ == 0:
             best_score = scores[:, middle].copy()
+            if keep > 1:  # the binned scores only approximate the exact model: its next best, for the exact pass
+                top = np.argsort(-scores, axis=1, kind="stable")[:, 1:keep]
+                runners = trial.reshape(k, m, -1)[np.arange(k)[:, None], top].reshape(-1, len(names))
+                runners = runners[np.isfinite(scores[np.arange(k)[:, None], top].ravel())]
         i = np.argmax(scores, axis=1)
         top = scores[np.arange(k), i]
         better = top > best_score[active] + 1e-12
@@ -910,6 +918,8 @@ def _refine(problem, starts, bounds, radius=5, rounds=1):
         active = active[better & border[i]]
         if not len(active):
             break
+    if keep > 1:
+        return np.vstack([best, runners]), np.concatenate([best_score, np.zeros(len(runners))])
     return best, best_score
 
 
@@ -950,7 +960,7 @@ def search(model, initial, desired, center, palm, px_per_mm, settings=ReachSetti
     order = order[finite[order]][: 50 * settings.max_grasps]  # enough to find max_grasps distinct optima
     sep = 3 * settings.coarse_step_deg
     starts = _distinct(grid, order, sep, names, periodic, max(settings.candidates, settings.max_grasps))
-    refined, _ = _refine(problem, grid[starts[: settings.candidates]], bounds)
+    refined, _ = _refine(problem, grid[starts[: settings.candidates]], bounds, keep=REFINED_KEPT)
     # the ranking: refined optima, then the coarse optima (those refined too: the exact model may prefer a start
     # to its refinement on the binned profiles), duplicates dropped
     configs = np.vstack([refined, grid[starts]])
