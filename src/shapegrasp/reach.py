@@ -52,7 +52,10 @@ read on one ray. This is then discounted for
   to ``delta + preload_px``; the net force ``N`` and the net torque ``tau``
   about the centroid, relative to the total, give the imbalance
   ``(|N| + |tau| / r_mean) / sum(force)`` in [0, 2]; the score is
-  multiplied by ``1 - balance_weight * min(imbalance, 1)``;
+  multiplied by ``1 - balance_weight * min(imbalance, 1)`` (0.9 by
+  default: the pads' touches beside the lines turn an unbalanced grasp's
+  object; on the benchmark 0.9 halved 52 of 100 tasks where 0.3 halved
+  41);
 * **over-travel**: multiplied by ``1 - travel_weight * min(over / push, 1)``.
 
 Both factors stay positive, so any reachable grasp that reduces the error
@@ -77,8 +80,10 @@ The search
    itself by ``delta . u`` (second-order error in ``delta / s``; the
    anchors are a few px apart). Short runs of empty bins, where a fine bin
    is narrower than the points are apart, are interpolated.
-3. The refined optima, their coarse starts and the further distinct coarse
-   optima are scored again with exact ray-polygon intersections (each ray
+3. The refined optima (with the next 5 binned best of each neighbourhood:
+   the binned pads' touches only approximate the exact ones), their coarse
+   starts and the further distinct coarse optima are scored again with
+   exact ray-polygon intersections (each ray
    tested only against the runs of edges whose bounding circle it meets),
    which give the ranking and every number of the returned grasps. If none
    of them is reachable (the binned passes can misjudge contacts at the
