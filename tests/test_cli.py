@@ -61,6 +61,11 @@ def test_select_writes_figures(capsys, scene):
         (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--hand", "x"], "invalid choice"),
         (["select", "{scene}", "--point", "160,150", "--target", "nope.json"], "does not exist"),
         (["select", "{scene}", "--point", "160,150"], "--target"),
+        (["select", "{scene}", "--point", "160,150", "--target", "circle:scale=0.8,scale=0.5"], "given twice"),
+        (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--out", ""], "--out must name"),
+        (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--step-deg", "120"], "step_deg must be in (0, 5]"),
+        (["simulate", "--backend", "fake", "--seed", "-1"], "--seed must be an integer >= 0"),
+        (["simulate", "--backend", "fake", "--alignment", "paper"], "applies to --method paper only"),
         (["frobnicate"], "invalid choice"),
     ],
 )
@@ -69,6 +74,20 @@ def test_bad_input_is_one_line_and_exit_2(capsys, scene, argv, message):
     code, out, err = run(capsys, *argv)
     assert code == 2
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_json_output_on_an_error_is_an_object_too(capsys, scene, tmp_path):
+    bigger = dented(80, [], center=(160.0, 120.0))
+    (tmp_path / "big.json").write_text(json.dumps(bigger.tolist()))
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150", "--target",
+                         str(tmp_path / "big.json"), "--px-per-mm", "2", "--json")
+    assert code == 3 and json.loads(out) == {"error": err.strip().removeprefix("shapegrasp: "), "exit": 3}
+
+
+def test_a_negative_comma_list_is_an_option_value(capsys):
+    code, out, err = run(capsys, "simulate", "--backend", "fake", "--duration", "0.2", "--no-video",
+                         "--no-progress", "--misalign", "-20,0,0", "--json")
+    assert code == 0 and json.loads(out)["stop_reason"]
 
 
 def test_no_valid_grasp_exits_3_with_reason(capsys, scene, tmp_path):

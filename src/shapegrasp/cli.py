@@ -517,6 +517,8 @@ def main(argv=None):
     logging.getLogger("shapegrasp.mujoco").setLevel(logging.ERROR)
     parser = build_parser()
     args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else list(argv)))
+    if getattr(args, "out", None) is not None and not str(args.out).strip():
+        parser.error("--out must name a folder, got ''")
     message = None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -536,6 +538,8 @@ def main(argv=None):
             print(f"shapegrasp: warning: {w.message}", file=sys.stderr)
     if message:
         print(message, file=sys.stderr)
+        if getattr(args, "json", False):  # a script reading --json gets an object either way
+            print(json.dumps({"error": message.removeprefix("shapegrasp: ").removeprefix("error: "), "exit": code}))
     return code
 
 

@@ -195,6 +195,8 @@ def parse_spec(spec):
         if not eq:
             raise InvalidInput(f"target spec '{text}': '{part}' is not key=value")
         key = key.strip()
+        if key in params:
+            raise InvalidInput(f"target spec '{text}': {key} is given twice")
         if key == "path":
             params[key] = value.strip()
             continue
