@@ -19,7 +19,6 @@ from shapegrasp.recording import MSG_DEFS, RunLog, msg_package_files, read_log, 
 pytestmark = pytest.mark.slow  # a MuJoCo run and a killed subprocess; make test runs them
 
 COARSE = {"mesh_size": 0.01}
-LIVE_ONLY = set()  # every key of the live summary comes back from the log (timings and thresholds with the stop)
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +54,7 @@ def test_round_trip_and_replay_match_the_live_run(live, tmp_path):
     np.testing.assert_allclose([r["error_px"] + [r["global_mse"]] for r in data.rows], live_rows, atol=1e-3)
     replayed = replay(out / "rosbag", tmp_path)
     for key, value in summary.items():
-        if key not in LIVE_ONLY:
-            assert replayed[key] == value, key
+        assert replayed[key] == value, key  # every key, timings and thresholds too (logged with the stop)
     assert (tmp_path / "fig6_errors.png").is_file() and (tmp_path / "fig5_sequence.png").is_file()
 
 

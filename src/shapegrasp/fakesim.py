@@ -82,6 +82,7 @@ from . import soft_objects
 from .cameras.sources import Source
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, SimulationUnstable
+from .hands.base import Pad
 from .kinematics import bh8
 
 __all__ = ["FakeConfig", "FakeScene", "FakeHand", "FakeCamera"]
@@ -444,19 +445,17 @@ class FakeScene:
                 out[i] = (cfg.open_mm - cfg.tip_radius_mm - key) / cfg.mm_per_rad
         return out
 
-    def _drop(self, lateral):
-        """How far the pad's end lies behind its leading face at `lateral` from its line (mm; inf beside it)."""
-        cfg = self.config
-        e = np.maximum(np.abs(lateral) - cfg.pad_flat_half_mm, 0.0)
-        with np.errstate(invalid="ignore"):
-            return np.where(e <= cfg.tip_radius_mm, cfg.tip_radius_mm - np.sqrt(cfg.tip_radius_mm**2 - e * e), np.inf)
+    @property
+    def pad(self):
+        """The fingertip's end seen from above (mm), as the hand models describe it."""
+        return Pad(self.config.pad_flat_half_mm, self.config.tip_radius_mm)
 
     def _touch(self, points, p, d):
         """Where a pad closing along ``p + t d`` first meets `points`: its leading face's ``t`` then, and the
         point's index (``-inf``, -1 when no point lies ahead under the pad)."""
         rel = points - p
         t = rel @ d
-        key = np.where(t > 0, t - self._drop(rel[:, 1] * d[0] - rel[:, 0] * d[1]), -np.inf)
+        key = np.where(t > 0, t - self.pad.drop(rel[:, 1] * d[0] - rel[:, 0] * d[1]), -np.inf)
         k = int(np.argmax(key))
         return (float(key[k]), k) if np.isfinite(key[k]) else (-np.inf, -1)
 
@@ -525,11 +524,12 @@ class FakeScene:
         current = self.displacement @ rot.T
         current += (target - current) * (1.0 - np.exp(-dt / cfg.relax_s))
         world = self._rest_world() + current
+        pad = self.pad
         for tip, (p, d) in zip(self.tip_centres(), (lines[f] for f in Hand.finger_names)):
             rel = world - p
             t = rel @ d
             centre = float((tip - p) @ d)
-            surface = centre - cfg.tip_radius_mm + self._drop(rel[:, 1] * d[0] - rel[:, 0] * d[1])
+            surface = centre - cfg.tip_radius_mm + pad.drop(rel[:, 1] * d[0] - rel[:, 0] * d[1])
             inside = (t > surface) & (t < centre + cfg.tip_radius_mm)
             if inside.any():
                 world[inside] -= (t[inside] - surface[inside])[:, None] * d

@@ -371,10 +371,9 @@ def _phase_deg(x, y):
 def _bin_farthest(dx, dy, flat, n_out):
     """The farthest of the points ``(dx, dy)`` (float32, relative to their anchor) in each output slot.
 
-    A point's slot is ``flat + k``, with ``k`` its angle bin (bin ``k`` of `n_bins` is centred on
-    ``k * 360 / n_bins`` deg, as in :func:`shapegrasp.polar.polar_profile`); `flat` must already hold
-    each point's row offset minus its window's first bin, and `n_out` the slots, the last of which
-    gathers the points that fall outside every window. Returns the distances ``(n_out,)``, -1 where none.
+    `flat` holds each point's slot (its row's offset plus its angle bin, bin ``k`` of `n_bins` centred on
+    ``k * 360 / n_bins`` deg as in :func:`shapegrasp.polar.polar_profile`), `n_out` the slots, the last
+    of which gathers the points that count nowhere. Returns the distances ``(n_out,)``, -1 where none.
     """
     r = cv2.magnitude(dx, dy).reshape(dx.shape)
     out = np.full(n_out, -1.0, np.float32)
@@ -390,10 +389,10 @@ def _angle_bins(dx, dy, n_bins):
     return ang.astype(np.int32)
 
 
-def _fill_gaps(out, circular):
-    """A bin between two hit bins that no point fell in: interpolated (one-bin gaps only); NaN where none."""
-    edge = (out[:, -1:], out[:, :1]) if circular else (np.full((len(out), 1), -1.0, out.dtype),) * 2
-    ext = np.concatenate([edge[0], out, edge[1]], axis=1)
+def _fill_gaps(out):
+    """A bin between two hit bins that no point fell in, circularly: interpolated (one-bin gaps only); NaN
+    where none."""
+    ext = np.concatenate([out[:, -1:], out, out[:, :1]], axis=1)
     prev, nxt = ext[:, :-2], ext[:, 2:]
     gap = np.minimum(prev, nxt) >= 0
     gap &= out < 0
@@ -478,10 +477,6 @@ class _Problem:
         self.bump_half_deg = float(half_deg)
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
         self.pad = model.pad.scaled(px_per_mm) if model.pad is not None and px_per_mm is not None else None
-        self._touch_points = None
-        if self.pad is not None:
-            touch = densify(initial, 1.0) - self.palm
-            self._touch_points = (*_sorted_run(touch[:, 0], touch[:, 1]), float(np.hypot(*touch.T).max()))
         self.touch_depth = TOUCH_DEPTH_MM * px_per_mm if px_per_mm is not None else 0.0
         self._edges, self._blocks = _stacked_edges([initial, desired])
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
@@ -489,14 +484,15 @@ class _Problem:
         # (x, y) relative to the palm centre, float32: binning needs no more
         dense = [densify(initial, 1.0), densify(desired, 1.0)]
         self._dense = _points(dense, self.palm)
+        self._touch_points = None  # every px of Ci, sorted by angle about the palm centre, for the pads' touches
+        if self.pad is not None:
+            touch = dense[0] - self.palm
+            self._touch_points = (*_sorted_run(touch[:, 0], touch[:, 1]), float(np.hypot(*touch.T).max()))
         sx, sy, snth = _points([v[::max(1, int(2.0 * len(v) / perimeter(c)))] for v, c in zip(dense, (initial, desired))],
                                self.palm)
-        ang = _phase_deg(sx, sy).astype(float)
-        order = np.argsort(ang, kind="stable")
-        # sorted by angle about the palm centre, the angles twice over (+360 deg) for runs that wrap
-        twice = np.concatenate([order, order])
-        self._sparse = (sx[twice], sy[twice], snth[twice].astype(np.float32),
-                        np.concatenate([ang[order], ang[order] + 360.0, [1e9]]), float(np.hypot(sx, sy).max()))
+        x2, y2, ang, order = _sorted_run(sx, sy)
+        self._sparse = (x2, y2, snth[np.concatenate([order, order])].astype(np.float32), ang,
+                        float(np.hypot(sx, sy).max()))
 
     # -- where rays meet the contours ---------------------------------------
     def cast(self, origins, directions):
@@ -508,7 +504,7 @@ class _Problem:
         """Each anchor's farthest crossing of ``Ci`` and ``Cd`` in every bin: two ``(A, n_bins)``, NaN if none."""
         px, py, nth, pang, rmax = self._sparse
         rel = (anchors - self.palm).astype(np.float32)
-        n_rows, n_pts = len(anchors), len(px) // 2
+        n_rows = len(anchors)
         width = n_bins + 1  # bin n_bins is bin 0 again: folded below
         # Only the points ahead of an anchor count: those in the half-plane it faces, away from the palm centre
         # (F1/F2 point at most 90 deg from their pivot's side; an anchor at the palm centre sees every point).
@@ -518,12 +514,8 @@ class _Problem:
         beta = np.rad2deg(np.arctan2(rel[:, 1], rel[:, 0])) % 360.0
         half = np.where(rho > 0, np.rad2deg(np.arccos(np.minimum(rho / max(rmax, 1e-9), 1.0))) + 1.0, 180.0)
         half = np.minimum(half, 180.0)
-        start = (beta - half) % 360.0
-        lo = np.searchsorted(pang, start)
-        hi = np.searchsorted(pang, start + 2.0 * half)
-        count = np.minimum(hi, lo + n_pts) - lo
-        # every (anchor, point) pair of those: the points are stored twice over, so a run needs no wrapping
-        pair_pt = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - lo, count)
+        lo, count = _runs(pang, (beta - half) % 360.0, 2.0 * half)
+        pair_pt, _ = _expand(lo, count)  # every (anchor, point) pair of those (the points stored twice over)
         ax, ay = np.repeat(rel[:, 0], count), np.repeat(rel[:, 1], count)
         dx = px.take(pair_pt) - ax
         dy = py.take(pair_pt) - ay
@@ -538,11 +530,9 @@ class _Problem:
         ay *= dy
         ax += ay
         flat[ax < np.repeat((-1e-9 * rho).astype(np.float32), count)] = 2 * n_rows * width  # the spare slot
-        out = np.full(2 * n_rows * width + 1, -1.0, np.float32)
-        np.maximum.at(out, flat, cv2.magnitude(dx, dy).ravel())
-        prof = out[:-1].reshape(2 * n_rows, width)
+        prof = _bin_farthest(dx, dy, flat, 2 * n_rows * width + 1)[:-1].reshape(2 * n_rows, width)
         np.maximum(prof[:, 0], prof[:, n_bins], out=prof[:, 0])
-        prof = _fill_gaps(prof[:, :n_bins], circular=True)
+        prof = _fill_gaps(prof[:, :n_bins])
         return prof[:n_rows], prof[n_rows:]
 
     def group_profiles(self, rays, group, centre, n_bins, h):
