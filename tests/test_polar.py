@@ -88,7 +88,7 @@ def test_polar_round_trip(terms, step):
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([1.0, 0.5, 2.0, 0.1]))
 def test_bins_are_the_arctan2_bins(seed, step):
-    """The profile's bins (OpenCV's phase, np.arctan2 near bin edges) are exactly those np.arctan2 gives."""
+    """The profile's bins (the compiled kernel's atan2) are exactly those np.arctan2 gives."""
     rng = np.random.default_rng(seed)
     n = int(round(360 / step))
     t = np.sort(rng.uniform(0, 2 * np.pi, 500))

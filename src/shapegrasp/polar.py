@@ -23,9 +23,9 @@ angles where that happens is reported as ``multi_crossing_fraction``.
 from dataclasses import dataclass, field
 from functools import lru_cache
 
-import cv2
 import numpy as np
 
+from . import kernels
 from .errors import InvalidInput
 
 __all__ = ["PolarProfile", "polar_profile", "polar_profiles", "angle_grid", "wrap_deg", "densify"]
@@ -167,31 +167,6 @@ def _densify(xy, nxt, densify_px):
     return out, owner
 
 
-PHASE_TOL_DEG = 0.05  # (deg) OpenCV's phase is within 0.01 deg of atan2 (tests/test_polar.py checks it)
-
-
-def _angle_bins(dx, dy, n):
-    """``floor(atan2(dy, dx) * n / (2 pi) + 0.5) mod n`` of each point, exactly as :func:`numpy.arctan2` gives it.
-
-    OpenCV's ``phase`` (vectorised, many times faster than ``np.arctan2``) gives the bin of every point but
-    those within ``PHASE_TOL_DEG`` of a bin's edge, which ``np.arctan2`` decides.
-    """
-    margin = PHASE_TOL_DEG * n / 360.0  # in bins
-    if margin >= 0.25:  # fine grids: most points are near an edge
-        return np.floor(np.arctan2(dy, dx) * (n / (2.0 * np.pi)) + 0.5).astype(np.intp) % n
-    pos = cv2.phase(dx, dy, angleInDegrees=True).reshape(dx.shape)  # [0, 360)
-    pos *= n / 360.0
-    pos += 0.5  # >= 0.5: truncation is floor
-    k = pos.astype(np.intp)
-    pos -= k  # the position within the bin, in [0, 1)
-    pos -= 0.5
-    near = np.flatnonzero(np.abs(pos, out=pos) > 0.5 - margin)
-    if len(near):
-        k[near] = np.floor(np.arctan2(dy[near], dx[near]) * (n / (2.0 * np.pi)) + 0.5).astype(np.intp) % n
-    np.putmask(k, k >= n, 0)
-    return k
-
-
 def _crossings(ang, n):
     """How many contour edges each grid ray crosses.
 
@@ -260,24 +235,16 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     np.subtract(stacked[:, 0], x0, out=rel[0])
     np.subtract(stacked[:, 1], y0, out=rel[1])
     dx, dy = rel
-    r = np.sqrt(dx * dx + dy * dy)
-    owner = None
-    if densify_px:
-        # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
-        nxt = _closing(np.array(sizes))
-        limit = np.minimum(r, r.take(nxt))
-        limit *= np.deg2rad(360.0 / n)
-        np.maximum(limit, float(densify_px), out=limit)
-        dense, owner = _densify(rel, nxt, limit)
-        if owner is not None:
-            dx, dy = dense
-            r = np.sqrt(dx * dx + dy * dy)
-    k = _angle_bins(dx, dy, n)
-    if len(arrays) > 1:
-        offset = np.repeat(np.arange(len(arrays)) * n, sizes)
-        k += offset if owner is None else offset.take(owner)
-    binned = np.full((len(arrays), n), -1.0)
-    np.maximum.at(binned.reshape(-1), k, r)
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    densify_px = float(densify_px or 0.0)
+    # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
+    total = kernels.dense_count(dx, dy, starts, n, densify_px)
+    if total > MAX_DENSE_POINTS:
+        raise InvalidInput(
+            f"the contour is over {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} "
+            f"px allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
+        )
+    binned = kernels.polar_bins(dx, dy, starts, n, densify_px)
     if (binned < 0.0).any():
         for row in binned:
             filled = row >= 0.0

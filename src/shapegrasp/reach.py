@@ -103,6 +103,7 @@ from dataclasses import asdict, dataclass, fields
 import cv2
 import numpy as np
 
+from . import kernels
 from .contours import perimeter
 from .errors import InvalidInput, NoValidGrasp
 from .polar import densify, polar_profiles
@@ -350,43 +351,16 @@ def _stacked_edges(contours, size=16):
 
 
 def _points(contours, origin):
-    """The points of ``Ci`` and ``Cd`` for binning: ``x``, ``y`` (float32, relative to `origin`) and which
-    contour each is (0 or 1, int32)."""
-    p = np.vstack(contours).astype(np.float32) - np.asarray(origin, np.float32)
+    """The points of ``Ci`` and ``Cd`` for binning: ``x``, ``y`` (relative to `origin`) and which contour each
+    is (0 or 1, int32)."""
+    p = np.vstack(contours) - np.asarray(origin, float)
     which = np.repeat(np.arange(len(contours), dtype=np.int32), [len(c) for c in contours])
     return np.ascontiguousarray(p[:, 0]), np.ascontiguousarray(p[:, 1]), which
-
-
-def _unit_fast(deg):
-    """Cosine and sine of angles in degrees, shaped as `deg` (OpenCV's, within 1e-6: for the search only)."""
-    x, y = cv2.polarToCart(None, np.ascontiguousarray(deg, float), angleInDegrees=True)
-    return x.reshape(deg.shape), y.reshape(deg.shape)
 
 
 def _phase_deg(x, y):
     """``atan2(y, x)`` in degrees in [0, 360) (OpenCV's, within 0.01 deg: for binning only), shaped as `x`."""
     return cv2.phase(x, y, angleInDegrees=True).reshape(x.shape)
-
-
-def _bin_farthest(dx, dy, flat, n_out):
-    """The farthest of the points ``(dx, dy)`` (float32, relative to their anchor) in each output slot.
-
-    `flat` holds each point's slot (its row's offset plus its angle bin, bin ``k`` of `n_bins` centred on
-    ``k * 360 / n_bins`` deg as in :func:`shapegrasp.polar.polar_profile`), `n_out` the slots, the last
-    of which gathers the points that count nowhere. Returns the distances ``(n_out,)``, -1 where none.
-    """
-    r = cv2.magnitude(dx, dy).reshape(dx.shape)
-    out = np.full(n_out, -1.0, np.float32)
-    np.maximum.at(out, flat.ravel(), r.ravel())
-    return out
-
-
-def _angle_bins(dx, dy, n_bins):
-    """Each point's angle bin in [0, n_bins] (n_bins is bin 0 again), int32, shaped as `dx`."""
-    ang = cv2.phase(dx, dy, angleInDegrees=True).reshape(dx.shape)
-    ang *= n_bins / 360.0
-    ang += 0.5
-    return ang.astype(np.int32)
 
 
 def _fill_gaps(out):
@@ -440,12 +414,6 @@ def _runs(ang, start_deg, span_deg):
     return lo, np.minimum(hi, lo + (len(ang) - 1) // 2) - lo
 
 
-def _expand(first, count):
-    """Each run's indices, run after run, and the run each belongs to."""
-    owner = np.repeat(np.arange(len(count)), count)
-    return np.arange(count.sum()) - np.repeat(np.cumsum(count) - count - first, count), owner
-
-
 class _Problem:
     """What every evaluation of one selection shares: contours, D, the bump."""
 
@@ -471,7 +439,7 @@ class _Problem:
         # KD[i] = sum_j k[j] D[i + j], circularly
         padded = np.concatenate([d[-len(j) // 2 + 1:], d, d[: len(j) // 2]]) if len(j) > 1 else d
         self.kd = np.convolve(padded, k[::-1], mode="valid")[: self.n]
-        self._kd_ext = np.concatenate([self.kd, self.kd[:2]])  # for _kd_at, which reads bins i and i + 1 <= n
+        self._kd_ext = np.concatenate([self.kd, self.kd[:2]])  # the kernels read bins i and i + 1 <= n
         self._d_ext = np.concatenate([d, d[:2]])
         self.k2 = float(np.sum(k * k))
         self.bump_half_deg = float(half_deg)
@@ -479,9 +447,14 @@ class _Problem:
         self.pad = model.pad.scaled(px_per_mm) if model.pad is not None and px_per_mm is not None else None
         self.touch_depth = TOUCH_DEPTH_MM * px_per_mm if px_per_mm is not None else 0.0
         self._edges, self._blocks = _stacked_edges([initial, desired])
+        pad = self.pad if self.pad is not None else model.pad  # (no pad without a scale: unused then)
+        self._params = (float(self.center[0]), float(self.center[1]), self.r_mean, float(self.graze_cos), self.n,
+                        self.k2, float(settings.preload_px), float(settings.balance_weight),
+                        float(settings.travel_weight), self.pad is not None,
+                        float(pad.flat_half) if pad is not None else 0.0, float(pad.radius) if pad is not None else 0.0,
+                        self._kd_ext, self._d_ext)
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
         # coarse pass's (a 4 deg bin is 2.8 px wide 40 px from its anchor, nearer than most contacts)
-        # (x, y) relative to the palm centre, float32: binning needs no more
         dense = [densify(initial, 1.0), densify(desired, 1.0)]
         self._dense = _points(dense, self.palm)
         self._touch_points = None  # every px of Ci, sorted by angle about the palm centre, for the pads' touches
@@ -491,49 +464,32 @@ class _Problem:
         sx, sy, snth = _points([v[::max(1, int(2.0 * len(v) / perimeter(c)))] for v, c in zip(dense, (initial, desired))],
                                self.palm)
         x2, y2, ang, order = _sorted_run(sx, sy)
-        self._sparse = (x2, y2, snth[np.concatenate([order, order])].astype(np.float32), ang,
+        self._sparse = (x2, y2, snth[np.concatenate([order, order])], ang,
                         float(np.hypot(sx, sy).max()))
 
     # -- where rays meet the contours ---------------------------------------
     def cast(self, origins, directions):
         """Exact farthest crossing of rays with ``Ci`` and with ``Cd``: distances (2, R), unit normals (2, R, 2)."""
-        dist, normal = _cast(*self._edges, origins, directions, self._blocks)
-        return dist.reshape(2, -1), normal.reshape(2, -1, 2)
+        (p, e, tangent), (centre, radius, size, owner, n_contours) = self._edges, self._blocks
+        return kernels.cast(p, e, tangent, centre, radius[0], owner, size, n_contours,
+                            np.ascontiguousarray(origins, float), np.ascontiguousarray(directions, float))
 
     def coarse_profiles(self, anchors, n_bins):
         """Each anchor's farthest crossing of ``Ci`` and ``Cd`` in every bin: two ``(A, n_bins)``, NaN if none."""
         px, py, nth, pang, rmax = self._sparse
-        rel = (anchors - self.palm).astype(np.float32)
-        n_rows = len(anchors)
-        width = n_bins + 1  # bin n_bins is bin 0 again: folded below
+        rel = np.asarray(anchors, float) - self.palm
         # Only the points ahead of an anchor count: those in the half-plane it faces, away from the palm centre
         # (F1/F2 point at most 90 deg from their pivot's side; an anchor at the palm centre sees every point).
         # For an anchor rho from the palm centre, at angle beta about it, those lie within acos(rho / r_max) of
         # beta: a run of the points sorted by angle.
-        rho = np.hypot(rel[:, 0], rel[:, 1]).astype(float)
+        rho = np.hypot(rel[:, 0], rel[:, 1])
         beta = np.rad2deg(np.arctan2(rel[:, 1], rel[:, 0])) % 360.0
         half = np.where(rho > 0, np.rad2deg(np.arccos(np.minimum(rho / max(rmax, 1e-9), 1.0))) + 1.0, 180.0)
         half = np.minimum(half, 180.0)
         lo, count = _runs(pang, (beta - half) % 360.0, 2.0 * half)
-        pair_pt, _ = _expand(lo, count)  # every (anchor, point) pair of those (the points stored twice over)
-        ax, ay = np.repeat(rel[:, 0], count), np.repeat(rel[:, 1], count)
-        dx = px.take(pair_pt) - ax
-        dy = py.take(pair_pt) - ay
-        # each pair's slot: its angle bin, plus its row's and its contour's offsets (exact in float32: < 2^24)
-        pos = _phase_deg(dx, dy)
-        pos *= n_bins / 360.0
-        pos += np.repeat(np.arange(n_rows, dtype=np.float32) * width + 0.5, count)
-        pos += (nth * np.float32(n_rows * width)).take(pair_pt)
-        flat = pos.astype(np.int32)
-        # ahead: (p - a) . a >= 0
-        ax *= dx
-        ay *= dy
-        ax += ay
-        flat[ax < np.repeat((-1e-9 * rho).astype(np.float32), count)] = 2 * n_rows * width  # the spare slot
-        prof = _bin_farthest(dx, dy, flat, 2 * n_rows * width + 1)[:-1].reshape(2 * n_rows, width)
-        np.maximum(prof[:, 0], prof[:, n_bins], out=prof[:, 0])
-        prof = _fill_gaps(prof[:, :n_bins])
-        return prof[:n_rows], prof[n_rows:]
+        prof = kernels.anchor_profiles(px, py, nth, lo, count, rel, n_bins)
+        prof = _fill_gaps(prof.reshape(2 * len(rel), n_bins))
+        return prof[:len(rel)], prof[len(rel):]
 
     def group_profiles(self, rays, group, centre, n_bins, h):
         """Profiles in narrow windows for groups of nearby rays, each group's seen from one reference anchor.
@@ -574,22 +530,10 @@ class _Problem:
         first = np.floor((dirs[centre] + lo - shift) / step + 0.5).astype(np.intp) - (h + 1)  # window's first bin
         width = int(np.max(np.ceil((hi - lo + 2 * shift) / step) + 2 * (h + 1) + 2))
         col = (dirs - first[g] * step) % 360.0 / step  # fractional: bin k is centred on k * step
-        # every dense point from every reference anchor (relative to the palm centre, float32)
+        # every dense point from every reference anchor (relative to the palm centre)
         px, py, nth = self._dense
-        ref = (anchor[centre] - self.palm).astype(np.float32)
-        dx = px[None, :] - ref[:, :1]
-        dy = py[None, :] - ref[:, 1:]
-        k = _angle_bins(dx, dy, n)
-        k -= (first % n).astype(np.int32)[:, None]
-        k %= n
-        outside = k >= width
-        # only the points ahead of the anchor (see coarse_profiles): (p - a) . a >= 0, to rounding
-        dot = dx * ref[:, :1]
-        dot += dy * ref[:, 1:]
-        outside |= dot < (-1e-9 * np.hypot(ref[:, 0], ref[:, 1])).astype(np.float32)[:, None]
-        k += (np.arange(n_groups, dtype=np.int32) * width)[:, None] + nth * np.int32(n_groups * width)
-        k[outside] = 2 * n_groups * width  # the spare slot
-        prof = _bin_farthest(dx, dy, k, 2 * n_groups * width + 1)[:-1].reshape(2 * n_groups, width)
+        prof = kernels.window_profiles(px, py, nth, anchor[centre] - self.palm, first, n, width)
+        prof = prof.reshape(2 * n_groups, width)
         prof = _fill_short_gaps(prof, max(1, int(round(2.0 / step))))  # up to 2 deg: 1 px seen 29 px away
         shape = rays.anchor_id.shape
         at = (g.reshape(shape), col.reshape(shape), d_par.reshape(shape), d_perp.reshape(shape))
@@ -599,32 +543,13 @@ class _Problem:
         """Scores of configurations from :meth:`group_profiles`: each ray's crossings read off its group's
         reference profile where the ray, shifted, crosses it (linear between bins)."""
         h = max(1, int(round(2.0 / step_deg)))  # slope over +-2 deg, as binned_scores
-        width = prof_i.shape[1]
-        g, col, d_par, d_perp = (a.T for a in at)  # (F, Q): numpy is fast along the long axis
-        base = g * width
-        to_bins = np.rad2deg(1.0) / step_deg
+        g, col, d_par, d_perp = at
+        return kernels.shifted_scores(prof_i, prof_d, g, col, d_par, d_perp, h, step_deg, *self._rays_args(rays))
 
-        def read(prof, x):
-            i = np.clip(np.floor(x), 0, width - 2).astype(np.intp)
-            w = np.clip(x - i, 0.0, 1.0)
-            flat = prof.ravel()
-            return flat.take(base + i) * (1.0 - w) + flat.take(base + i + 1) * w, i + (w > 0.5)
-
-        crossing = []
-        for prof in (prof_i, prof_d):
-            s0, _ = read(prof, col)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                x = col + d_perp / s0 * to_bins
-            x = np.where(np.isfinite(x), x, col)  # a ray that misses reads its own (empty) bin
-            s, nearest = read(prof, x)
-            crossing.append((s, nearest))
-        (s_ref, nearest), (s_t, _) = crossing
-        flat = prof_i.ravel()
-        lo = base + np.clip(nearest - h, 0, width - 1)
-        hi = base + np.clip(nearest + h, 0, width - 1)
-        slope = (flat.take(hi) - flat.take(lo)) * (1.0 / np.deg2rad(2 * h * step_deg))
-        norm = 1.0 / np.sqrt(s_ref * s_ref + slope * slope)
-        return self._score(rays, s_ref - d_par, s_t - d_par, s_ref * norm, sin_inc=slope * norm)
+    def _rays_args(self, rays):
+        """What the score kernels take of `rays` and of the problem."""
+        return (rays.direction_deg, rays.anchor_id, rays.anchors, np.ascontiguousarray(rays.travel_px, float),
+                self._params)
 
     def evaluate(self, configs):
         """The exact model at `configs`, every number of it (ray-polygon crossings)."""
@@ -712,106 +637,26 @@ class _Problem:
         whole = (np.abs(w0) <= hw) & (s0 >= near) & (s0 <= far)
         span = np.where(whole | (span > 180.0), 360.0, span + 1.0)
         lo, count = _runs(ang, (start - 0.5) % 360.0, span)
-        idx, ray = _expand(lo, np.minimum(count, n_pts))
-        rx = x2.take(idx) - rel[:, 0].take(ray)
-        ry = y2.take(idx) - rel[:, 1].take(ray)
-        ux, uy = directions[:, 0].take(ray), directions[:, 1].take(ray)
-        s = rx * ux + ry * uy
-        w = ry * ux - rx * uy
-        key = np.where(s > 0, s - self.pad.drop(w), -np.inf)
-        top = np.full(len(origins), -np.inf)
-        np.maximum.at(top, ray, key)
-        patch = key >= top.take(ray) - self.touch_depth  # the first touch's patch: a pixel's jaggies do not move it
-        patch &= np.isfinite(key)
-        n = np.bincount(ray[patch], minlength=len(origins))
-        total = np.bincount(ray[patch], weights=w[patch], minlength=len(origins))
-        return np.where(np.isfinite(top), total / np.maximum(n, 1), 0.0)
+        return kernels.touch_lateral(x2, y2, ang, lo, np.minimum(count, n_pts), np.ascontiguousarray(rel),
+                                     np.ascontiguousarray(directions, float), self.pad.flat_half, self.pad.radius,
+                                     self.touch_depth)
 
     def binned_scores(self, rays, prof_i, prof_d, row, col, step_deg):
         """Scores of configurations from binned profiles: each ray's crossings are ``prof[row, col]``.
 
         A profile is ``(R, W)``; a full circle (``W * step_deg == 360``) wraps, a window does not (the
-        columns read lie inside it).
+        columns read lie inside it). The incidence comes from the slope over +-2 deg (pixel jaggies make
+        neighbouring bins noisy).
+
+        The score is the model of :meth:`evaluate`, computed for the reachable configurations only, from
+        each finger's crossings and incidence; the signed sine of the incidence (> 0 where the contour lies
+        farther out on the ray's left) places a pad's touch (:meth:`~shapegrasp.hands.base.Pad.touch_on_circle`
+        on the object's mean radius).
         """
-        h = max(1, int(round(2.0 / step_deg)))  # slope over +-2 deg: pixel jaggies make neighbouring bins noisy
-        width = prof_i.shape[1]
-        if width * step_deg >= 360.0 - 1e-9:  # full circle: pad h bins on each side instead of wrapping
-            prof_i = np.hstack([prof_i[:, -h:], prof_i, prof_i[:, :h]])
-            prof_d = np.hstack([prof_d[:, -h:], prof_d, prof_d[:, :h]])
-            col = col + h
-            width += 2 * h
-        flat = (row * width + col).T.copy()  # (F, Q): numpy is fast along the long axis
-        pi, pd = prof_i.ravel(), prof_d.ravel()
-        s_c, s_t = pi.take(flat), pd.take(flat)
-        slope = (pi.take(flat + h) - pi.take(flat - h)) * (1.0 / np.deg2rad(2 * h * step_deg))
-        norm = 1.0 / np.sqrt(s_c * s_c + slope * slope)
-        cos_inc = s_c * norm
-        return self._score(rays, s_c, s_t, cos_inc, sin_inc=slope * norm)
-
-    def _score(self, rays, s_c, s_t, cos_inc, sin_inc=None):
-        """The score alone (the search's passes), from each finger's crossings and incidence, all ``(F, Q)``.
-
-        The same model as :meth:`evaluate`, computed for the reachable configurations only. `sin_inc` (signed:
-        > 0 where the contour lies farther out on the ray's left) places a pad's touch
-        (:meth:`~shapegrasp.hands.base.Pad.touch_on_circle` on the object's mean radius); without it, or
-        without a pad, the finger touches on its ray.
-        """
-        st = self.settings
-        lo, hi = rays.travel_px[:, :1], rays.travel_px[:, 1:]
-        s_face = s_c
-        lateral = None
-        if self.pad is not None and sin_inc is not None:
-            lateral, along, sin_b = self.pad.touch_on_circle(sin_inc, self.r_mean)
-            cos_inc = np.sqrt(1.0 - sin_b * sin_b)  # the incidence where the pad touches
-            s_face = s_c + along - self.pad.drop(lateral)
-            s_c = s_c + along  # the touch, along the ray
-        with np.errstate(invalid="ignore"):
-            ok = ((s_face >= lo) & (s_face <= hi) & (cos_inc >= self.graze_cos)).all(axis=0)
-        out = np.full(len(ok), -np.inf)
-        if not ok.any():
-            return out
-        s_c, s_t, cos_inc, s_face = s_c[:, ok], s_t[:, ok], cos_inc[:, ok], s_face[:, ok]
-        ux, uy = _unit_fast(rays.direction_deg[ok].T)
-        aid = rays.anchor_id[ok].T
-        target_s = np.where(np.isfinite(s_t), s_t, lo)
-        wanted = s_c - target_s
-        ax = rays.anchors[:, 0].take(aid) + s_c * ux - self.center[0]  # the contact's arm about the centre
-        ay = rays.anchors[:, 1].take(aid) + s_c * uy - self.center[1]
-        if lateral is not None:  # the touch, beside the ray; its push is D there, along the finger
-            lateral = lateral[:, ok]
-            ax -= lateral * uy
-            ay += lateral * ux
-        theta = _phase_deg(ax, ay)
-        if lateral is not None:
-            wanted = self._kd_at(theta, self._d_ext) / np.maximum(cos_inc, 0.5)
-        push = np.minimum(wanted, s_face - lo)
-        over = np.maximum(wanted - push, 0.0)
-        pushed = np.maximum(push, 0.0)
-        delta = pushed * cos_inc
-        kd = self._kd_at(theta)
-        reduction = ((2 * delta * kd - delta * delta * self.k2) * (1.0 / self.n)).sum(axis=0)
-        m = delta + st.preload_px
-        fx, fy = -m * ux, -m * uy
-        nfx, nfy = fx.sum(axis=0), fy.sum(axis=0)
-        torque = (ax * fy - ay * fx).sum(axis=0)
-        imbalance = (np.sqrt(nfx * nfx + nfy * nfy) + np.abs(torque) / self.r_mean) / m.sum(axis=0)
-        pushed = pushed.sum(axis=0)
-        over = over.sum(axis=0)
-        over_frac = np.where(pushed > 0, over / np.maximum(pushed, 1e-9), over > 0)
-        score = reduction * (1 - st.balance_weight * np.minimum(imbalance, 1.0))
-        score *= 1 - st.travel_weight * np.minimum(over_frac, 1.0)
-        out[ok] = score
-        return out
-
-    def _kd_at(self, theta_deg, table=None):
-        """The bump-weighted D (or `table`, D itself) at angles in [0, 360) deg, linearly interpolated on its
-        regular grid, circularly."""
-        table = self._kd_ext if table is None else table
-        x = theta_deg * (self.n / 360.0)
-        i = np.floor(x)
-        w = x - i
-        i = i.astype(np.intp)
-        return table.take(i) * (1.0 - w) + table.take(i + 1) * w
+        h = max(1, int(round(2.0 / step_deg)))
+        wrap = prof_i.shape[1] * step_deg >= 360.0 - 1e-9
+        return kernels.binned_scores(prof_i, prof_d, np.ascontiguousarray(row), np.ascontiguousarray(col), h,
+                                     step_deg, wrap, *self._rays_args(rays))
 
 
 def _wrap(configs, bounds, names, periodic):

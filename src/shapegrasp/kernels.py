@@ -1,0 +1,388 @@
+"""Compiled loops of the selection (numba): binning, ray casting and scoring.
+
+Each kernel does in one pass what a chain of numpy calls did with an array
+for every step: the selection's inner loops are many short passes over a few
+thousand rays or points, where numpy's per-call overhead, not arithmetic, is
+the cost. The kernels are plain loops over arrays (no Python objects), each
+the literal form of the numpy it replaces; their callers
+(:mod:`shapegrasp.polar`, :mod:`shapegrasp.reach`) keep the documentation
+of the model. Compiled once per machine (``cache=True`` keeps the machine
+code beside this file, or in numba's cache folder if that is read-only).
+
+Angles in the reach search's kernels come from a polynomial ``atan2``
+(:func:`_phase`, within 2e-5 deg: they only choose where to look); the polar
+profiles (:func:`polar_bins`) use libm's ``atan2`` exactly, as
+:func:`numpy.arctan2` does.
+"""
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = [
+    "dense_count", "polar_bins", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
+    "cast", "touch_lateral",
+]
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
+
+_DEG = 180.0 / math.pi
+
+
+# atan(a) on [0, 1] as a * P(a^2), least squares on 20,001 Chebyshev nodes: within 1.6e-5 deg (2.7e-7 rad)
+_ATAN = (0.9999966346192142, -0.33318302605675815, 0.19813210704816367, -0.13247511695098874,
+         0.07981099678077024, -0.03372575308308169, 0.006842562354743495)
+
+
+@_jit
+def _phase(x, y):
+    """``atan2(y, x)`` in degrees in [0, 360), within 2e-5 deg (a polynomial: 4x faster than libm's)."""
+    ax, ay = abs(x), abs(y)
+    big, small = (ax, ay) if ax >= ay else (ay, ax)
+    if big == 0.0:
+        return 0.0
+    a = small / big
+    s = a * a
+    c = _ATAN
+    t = a * (c[0] + s * (c[1] + s * (c[2] + s * (c[3] + s * (c[4] + s * (c[5] + s * c[6]))))))
+    if ay > ax:
+        t = 0.5 * math.pi - t
+    if x < 0.0:
+        t = math.pi - t
+    if y < 0.0:
+        t = 2.0 * math.pi - t
+    return t * _DEG
+
+
+@_jit
+def _drop(lateral, flat_half, radius):
+    """A pad's drop behind its face at `lateral` (:meth:`shapegrasp.hands.base.Pad.drop`)."""
+    e = abs(lateral) - flat_half
+    if e < 0.0:
+        e = 0.0
+    if e > radius:
+        return math.inf
+    return radius - math.sqrt(radius * radius - e * e)
+
+
+# -- polar profiles (shapegrasp.polar) ---------------------------------------
+@_jit
+def _edge_count(dx, dy, rx, ry, n, densify_px):
+    """Points an edge is cut into: at most `densify_px` apart or a bin's width at its nearer end."""
+    ex, ey = rx - dx, ry - dy
+    limit = min(math.sqrt(dx * dx + dy * dy), math.sqrt(rx * rx + ry * ry)) * (2.0 * math.pi / n)
+    if limit < densify_px:
+        limit = densify_px
+    sq = ex * ex + ey * ey
+    if not sq > limit * limit:
+        return 1
+    return max(1, int(math.ceil(math.sqrt(sq) / limit)))
+
+
+@_jit
+def dense_count(x, y, starts, n, densify_px):
+    """How many points :func:`polar_bins` bins: the polygons' vertices once densified."""
+    total = 0
+    for c in range(len(starts) - 1):
+        a, b = starts[c], starts[c + 1]
+        for i in range(a, b):
+            j = i + 1 if i + 1 < b else a
+            total += _edge_count(x[i], y[i], x[j], y[j], n, densify_px) if densify_px > 0 else 1
+    return total
+
+
+@_jit
+def polar_bins(x, y, starts, n, densify_px):
+    """Farthest point of each polygon in each of `n` angle bins, -1 where none: ``(K, n)``.
+
+    `x`, `y` are the vertices relative to the centre, polygon after polygon (polygon ``c`` is
+    ``starts[c]:starts[c + 1]``). Each edge is cut into equal parts (:func:`_edge_count`, none with
+    ``densify_px = 0``); bin ``k`` holds the angles ``[k - 1/2, k + 1/2) * 360 / n``.
+    """
+    k_out = len(starts) - 1
+    out = np.full((k_out, n), -1.0)
+    scale = n / (2.0 * math.pi)
+    for c in range(k_out):
+        a, b = starts[c], starts[c + 1]
+        for i in range(a, b):
+            j = i + 1 if i + 1 < b else a
+            x0, y0 = x[i], y[i]
+            ex, ey = x[j] - x0, y[j] - y0
+            m = _edge_count(x0, y0, x[j], y[j], n, densify_px) if densify_px > 0 else 1
+            for t in range(m):
+                f = t / m
+                px, py = x0 + ex * f, y0 + ey * f
+                k = int(math.floor(math.atan2(py, px) * scale + 0.5)) % n
+                r = math.sqrt(px * px + py * py)
+                if r > out[c, k]:
+                    out[c, k] = r
+    return out
+
+
+# -- binned profiles of the reach search (shapegrasp.reach) -----------------
+@_jit
+def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
+    """Each anchor's farthest point of each contour per angle bin, among the points ahead of it.
+
+    `px`, `py` (points relative to the palm centre, stored twice over), `nth` (each point's contour, 0 or
+    1); anchor ``a`` (relative to the palm centre) looks at points ``first[a]:first[a] + count[a]`` and
+    keeps those with ``(p - a) . a >= 0``. Returns ``(2, A, n_bins)``, -1 where no point fell.
+    """
+    n_a = len(first)
+    out = np.full((2, n_a, n_bins), -1.0)
+    for a in range(n_a):
+        ax, ay = anchors[a, 0], anchors[a, 1]
+        limit = -1e-9 * math.sqrt(ax * ax + ay * ay)
+        for j in range(first[a], first[a] + count[a]):
+            dx, dy = px[j] - ax, py[j] - ay
+            if dx * ax + dy * ay < limit:
+                continue
+            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5)
+            if k >= n_bins:
+                k -= n_bins
+            r = math.sqrt(dx * dx + dy * dy)
+            c = nth[j]
+            if r > out[c, a, k]:
+                out[c, a, k] = r
+    return out
+
+
+@_jit
+def window_profiles(px, py, nth, refs, first, n_bins, width):
+    """Farthest point of each contour per bin in windows of `width` bins from reference anchors.
+
+    Window ``g`` starts at bin ``first[g]`` (of `n_bins` round the circle) and sees every point ahead of
+    ``refs[g]`` (relative to the palm centre, as `px`, `py`). Returns ``(2, G, width)``, -1 where none.
+    """
+    n_g = len(refs)
+    out = np.full((2, n_g, width), -1.0)
+    for g in range(n_g):
+        ax, ay = refs[g, 0], refs[g, 1]
+        limit = -1e-9 * math.sqrt(ax * ax + ay * ay)
+        f0 = first[g] % n_bins
+        for j in range(len(px)):
+            dx, dy = px[j] - ax, py[j] - ay
+            if dx * ax + dy * ay < limit:
+                continue
+            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5) - f0
+            k %= n_bins
+            if k >= width:
+                continue
+            r = math.sqrt(dx * dx + dy * dy)
+            c = nth[j]
+            if r > out[c, g, k]:
+                out[c, g, k] = r
+    return out
+
+
+# -- scores ------------------------------------------------------------------
+@_jit
+def _kd_at(table, n, theta):
+    x = theta * (n / 360.0)
+    i = int(math.floor(x))
+    w = x - i
+    return table[i] * (1.0 - w) + table[i + 1] * w
+
+
+@_jit
+def _score_one(s_c, s_t, cos_inc, sin_inc, ux, uy, anc, travel, p, face):
+    """One configuration's score from its fingers' crossings ``s_c``, ``s_t`` along their rays and incidence
+    (``cos_inc``, signed ``sin_inc``), their directions ``(ux, uy)`` and anchors (``anc``: x, y of each);
+    -inf if a finger cannot reach (see ``reach._Problem._score``). Overwrites the inputs; `face` is scratch."""
+    (cx, cy, r_mean, graze_cos, n, k2, preload, balance_w, travel_w, has_pad, flat_half, radius,
+     kd_ext, d_ext) = p
+    f_n = len(s_c)
+    for f in range(f_n):  # each finger's touch, and whether it can reach: -inf as soon as one cannot
+        s, ci, lateral = s_c[f], cos_inc[f], 0.0
+        face[f] = s
+        if has_pad:  # the pad's touch on a circle of the mean radius (Pad.touch_on_circle)
+            si = sin_inc[f]
+            a = abs(si) * r_mean
+            sin_b = min(max((a - flat_half) / (r_mean + radius), 0.0), 1.0)
+            sign = 1.0 if si > 0 else (-1.0 if si < 0 else 0.0)
+            lateral = sign * (a - r_mean * sin_b)
+            along = max(r_mean * (math.sqrt(1.0 - sin_b * sin_b) - math.sqrt(max(1.0 - si * si, 0.0))), 0.0)
+            ci = math.sqrt(1.0 - sin_b * sin_b)
+            face[f] = s + along - _drop(lateral, flat_half, radius)
+            s += along
+        if not (face[f] >= travel[f, 0] and face[f] <= travel[f, 1] and ci >= graze_cos):
+            return -math.inf
+        s_c[f], cos_inc[f], sin_inc[f] = s, ci, lateral  # sin_inc holds the touch's lateral offset from here
+    reduction = nfx = nfy = torque = total = pushed = over = 0.0
+    for f in range(f_n):
+        s, ci, lateral, x, y = s_c[f], cos_inc[f], sin_inc[f], ux[f], uy[f]
+        lo = travel[f, 0]
+        wanted = s - (s_t[f] if math.isfinite(s_t[f]) else lo)
+        ax = anc[2 * f] + s * x - cx - lateral * y  # the touch's arm about the centre
+        ay = anc[2 * f + 1] + s * y - cy + lateral * x
+        theta = _phase(ax, ay)
+        if has_pad:  # the push is D where the pad touches, along the finger
+            wanted = _kd_at(d_ext, n, theta) / max(ci, 0.5)
+        push = min(wanted, face[f] - lo)
+        if wanted - push > 0.0:
+            over += wanted - push
+        push = max(push, 0.0)
+        pushed += push
+        delta = push * ci
+        kd = _kd_at(kd_ext, n, theta)
+        reduction += (2.0 * delta * kd - delta * delta * k2) / n
+        m = delta + preload
+        fx, fy = -m * x, -m * y
+        nfx += fx
+        nfy += fy
+        torque += ax * fy - ay * fx
+        total += m
+    imbalance = (math.sqrt(nfx * nfx + nfy * nfy) + abs(torque) / r_mean) / total
+    if pushed > 0:
+        over_frac = over / max(pushed, 1e-9)
+    else:
+        over_frac = 1.0 if over > 0 else 0.0
+    return reduction * (1.0 - balance_w * min(imbalance, 1.0)) * (1.0 - travel_w * min(over_frac, 1.0))
+
+
+@_jit
+def binned_scores(prof_i, prof_d, row, col, h, step_deg, wrap, dir_deg, anchor_id, anchors, travel, p):
+    """Scores of `Q` configurations whose finger ``f`` crosses the contours at ``prof[row[q, f], col[q, f]]``
+    (rows of ``(R, W)`` profiles, NaN where none; `wrap`: the columns go round the circle), with the
+    incidence from the slope over ``col +- h``."""
+    q_n, f_n = row.shape
+    width = prof_i.shape[1]
+    inv = 1.0 / (2 * h * step_deg / _DEG)
+    out = np.empty(q_n)
+    s_c, s_t, ci, si = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n)
+    ux, uy, face, anc = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(2 * f_n)
+    for q in range(q_n):
+        for f in range(f_n):
+            r, c = row[q, f], col[q, f]
+            c_hi, c_lo = c + h, c - h
+            if wrap:
+                c_hi %= width
+                c_lo %= width
+            s = prof_i[r, c]
+            slope = (prof_i[r, c_hi] - prof_i[r, c_lo]) * inv
+            norm = 1.0 / math.sqrt(s * s + slope * slope)
+            s_c[f], s_t[f], ci[f], si[f] = s, prof_d[r, c], s * norm, slope * norm
+            t = dir_deg[q, f] / _DEG
+            ux[f], uy[f] = math.cos(t), math.sin(t)
+            a = anchor_id[q, f]
+            anc[2 * f], anc[2 * f + 1] = anchors[a, 0], anchors[a, 1]
+        out[q] = _score_one(s_c, s_t, ci, si, ux, uy, anc, travel, p, face)
+    return out
+
+
+@_jit
+def _read(prof, g, x, width):
+    i = min(max(int(math.floor(x)), 0), width - 2)
+    w = min(max(x - i, 0.0), 1.0)
+    return prof[g, i] * (1.0 - w) + prof[g, i + 1] * w, i + (1 if w > 0.5 else 0)
+
+
+@_jit
+def shifted_scores(prof_i, prof_d, group, col, d_par, d_perp, h, step_deg, dir_deg, anchor_id, anchors, travel, p):
+    """Scores of configurations whose rays are read off their group's reference profile (``(G, W)``
+    windows), shifted by ``d_perp`` across and ``d_par`` along (see ``reach._Problem.group_profiles``)."""
+    q_n, f_n = group.shape
+    width = prof_i.shape[1]
+    to_bins = _DEG / step_deg
+    inv = 1.0 / (2 * h * step_deg / _DEG)
+    out = np.empty(q_n)
+    s_c, s_t, ci, si = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n)
+    ux, uy, face, anc = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(2 * f_n)
+    for q in range(q_n):
+        for f in range(f_n):
+            g, c0, dp, dn = group[q, f], col[q, f], d_par[q, f], d_perp[q, f]
+            s0, _ = _read(prof_i, g, c0, width)
+            x = c0 + dn / s0 * to_bins
+            if not math.isfinite(x):
+                x = c0
+            s_ref, nearest = _read(prof_i, g, x, width)
+            s0, _ = _read(prof_d, g, c0, width)
+            x = c0 + dn / s0 * to_bins
+            if not math.isfinite(x):
+                x = c0
+            s_tgt, _ = _read(prof_d, g, x, width)
+            lo = min(max(nearest - h, 0), width - 1)
+            hi = min(max(nearest + h, 0), width - 1)
+            slope = (prof_i[g, hi] - prof_i[g, lo]) * inv
+            norm = 1.0 / math.sqrt(s_ref * s_ref + slope * slope)
+            s_c[f], s_t[f], ci[f], si[f] = s_ref - dp, s_tgt - dp, s_ref * norm, slope * norm
+            t = dir_deg[q, f] / _DEG
+            ux[f], uy[f] = math.cos(t), math.sin(t)
+            a = anchor_id[q, f]
+            anc[2 * f], anc[2 * f + 1] = anchors[a, 0], anchors[a, 1]
+        out[q] = _score_one(s_c, s_t, ci, si, ux, uy, anc, travel, p, face)
+    return out
+
+
+# -- exact rays ----------------------------------------------------------------
+@_jit
+def cast(p, e, tangent, centre, radius, owner, size, n_contours, origins, directions):
+    """Farthest crossing of each ray with each polygon (see ``reach._cast``): distances ``(K, R)`` (NaN if
+    none) and unit normals ``(K, R, 2)``, each ray tested against the runs of `size` edges whose bounding
+    circle its line meets."""
+    n_r = len(origins)
+    dist = np.full((n_contours, n_r), -math.inf)
+    best = np.zeros((n_contours, n_r), np.int64)
+    for r in range(n_r):
+        ox, oy = origins[r, 0], origins[r, 1]
+        dx, dy = directions[r, 0], directions[r, 1]
+        mx, my = -dy, dx
+        c0 = mx * ox + my * oy
+        for b in range(len(owner)):
+            if abs(mx * centre[b, 0] + my * centre[b, 1] - c0) > radius[b]:
+                continue
+            k = owner[b]
+            for i in range(b * size, (b + 1) * size):
+                ex, ey = e[i, 0], e[i, 1]
+                relx, rely = p[i, 0] - ox, p[i, 1] - oy
+                denom = dx * ey - dy * ex
+                s = (relx * ey - rely * ex) / denom
+                t = (relx * dy - rely * dx) / denom
+                if t >= 0 and t < 1 and s > 0 and math.isfinite(s):
+                    if s > dist[k, r]:  # ties keep the lowest edge index
+                        dist[k, r] = s
+                        best[k, r] = i
+    normal = np.empty((n_contours, n_r, 2))
+    for k in range(n_contours):
+        for r in range(n_r):
+            tx, ty = tangent[best[k, r], 0], tangent[best[k, r], 1]
+            norm = max(math.sqrt(tx * tx + ty * ty), 1e-12)
+            normal[k, r, 0], normal[k, r, 1] = ty / norm, -tx / norm
+            if not math.isfinite(dist[k, r]):
+                dist[k, r] = math.nan
+    return dist, normal
+
+
+@_jit
+def touch_lateral(x2, y2, ang, first, count, rel, directions, flat_half, radius, touch_depth):
+    """Where each pad first touches: the mean lateral offset of the points within `touch_depth` of the
+    greatest ``s - drop(w)`` among points ``first[r]:first[r] + count[r]`` (sorted by angle, stored twice
+    over); 0 where none (see ``reach._Problem.touch_lateral``)."""
+    n_r = len(first)
+    out = np.zeros(n_r)
+    for r in range(n_r):
+        ux, uy = directions[r, 0], directions[r, 1]
+        ox, oy = rel[r, 0], rel[r, 1]
+        top = -math.inf
+        for j in range(first[r], first[r] + count[r]):
+            rx, ry = x2[j] - ox, y2[j] - oy
+            s = rx * ux + ry * uy
+            if s > 0:
+                key = s - _drop(ry * ux - rx * uy, flat_half, radius)
+                if key > top:
+                    top = key
+        if not math.isfinite(top):
+            continue
+        total, k = 0.0, 0
+        for j in range(first[r], first[r] + count[r]):
+            rx, ry = x2[j] - ox, y2[j] - oy
+            s = rx * ux + ry * uy
+            if s > 0:
+                w = ry * ux - rx * uy
+                key = s - _drop(w, flat_half, radius)
+                if key >= top - touch_depth and math.isfinite(key):
+                    total += w
+                    k += 1
+        out[r] = total / max(k, 1)
+    return out
