@@ -170,3 +170,62 @@ def iou(a, b):
     """Intersection over union of two boolean masks."""
     union = np.logical_or(a, b).sum()
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
+
+
+def make_shaded_scene(rng=None, size=(240, 320)):
+    """A round object lit from one side on a dark table: a harder case than ``make_scene``'s, for judging rules.
+
+    The object is a disk or an ellipse shaded as a dome (Lambertian: ``ambient + (1 - ambient) * max(0, n.l)``,
+    the light 20-70 deg above the table from a random side), plus a grey flare (the camera's pedestal), so its
+    dark side fades to grey, as the photos' orange does. The table is a dim colour (L* 15-40) with its own soft
+    gradient; sensor noise sigma 1-4. The click is on the lit side (shade over 0.7), away from the edge. The
+    truth is the silhouette, holes filled (``Scene.kind`` is ``"shaded"``, ``delta_e`` the lit colour's distance
+    to the table).
+    """
+    rng = np.random.default_rng(rng)
+    h, w = size
+    shape = ("disk", "ellipse")[rng.integers(2)]
+    while True:
+        obj = rng.integers(40, 256, 3).astype(float)
+        if np.ptp(obj) > 80:  # a coloured object (a grey one has no lit colour to tell from the grey shade)
+            break
+    while True:
+        lab = np.array([rng.uniform(15, 40), rng.uniform(-15, 15), rng.uniform(-15, 15)], np.float32)
+        table = _lab_to_bgr(lab)
+        if table is not None:
+            break
+    scale = 4
+    c = np.array([rng.uniform(0.4, 0.6) * w, rng.uniform(0.4, 0.6) * h])
+    r = rng.uniform(0.2, 0.3) * min(h, w)
+    ratio = 1.0 if shape == "disk" else rng.uniform(0.6, 0.9)
+    angle = rng.uniform(0, np.pi)
+    yy, xx = np.mgrid[0 : h * scale, 0 : w * scale]
+    u, v = (xx + 0.5) / scale - c[0], (yy + 0.5) / scale - c[1]
+    ca, sa = np.cos(angle), np.sin(angle)
+    nx, ny = (ca * u + sa * v) / r, (-sa * u + ca * v) / (r * ratio)  # unit-disk coordinates
+    rho2 = nx * nx + ny * ny
+    inside = rho2 < 1.0
+    nz = np.sqrt(np.clip(1.0 - rho2, 0.0, 1.0))
+    az, el = rng.uniform(0, 2 * np.pi), np.radians(rng.uniform(20, 70))
+    light = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
+    ambient = rng.uniform(0.05, 0.3)
+    shade = ambient + (1.0 - ambient) * np.clip(nx * light[0] + ny * light[1] + nz * light[2], 0.0, 1.0)
+    big = np.where(inside[..., None], shade[..., None] * obj, table)
+    img = cv2.resize(big.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA).astype(np.float64)
+    cover = cv2.resize(inside.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+    shade_s = cv2.resize((shade * inside).astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+    ty, tx = np.mgrid[0:h, 0:w]
+    g = rng.uniform(-1, 1, 2)
+    img += ((g[0] * (tx / w - 0.5) + g[1] * (ty / h - 0.5)) * rng.uniform(0, 15) * (1.0 - cover))[..., None]
+    img += rng.uniform(5, 35)  # flare: the dark side fades to grey, not to black
+    noise = rng.uniform(1.0, 4.0)
+    img += rng.normal(0.0, noise, img.shape)
+    image = np.clip(np.round(img), 0, 255).astype(np.uint8)
+    found, _ = cv2.findContours((cover >= 0.5).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    truth = np.zeros((h, w), np.uint8)
+    cv2.drawContours(truth, found, -1, 1, thickness=cv2.FILLED)
+    inner = cv2.erode(truth * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (13, 13)))
+    ys, xs = np.nonzero((inner > 0) & (shade_s > 0.7 * cover.clip(1e-6)))
+    k = rng.integers(len(xs))
+    de = float(np.linalg.norm(_bgr_to_lab(obj) - _bgr_to_lab(table)))
+    return Scene(image, truth.astype(bool), (int(xs[k]), int(ys[k])), "shaded", shape, de, float(noise))
