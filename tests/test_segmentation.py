@@ -80,7 +80,9 @@ def test_real_photos_against_hand_labelled_masks(entry):
     # not the goal: their shaded sides (the orange's dark side is grey, L* 31 a* 0 b* 1, as its dark table and
     # background are; the apple's dark bottom is nearer the table's colour than the clicked one) are as far
     # from the clicked colour as the background (orange 0.64, apple 0.88 plain).
-    plain_floor, refined_floor = {"orange": (0.6, 0.6), "apple": (0.85, 0.88)}.get(entry["mask"][:-4], (0.97, 0.94))
+    # refine=True (GrabCut, a probable-object band around the colour region): apple 0.977, orange 0.688, candies
+    # 0.952-1.0 (red 0.952: GrabCut takes a strip of its grey cast shadow).
+    plain_floor, refined_floor = {"orange": (0.6, 0.66), "apple": (0.85, 0.96)}.get(entry["mask"][:-4], (0.97, 0.94))
     assert iou(plain.mask, truth) >= plain_floor
     assert iou(refined.mask, truth) >= refined_floor
 
@@ -96,10 +98,11 @@ def test_rim_is_at_half_coverage(colour_bgr):
     assert iou(extract_object(img, (160, 120)).mask, cover[:, :, 0] >= 0.5) >= 0.998
 
 
-@pytest.mark.parametrize("name, plain_floor, refined_floor", [("apple", 0.96, 0.97), ("orange", 0.72, 0.62)])
+@pytest.mark.parametrize("name, plain_floor, refined_floor", [("apple", 0.96, 0.94), ("orange", 0.72, 0.76)])
 def test_shaded_fruit_with_hue_only(name, plain_floor, refined_floor):
     # shading=True compares hue alone: the apple's dark bottom matches its lit side (IoU 0.97
-    # measured; 0.88 without); the orange's dark side is too grey to keep its hue (0.75).
+    # measured; 0.88 without); the orange's dark side is too grey to keep its hue (0.75). With refine=True
+    # too: apple 0.956, orange 0.785 measured.
     img = read_image(PHOTOS / f"{name}.jpg")
     truth = cv2.imread(str(MASKS / f"{name}.png"), cv2.IMREAD_GRAYSCALE) > 0
     with warnings.catch_warnings():
@@ -354,3 +357,20 @@ def test_tracking_survives_fingers_and_shadows_on_generated_scenes(occluder):
     # measured: every finger; 22 of 24 shadows (on a Delta-E 26 pair and a same-hue pair the shaded
     # edge moves by up to max_step_px, the area by 24-29%)
     assert kept >= {"finger": 24, "shadow": 22}[occluder]
+
+
+def test_refine_recovers_part_of_a_shaded_side():
+    # tests/scenes.make_shaded_scene: a dome lit from one side on a dim table, the click on the lit side. The
+    # colour rule stops where the shade turns grey; refine=True's GrabCut band takes back part of it.
+    # Measured on these 20: default median 0.71, refine median 0.975 (worst 0.67); on 40, refine before the band 0.79.
+    from scenes import make_shaded_scene
+
+    plain, refined = [], []
+    for i in range(20):
+        scene = make_shaded_scene(np.random.default_rng([99, i]))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RegionTouchesBorder)
+            plain.append(iou(extract_object(scene.image, scene.click).mask, scene.truth))
+            refined.append(iou(extract_object(scene.image, scene.click, refine=True).mask, scene.truth))
+    assert np.median(refined) >= np.median(plain) + 0.15, (np.median(plain), np.median(refined))
+    assert np.median(refined) >= 0.93

@@ -51,6 +51,8 @@ GREY = 1000.0  # the hue distance given to such pixels: they never match
 SMOOTH_SIGMA = 0.6  # (px per smooth_px) light enough to keep one-pixel tips of the outline
 RIM_PX = 1  # (px, in x and y) pixels this near the region's edge, either side, are redrawn at half coverage
 RIM_SAMPLE_PX = (3, 6)  # (px, in x and y) the local object and background colours: pixels this far in, out
+GRABCUT_BAND = 0.15  # (refine=True) the probable-object band around the colour region, times sqrt(its area)
+GRABCUT_ITERATIONS = 5
 RIM_WINDOW_PX = 8  # (px) half side of the square those colours are averaged over, around each rim pixel
 
 
@@ -415,22 +417,33 @@ def _upscale(f, scale, size):
 
 
 def _grabcut(crop, filled_crop, rng_seed=0):
-    """GrabCut refinement seeded from a mask; returns the refined ``uint8`` mask (same size)."""
-    h, w = filled_crop.shape
-    gc = np.full((h, w), cv2.GC_BGD, np.uint8)
-    size = max(3, int(round(0.15 * np.sqrt(max(cv2.countNonZero(filled_crop), 1)))))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * size + 1, 2 * size + 1))
-    grown = cv2.dilate(filled_crop, kernel)
-    inner = cv2.erode(filled_crop, kernel)
-    gc[grown > 0] = cv2.GC_PR_BGD
-    gc[filled_crop > 0] = cv2.GC_PR_FGD
-    gc[inner > 0] = cv2.GC_FGD
-    if not (gc == cv2.GC_BGD).any() or not (gc == cv2.GC_FGD).any():
-        return filled_crop
-    cv2.setRNGSeed(rng_seed)  # GrabCut's GMM initialisation draws from OpenCV's RNG
-    bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
-    cv2.grabCut(crop, gc, None, bgd, fgd, 3, cv2.GC_INIT_WITH_MASK)
-    return np.where((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD), 255, 0).astype(np.uint8)
+    """GrabCut refinement seeded from a mask; returns the refined ``uint8`` mask (same size).
+
+    The trimap: the mask shrunk by a third of the band is sure object; the mask grown by the band
+    (``GRABCUT_BAND`` times the square root of its area) is probable object, so a shaded part of the
+    object that the colour rule missed can join it where no strong edge separates them; a ring as wide
+    again beyond it is probable background, and the rest of the crop sure background.
+    """
+    size = max(3, int(round(GRABCUT_BAND * np.sqrt(max(cv2.countNonZero(filled_crop), 1)))))
+    bx, by, bw, bh = cv2.boundingRect(filled_crop)  # GrabCut in a window around the region: the local background
+    margin = 2 * size + 4
+    x0, y0 = max(bx - margin, 0), max(by - margin, 0)
+    x1, y1 = min(bx + bw + margin, crop.shape[1]), min(by + bh + margin, crop.shape[0])
+    out = np.zeros_like(filled_crop)
+    crop, filled_crop = crop[y0:y1, x0:x1], filled_crop[y0:y1, x0:x1]
+    gc = np.full(filled_crop.shape, cv2.GC_BGD, np.uint8)
+    def disk(r):
+        return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    gc[cv2.dilate(filled_crop, disk(2 * size)) > 0] = cv2.GC_PR_BGD
+    gc[cv2.dilate(filled_crop, disk(size)) > 0] = cv2.GC_PR_FGD
+    gc[cv2.erode(filled_crop, disk(max(2, size // 3))) > 0] = cv2.GC_FGD
+    if (gc == cv2.GC_BGD).any() and (gc == cv2.GC_FGD).any():
+        cv2.setRNGSeed(rng_seed)  # GrabCut's GMM initialisation draws from OpenCV's RNG
+        bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)
+        cv2.grabCut(crop, gc, None, bgd, fgd, GRABCUT_ITERATIONS, cv2.GC_INIT_WITH_MASK)
+        filled_crop = np.where((gc == cv2.GC_FGD) | (gc == cv2.GC_PR_FGD), 255, 0).astype(np.uint8)
+    out[y0:y1, x0:x1] = filled_crop
+    return out
 
 
 def _blurred(img, opts):
