@@ -386,3 +386,56 @@ def touch_lateral(x2, y2, ang, first, count, rel, directions, flat_half, radius,
                     k += 1
         out[r] = total / max(k, 1)
     return out
+
+
+@_jit
+def stacked_edges(xy, starts, size, smooth_px):
+    """The edges of polygons stored one after another (polygon ``c`` is ``xy[starts[c]:starts[c + 1]]``) for
+    :func:`cast`: start points, edge vectors and tangents smoothed over about `smooth_px` (the chord from
+    ``span`` vertices before to ``span + 1`` after, ``span`` from the polygon's median edge length), each
+    polygon padded with NaN edges to whole runs of `size`; and the runs' bounding circles (centre, radius
+    grown by a micro-pixel for rounding) and polygon."""
+    k_n = len(starts) - 1
+    total = 0
+    for c in range(k_n):
+        n = starts[c + 1] - starts[c]
+        total += n + (-n) % size
+    p = np.full((total, 2), np.nan)
+    e = np.full((total, 2), np.nan)
+    tangent = np.full((total, 2), np.nan)
+    n_blocks = total // size
+    centre = np.empty((n_blocks, 2))
+    radius = np.empty(n_blocks)
+    owner = np.empty(n_blocks, np.int64)
+    at, b = 0, 0
+    for c in range(k_n):
+        a0, n = starts[c], starts[c + 1] - starts[c]
+        length = np.empty(n)
+        for i in range(n):
+            j = (i + 1) % n
+            ex, ey = xy[a0 + j, 0] - xy[a0 + i, 0], xy[a0 + j, 1] - xy[a0 + i, 1]
+            p[at + i, 0], p[at + i, 1] = xy[a0 + i, 0], xy[a0 + i, 1]
+            e[at + i, 0], e[at + i, 1] = ex, ey
+            length[i] = math.sqrt(ex * ex + ey * ey)
+        span = max(1, int(round(smooth_px / max(np.median(length), 1e-9))))
+        for i in range(n):
+            j, k = (i + span + 1) % n, (i - span) % n
+            tangent[at + i, 0] = xy[a0 + j, 0] - xy[a0 + k, 0]
+            tangent[at + i, 1] = xy[a0 + j, 1] - xy[a0 + k, 1]
+        for first in range(0, n, size):
+            lo_x = lo_y = math.inf
+            hi_x = hi_y = -math.inf
+            for t in range(first, min(first + size, n - 1) + 1):  # the run's vertices, its last edge's end too
+                v = a0 + (t % n)
+                lo_x, hi_x = min(lo_x, xy[v, 0]), max(hi_x, xy[v, 0])
+                lo_y, hi_y = min(lo_y, xy[v, 1]), max(hi_y, xy[v, 1])
+            if first + size >= n:  # the last run closes the polygon
+                lo_x, hi_x = min(lo_x, xy[a0, 0]), max(hi_x, xy[a0, 0])
+                lo_y, hi_y = min(lo_y, xy[a0, 1]), max(hi_y, xy[a0, 1])
+            centre[b, 0], centre[b, 1] = 0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)
+            big = max(abs(hi_x), abs(hi_y)) + max(abs(lo_x), abs(lo_y))
+            radius[b] = 0.5 * math.sqrt((hi_x - lo_x) ** 2 + (hi_y - lo_y) ** 2) + 1e-6 * (1.0 + big)
+            owner[b] = c
+            b += 1
+        at += n + (-n) % size
+    return p, e, tangent, centre, radius, owner

@@ -245,15 +245,9 @@ def _cross(a, b):
 
 
 def edges(contour, smooth_px=4.0):
-    """A polygon's edges for :func:`ray_hits`: start points, edge vectors, smoothed tangents."""
-    p = np.asarray(contour, float)
-    q = np.roll(p, -1, axis=0)
-    length = np.hypot(*(q - p).T)
-    mid = np.partition(length, [(len(length) - 1) // 2, len(length) // 2])  # the median, without np.median's overhead
-    median = 0.5 * (mid[(len(length) - 1) // 2] + mid[len(length) // 2])
-    span = max(1, int(round(smooth_px / max(median, 1e-9))))
-    tangent = np.roll(p, -span - 1, axis=0) - np.roll(p, span, axis=0)
-    return p, q - p, tangent
+    """A polygon's edges for :func:`ray_hits` (start points, edge vectors, tangents smoothed over about
+    `smooth_px`, and bounding circles of runs of edges), to cast many rays on one polygon."""
+    return _stacked_edges([contour], smooth_px=smooth_px)
 
 
 def ray_hits(contour, origins, directions):
@@ -283,71 +277,27 @@ def ray_hits(contour, origins, directions):
     [5.0, nan]
     """
     e = contour if isinstance(contour, tuple) else edges(contour)
-    return _cast(*e, np.atleast_2d(np.asarray(origins, float)), np.atleast_2d(np.asarray(directions, float)))
+    dist, normal = _cast(e, origins, directions)
+    return dist[0], normal[0]
 
 
-def _cast(p, e, tangent, origins, directions, blocks=None):
-    # Only a few edges can be crossed by each ray: either those whose ends are not both strictly on one side of
-    # the ray's line (c[r, i] = cross(u_r, p_i - o_r)), or, with `blocks`, the edges of the runs of edges whose
-    # bounding circle the line meets. The exact test then runs on those (ray, edge) pairs only. With blocks of
-    # K contours (see _stacked_edges), each ray is cast on each contour: the results are K * R long, contour by contour.
-    m = np.column_stack([-directions[:, 1], directions[:, 0]])
-    n_out = len(origins)
-    if blocks is None:
-        c = m @ p.T - np.einsum("ij,ij->i", m, origins)[:, None]
-        c_next = np.concatenate((c[:, 1:], c[:, :1]), axis=1)
-        eps = 1e-6  # (px) a vertex on the line within rounding counts as on both sides: the exact test decides
-        ray, edge = np.nonzero((np.minimum(c, c_next) <= eps) & (np.maximum(c, c_next) >= -eps))
-        out = ray
-    else:
-        centre, radius, size, owner, n_contours = blocks
-        c = m @ centre.T - np.einsum("ij,ij->i", m, origins)[:, None]
-        ray, block = np.nonzero(np.abs(c) <= radius)
-        out = (ray + n_out * owner[block]).repeat(size)
-        ray = ray.repeat(size)
-        edge = (block[:, None] * size + np.arange(size)).ravel()
-        n_out *= n_contours
-    rel = p[edge] - origins[ray]
-    d, ee = directions[ray], e[edge]
-    denom = _cross(d, ee)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = _cross(rel, ee) / denom
-        t = _cross(rel, d) / denom
-    hit = (t >= 0) & (t < 1) & (s > 0) & np.isfinite(s)
-    out, edge, s = out[hit], edge[hit], s[hit]
-    dist = np.full(n_out, -np.inf)
-    np.maximum.at(dist, out, s)
-    best = np.zeros(n_out, np.intp)
-    top = s == dist[out]
-    best[out[top][::-1]] = edge[top][::-1]  # the last write wins: the lowest edge index of each ray's farthest s
-    tan = tangent[best]
-    normal = np.column_stack([tan[:, 1], -tan[:, 0]])
-    normal /= np.maximum(np.hypot(*normal.T), 1e-12)[:, None]
-    return np.where(np.isfinite(dist), dist, np.nan), normal
+def _cast(stacked, origins, directions):
+    """The farthest crossing of each ray with each polygon of `stacked` (:func:`_stacked_edges`): distances
+    ``(K, R)``, NaN where a ray misses, and unit normals ``(K, R, 2)``. Each ray is tested exactly against
+    the edges of the runs whose bounding circle its line meets; ties go to the lowest edge index."""
+    o = np.ascontiguousarray(np.atleast_2d(np.asarray(origins, float)))
+    d = np.ascontiguousarray(np.atleast_2d(np.asarray(directions, float)))
+    return kernels.cast(*stacked, o, d)
 
 
-def _stacked_edges(contours, size=16):
-    """The edges of several polygons for one :func:`_cast`: ``(p, e, tangent)`` of all, each polygon padded to
-    whole runs of `size` edges (NaN edges, never crossed), and the runs' bounding circles ``(centres, radii,
-    size, owner, count)``: a ray's line can cross an edge of a run only where it passes within its circle
-    (radius grown by a micro-pixel for rounding)."""
-    parts, centres, radii, owner = [], [], [], []
-    for k, contour in enumerate(contours):
-        p, e, tangent = edges(contour)
-        n = len(p)
-        pad = -n % size
-        parts.append([np.vstack([a, np.full((pad, 2), np.nan)]) for a in (p, e, tangent)])
-        start = np.arange(0, n, size)
-        idx = np.minimum(start[:, None] + np.arange(size + 1), n) % n  # each run's vertices, its last edge's end too
-        x, y = p[idx, 0], p[idx, 1]
-        lo = np.column_stack([x.min(axis=1), y.min(axis=1)])
-        hi = np.column_stack([x.max(axis=1), y.max(axis=1)])
-        radii.append(0.5 * np.hypot(*(hi - lo).T) + 1e-6 * (1.0 + np.abs(hi).max(axis=1) + np.abs(lo).max(axis=1)))
-        centres.append(0.5 * (lo + hi))
-        owner.append(np.full(len(start), k, np.intp))
-    stacked = tuple(np.vstack([part[i] for part in parts]) for i in range(3))
-    blocks = (np.vstack(centres), np.concatenate(radii)[None, :], size, np.concatenate(owner), len(contours))
-    return stacked, blocks
+def _stacked_edges(contours, size=16, smooth_px=4.0):
+    """The edges of several polygons for one :func:`_cast`: each polygon's start points, edge vectors and
+    smoothed tangents, padded to whole runs of `size` edges (NaN edges, never crossed), the runs' bounding
+    circles (centres, radii) and polygons, `size` and the number of polygons
+    (:func:`shapegrasp.kernels.stacked_edges`)."""
+    xy = np.ascontiguousarray(np.vstack([np.asarray(c, float) for c in contours]))
+    starts = np.concatenate([[0], np.cumsum([len(c) for c in contours])])
+    return (*kernels.stacked_edges(xy, starts, size, float(smooth_px)), size, len(contours))
 
 
 def _points(contours, origin):
@@ -446,7 +396,7 @@ class _Problem:
         self.graze_cos = np.cos(np.deg2rad(settings.graze_deg))
         self.pad = model.pad.scaled(px_per_mm) if model.pad is not None and px_per_mm is not None else None
         self.touch_depth = TOUCH_DEPTH_MM * px_per_mm if px_per_mm is not None else 0.0
-        self._edges, self._blocks = _stacked_edges([initial, desired])
+        self._edges = _stacked_edges([initial, desired])
         pad = self.pad if self.pad is not None else model.pad  # (no pad without a scale: unused then)
         self._params = (float(self.center[0]), float(self.center[1]), self.r_mean, float(self.graze_cos), self.n,
                         self.k2, float(settings.preload_px), float(settings.balance_weight),
@@ -470,9 +420,7 @@ class _Problem:
     # -- where rays meet the contours ---------------------------------------
     def cast(self, origins, directions):
         """Exact farthest crossing of rays with ``Ci`` and with ``Cd``: distances (2, R), unit normals (2, R, 2)."""
-        (p, e, tangent), (centre, radius, size, owner, n_contours) = self._edges, self._blocks
-        return kernels.cast(p, e, tangent, centre, radius[0], owner, size, n_contours,
-                            np.ascontiguousarray(origins, float), np.ascontiguousarray(directions, float))
+        return _cast(self._edges, origins, directions)
 
     def coarse_profiles(self, anchors, n_bins):
         """Each anchor's farthest crossing of ``Ci`` and ``Cd`` in every bin: two ``(A, n_bins)``, NaN if none."""
