@@ -66,6 +66,17 @@ def _drop(lateral, flat_half, radius):
     return radius - math.sqrt(radius * radius - e * e)
 
 
+@_jit
+def _roots(out):
+    """Square roots of the binned squared radii, in place; -1 (no point) stays -1. The farthest point is
+    found on ``r^2`` (one root a bin, not a point: the same maximum, as the root is monotonic)."""
+    flat = out.reshape(-1)
+    for i in range(len(flat)):
+        if flat[i] >= 0.0:
+            flat[i] = math.sqrt(flat[i])
+    return out
+
+
 # -- polar profiles (shapegrasp.polar) ---------------------------------------
 @_jit
 def _edge_count(dx, dy, rx, ry, n, densify_px):
@@ -114,10 +125,10 @@ def polar_bins(x, y, starts, n, densify_px):
                 f = t / m
                 px, py = x0 + ex * f, y0 + ey * f
                 k = int(math.floor(math.atan2(py, px) * scale + 0.5)) % n
-                r = math.sqrt(px * px + py * py)
-                if r > out[c, k]:
-                    out[c, k] = r
-    return out
+                r2 = px * px + py * py
+                if r2 > out[c, k]:
+                    out[c, k] = r2
+    return _roots(out)
 
 
 # -- binned profiles of the reach search (shapegrasp.reach) -----------------
@@ -141,11 +152,11 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
             k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5)
             if k >= n_bins:
                 k -= n_bins
-            r = math.sqrt(dx * dx + dy * dy)
+            r2 = dx * dx + dy * dy
             c = nth[j]
-            if r > out[c, a, k]:
-                out[c, a, k] = r
-    return out
+            if r2 > out[c, a, k]:
+                out[c, a, k] = r2
+    return _roots(out)
 
 
 @_jit
@@ -169,11 +180,11 @@ def window_profiles(px, py, nth, refs, first, n_bins, width):
             k %= n_bins
             if k >= width:
                 continue
-            r = math.sqrt(dx * dx + dy * dy)
+            r2 = dx * dx + dy * dy
             c = nth[j]
-            if r > out[c, g, k]:
-                out[c, g, k] = r
-    return out
+            if r2 > out[c, g, k]:
+                out[c, g, k] = r2
+    return _roots(out)
 
 
 # -- scores ------------------------------------------------------------------
