@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = [
     "dense_count", "polar_bins", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
-    "cast", "touch_lateral",
+    "cast", "touch_lateral", "exact_model", "stacked_edges",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
@@ -366,17 +366,47 @@ def cast(p, e, tangent, centre, radius, owner, size, n_contours, origins, direct
 
 
 @_jit
-def touch_lateral(x2, y2, ang, first, count, rel, directions, flat_half, radius, touch_depth):
-    """Where each pad first touches: the mean lateral offset of the points within `touch_depth` of the
-    greatest ``s - drop(w)`` among points ``first[r]:first[r] + count[r]`` (sorted by angle, stored twice
-    over); 0 where none (see ``reach._Problem.touch_lateral``)."""
-    n_r = len(first)
+def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, radius, touch_depth):
+    """Where each pad first touches (see ``reach._Problem.touch_lateral``): the mean lateral offset of the points
+    within `touch_depth` of the greatest ``s - drop(w)``, 0 where no point lies under the pad.
+
+    The points (relative to the palm centre, sorted by angle ``ang`` about it, stored twice over with a
+    sentinel angle) are searched in the strip under the pad from where the ray crosses (`s_ray`, NaN if it
+    misses) to the object's far side: a run of them, all of them if the strip holds the palm centre.
+    """
+    n_r = len(rel)
     out = np.zeros(n_r)
+    hw = flat_half + radius
+    ca = np.empty(4)
     for r in range(n_r):
         ux, uy = directions[r, 0], directions[r, 1]
         ox, oy = rel[r, 0], rel[r, 1]
+        lx, ly = -uy, ux
+        near = max(s_ray[r] - touch_depth, 0.0) if math.isfinite(s_ray[r]) else 0.0
+        far = math.sqrt(ox * ox + oy * oy) + r_max + 1.0
+        for i in range(4):  # the strip's corners: near and far end, each side
+            s = near if i < 2 else far
+            w = hw if i % 2 else -hw
+            ca[i] = _phase(ox + s * ux + w * lx, oy + s * uy + w * ly)
+        ca.sort()
+        g, widest = 0, -1.0
+        for i in range(4):  # the strip's angular extent: the circle but its largest gap between corners
+            gap = (ca[(i + 1) % 4] + (360.0 if i == 3 else 0.0)) - ca[i]
+            if gap > widest:
+                g, widest = i, gap
+        start, span = ca[(g + 1) % 4], 360.0 - widest
+        s0 = -(ox * ux + oy * uy)
+        w0 = -(ox * lx + oy * ly)
+        if (abs(w0) <= hw and near <= s0 <= far) or span > 180.0:  # the palm centre in the strip: every point
+            span = 360.0
+        else:
+            span += 1.0
+        lo_deg = (start - 0.5) % 360.0
+        first = np.searchsorted(ang, lo_deg)
+        hi = np.searchsorted(ang, lo_deg + span)
+        count = min(min(hi, first + (len(ang) - 1) // 2) - first, n_pts)
         top = -math.inf
-        for j in range(first[r], first[r] + count[r]):
+        for j in range(first, first + count):
             rx, ry = x2[j] - ox, y2[j] - oy
             s = rx * ux + ry * uy
             if s > 0:
@@ -386,7 +416,7 @@ def touch_lateral(x2, y2, ang, first, count, rel, directions, flat_half, radius,
         if not math.isfinite(top):
             continue
         total, k = 0.0, 0
-        for j in range(first[r], first[r] + count[r]):
+        for j in range(first, first + count):
             rx, ry = x2[j] - ox, y2[j] - oy
             s = rx * ux + ry * uy
             if s > 0:
@@ -397,6 +427,72 @@ def touch_lateral(x2, y2, ang, first, count, rel, directions, flat_half, radius,
                     k += 1
         out[r] = total / max(k, 1)
     return out
+
+
+@_jit
+def exact_model(origins, directions, s_c, s_t, normal, lateral, f_n, travel, has_pad, p):
+    """The exact model's numbers (see ``reach._Problem.evaluate``) from each ray's crossings on its touch line
+    (rays ``(Q * F,)``, configuration after configuration): push, over-travel, incidence cosine and
+    reachability per ray; reduction, net force, net torque, imbalance and score per configuration."""
+    (cx, cy, r_mean, graze_cos, n, k2, preload, balance_w, travel_w, _, flat_half, radius, kd_ext, _) = p
+    n_r = len(origins)
+    q_n = n_r // f_n
+    push = np.empty(n_r)
+    over = np.empty(n_r)
+    cos_inc = np.empty(n_r)
+    reachable = np.empty(n_r, np.bool_)
+    reduction = np.zeros(q_n)
+    net = np.zeros((q_n, 2))
+    torque = np.zeros(q_n)
+    imbalance = np.empty(q_n)
+    score = np.empty(q_n)
+    for q in range(q_n):
+        total = pushed = over_sum = 0.0
+        ok = True
+        for f in range(f_n):
+            r = q * f_n + f
+            ux, uy = directions[r, 0], directions[r, 1]
+            lo, hi = travel[f, 0], travel[f, 1]
+            s = s_c[r]
+            c = abs(normal[r, 0] * ux + normal[r, 1] * uy)
+            face = s - _drop(lateral[r], flat_half, radius) if has_pad else s
+            reachable[r] = math.isfinite(face) and lo <= face <= hi and c >= graze_cos
+            ok = ok and reachable[r]
+            wanted = s - (s_t[r] if math.isfinite(s_t[r]) else lo)
+            room = face - lo
+            u = wanted if wanted < room else room
+            if math.isnan(wanted) or math.isnan(room):  # a ray that misses: NaN, as numpy's minimum gives
+                u = math.nan
+            push[r] = u
+            over[r] = wanted - u if wanted - u > 0.0 or math.isnan(wanted - u) else 0.0
+            c = c if math.isfinite(c) else 0.0
+            cos_inc[r] = c
+            u = u if u > 0.0 else 0.0  # NaN too
+            delta = u * c
+            s = s if math.isfinite(s) else 0.0
+            ax = origins[r, 0] + s * ux - cx
+            ay = origins[r, 1] + s * uy - cy
+            theta = math.atan2(ay, ax) * _DEG
+            if theta < 0.0:
+                theta += 360.0
+            kd = _kd_at(kd_ext, n, theta)
+            reduction[q] += (2.0 * delta * kd - delta * delta * k2) / n
+            m = delta + preload
+            fx, fy = -m * ux, -m * uy
+            net[q, 0] += fx
+            net[q, 1] += fy
+            torque[q] += ax * fy - ay * fx
+            total += m
+            pushed += u
+            over_sum += over[r]
+        imbalance[q] = (math.sqrt(net[q, 0] ** 2 + net[q, 1] ** 2) + abs(torque[q]) / r_mean) / total
+        if pushed > 0:
+            over_frac = over_sum / max(pushed, 1e-9)
+        else:
+            over_frac = 1.0 if over_sum > 0 else 0.0
+        sc = reduction[q] * (1.0 - balance_w * min(imbalance[q], 1.0)) * (1.0 - travel_w * min(over_frac, 1.0))
+        score[q] = sc if ok else -math.inf
+    return push, over, cos_inc, reachable, reduction, net, torque, imbalance, score
 
 
 @_jit

@@ -513,35 +513,11 @@ class _Problem:
         if self.pad is not None:  # cast again on the touch lines
             o = o + lateral[:, None] * np.column_stack([-d[:, 1], d[:, 0]])
             (s_c, s_t), (normal, _) = self.cast(o, d)
+        push, over, cos_inc, reachable, reduction, net_force, net_torque, imbalance, score = kernels.exact_model(
+            o, d, s_c, s_t, normal, lateral, f, np.ascontiguousarray(rays.travel_px, float), self.pad is not None,
+            self._params)
+        push, over, cos_inc, reachable = (a.reshape(q, f) for a in (push, over, cos_inc, reachable))
         s_c, s_t, lateral = s_c.reshape(q, f), s_t.reshape(q, f), lateral.reshape(q, f)
-        cos_inc = np.abs(np.einsum("ij,ij->i", normal, d)).reshape(q, f)
-        s_face = s_c if self.pad is None else s_c - self.pad.drop(lateral)  # the pad's leading face at the touch
-        lo, hi = rays.travel_px[:, 0], rays.travel_px[:, 1]
-        with np.errstate(invalid="ignore"):
-            reachable = (np.isfinite(s_face) & (s_face >= lo) & (s_face <= hi)
-                         & (np.nan_to_num(cos_inc) >= self.graze_cos))
-        target_s = np.where(np.isfinite(s_t), s_t, lo)
-        wanted = s_c - target_s
-        push = np.minimum(wanted, s_face - lo)
-        over = np.maximum(wanted - push, 0.0)
-        cos_inc = np.nan_to_num(cos_inc)
-        delta = np.maximum(np.nan_to_num(push), 0.0) * cos_inc
-        contact = o.reshape(q, f, 2) + np.nan_to_num(s_c)[..., None] * direction
-        arm = contact - self.center
-        theta = np.rad2deg(np.arctan2(arm[..., 1], arm[..., 0])) % 360.0
-        kd = np.interp(theta, self.prof_i.theta_deg, self.kd, period=360.0)
-        reduction = ((2 * delta * kd - delta**2 * self.k2) / self.n).sum(axis=1)
-        m = delta + st.preload_px
-        force = -m[..., None] * direction
-        net_force = force.sum(axis=1)
-        net_torque = _cross(arm, force).sum(axis=1)
-        imbalance = (np.hypot(*net_force.T) + np.abs(net_torque) / self.r_mean) / m.sum(axis=1)
-        pushed = np.maximum(np.nan_to_num(push), 0.0).sum(axis=1)
-        over_frac = np.where(pushed > 0, over.sum(axis=1) / np.maximum(pushed, 1e-9), over.sum(axis=1) > 0)
-        score = reduction * (1 - st.balance_weight * np.minimum(imbalance, 1.0))
-        score = score * (1 - st.travel_weight * np.minimum(over_frac, 1.0))
-        ok = reachable.all(axis=1)
-        score = np.where(ok, score, -np.inf)
         return Evaluation(
             configs=configs, anchor=anchor, direction=direction, s_contact=s_c, s_target=s_t,
             push_px=push, over_px=over, incidence_deg=np.rad2deg(np.arccos(np.clip(cos_inc, 0, 1))),
@@ -566,28 +542,9 @@ class _Problem:
         if self.pad is None:
             return np.zeros(len(origins))
         x2, y2, ang, order, r_max = self._touch_points
-        n_pts = len(order)
-        hw = self.pad.half_width
-        rel = origins - self.palm
-        left = np.column_stack([-directions[:, 1], directions[:, 0]])
-        near = np.where(np.isfinite(s_ray), np.maximum(s_ray - self.touch_depth, 0.0), 0.0)
-        far = np.hypot(rel[:, 0], rel[:, 1]) + r_max + 1.0
-        corners = np.stack([rel + near[:, None] * directions + side * hw * left for side in (-1, 1)]
-                           + [rel + far[:, None] * directions + side * hw * left for side in (-1, 1)], axis=1)
-        ca = np.sort(np.rad2deg(np.arctan2(corners[..., 1], corners[..., 0])) % 360.0, axis=1)
-        gaps = np.diff(np.concatenate([ca, ca[:, :1] + 360.0], axis=1), axis=1)
-        g = np.argmax(gaps, axis=1)  # the strip's angular extent: the circle but its largest gap between corners
-        start = np.take_along_axis(ca, (g[:, None] + 1) % 4, axis=1)[:, 0]
-        span = 360.0 - gaps[np.arange(len(g)), g]
-        # the palm centre inside the strip (|w| <= hw at s in [near, far]): every point
-        s0 = -np.einsum("ij,ij->i", rel, directions)
-        w0 = -np.einsum("ij,ij->i", rel, left)
-        whole = (np.abs(w0) <= hw) & (s0 >= near) & (s0 <= far)
-        span = np.where(whole | (span > 180.0), 360.0, span + 1.0)
-        lo, count = _runs(ang, (start - 0.5) % 360.0, span)
-        return kernels.touch_lateral(x2, y2, ang, lo, np.minimum(count, n_pts), np.ascontiguousarray(rel),
-                                     np.ascontiguousarray(directions, float), self.pad.flat_half, self.pad.radius,
-                                     self.touch_depth)
+        return kernels.touch_lateral(x2, y2, ang, len(order), r_max, np.ascontiguousarray(origins - self.palm),
+                                     np.ascontiguousarray(directions, float), np.ascontiguousarray(s_ray, float),
+                                     self.pad.flat_half, self.pad.radius, self.touch_depth)
 
     def binned_scores(self, rays, prof_i, prof_d, row, col, step_deg):
         """Scores of configurations from binned profiles: each ray's crossings are ``prof[row, col]``.
