@@ -105,7 +105,7 @@ def dense_count(x, y, starts, n, densify_px):
 
 @_jit
 def polar_bins(x, y, starts, n, densify_px):
-    """Farthest point of each polygon in each of `n` angle bins, -1 where none: ``(K, n)``.
+    """Farthest point of each polygon in each of `n` angle bins: ``(K, n)``; empty bins interpolated.
 
     `x`, `y` are the vertices relative to the centre, polygon after polygon (polygon ``c`` is
     ``starts[c]:starts[c + 1]``). Each edge is cut into equal parts (:func:`_edge_count`, none with
@@ -114,6 +114,7 @@ def polar_bins(x, y, starts, n, densify_px):
     k_out = len(starts) - 1
     out = np.full((k_out, n), -1.0)
     scale = n / (2.0 * math.pi)
+    margin = 5e-5 * n / 360.0  # (bins) twice the polynomial's error: nearer a bin's edge, libm decides
     for c in range(k_out):
         a, b = starts[c], starts[c + 1]
         for i in range(a, b):
@@ -124,11 +125,34 @@ def polar_bins(x, y, starts, n, densify_px):
             for t in range(m):
                 f = t / m
                 px, py = x0 + ex * f, y0 + ey * f
-                k = int(math.floor(math.atan2(py, px) * scale + 0.5)) % n
+                pos = _phase(px, py) * (n / 360.0) + 0.5
+                k = int(pos)
+                if abs(pos - k - 0.5) > 0.5 - margin:
+                    k = int(math.floor(math.atan2(py, px) * scale + 0.5))
+                k %= n
                 r2 = px * px + py * py
                 if r2 > out[c, k]:
                     out[c, k] = r2
-    return _roots(out)
+    _roots(out)
+    for c in range(k_out):  # empty bins: linear in the bin index between the filled ones, circularly
+        row = out[c]
+        first = -1
+        for k in range(n):
+            if row[k] >= 0.0:
+                first = k
+                break
+        if first < 0:
+            continue
+        prev = first
+        for step in range(1, n + 1):
+            k = (first + step) % n
+            if row[k] < 0.0:
+                continue
+            gap = (k - prev) % n if k != prev else n
+            for t in range(1, gap):
+                row[(prev + t) % n] = row[prev] + (row[k] - row[prev]) * t / gap
+            prev = k
+    return out
 
 
 # -- binned profiles of the reach search (shapegrasp.reach) -----------------

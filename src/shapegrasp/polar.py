@@ -235,7 +235,7 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     np.subtract(stacked[:, 0], x0, out=rel[0])
     np.subtract(stacked[:, 1], y0, out=rel[1])
     dx, dy = rel
-    starts = np.concatenate([[0], np.cumsum(sizes)])
+    starts = np.cumsum([0] + sizes)
     densify_px = float(densify_px or 0.0)
     # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
     total = kernels.dense_count(dx, dy, starts, n, densify_px)
@@ -244,13 +244,7 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
             f"the contour is over {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} "
             f"px allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
         )
-    binned = kernels.polar_bins(dx, dy, starts, n, densify_px)
-    if (binned < 0.0).any():
-        for row in binned:
-            filled = row >= 0.0
-            if not filled.all():
-                idx = np.flatnonzero(filled)
-                row[:] = np.interp(np.arange(n), idx, row[idx], period=n)
+    binned = kernels.polar_bins(dx, dy, starts, n, densify_px)  # empty bins interpolated
     binned.flags.writeable = False
     theta = _theta(n)
     out, start = [], 0
