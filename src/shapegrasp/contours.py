@@ -240,4 +240,5 @@ def resample(contour, n):
 def perimeter(contour):
     """Length of the closed polygon (px)."""
     p = np.asarray(contour, float)
-    return float(np.hypot(*(np.roll(p, -1, axis=0) - p).T).sum())
+    step = np.concatenate((p[1:], p[:1])) - p
+    return float(np.sqrt(np.einsum("ij,ij->i", step, step)).sum())

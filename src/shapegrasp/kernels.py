@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 __all__ = [
-    "dense_count", "polar_bins", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
+    "dense_count", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges",
 ]
 
@@ -153,6 +153,40 @@ def polar_bins(x, y, starts, n, densify_px):
                 row[(prev + t) % n] = row[prev] + (row[k] - row[prev]) * t / gap
             prev = k
     return out
+
+
+@_jit
+def densify(xy, starts, densify_px, max_points):
+    """Polygons (stored one after another) with every edge longer than `densify_px` cut into
+    ``ceil(length / densify_px)`` equal parts: the points ``(M, 2)``, polygon after polygon, and where each
+    polygon's points start ``(K + 1,)``; no points (only the starts) if there would be more than `max_points`."""
+    k_n = len(starts) - 1
+    counts = np.empty(len(xy), np.int64)
+    out_starts = np.zeros(k_n + 1, np.int64)
+    for c in range(k_n):
+        a, b = starts[c], starts[c + 1]
+        total = 0
+        for i in range(a, b):
+            j = i + 1 if i + 1 < b else a
+            sq = (xy[j, 0] - xy[i, 0]) ** 2 + (xy[j, 1] - xy[i, 1]) ** 2
+            counts[i] = max(1, int(math.ceil(math.sqrt(sq) / densify_px))) if sq > densify_px * densify_px else 1
+            total += counts[i]
+        out_starts[c + 1] = out_starts[c] + total
+    if out_starts[k_n] > max_points:
+        return np.empty((0, 2)), out_starts
+    out = np.empty((out_starts[k_n], 2))
+    at = 0
+    for c in range(k_n):
+        a, b = starts[c], starts[c + 1]
+        for i in range(a, b):
+            j = i + 1 if i + 1 < b else a
+            ex, ey = xy[j, 0] - xy[i, 0], xy[j, 1] - xy[i, 1]
+            m = counts[i]
+            for t in range(m):
+                out[at, 0] = xy[i, 0] + ex * (t / m)
+                out[at, 1] = xy[i, 1] + ey * (t / m)
+                at += 1
+    return out, out_starts
 
 
 # -- binned profiles of the reach search (shapegrasp.reach) -----------------

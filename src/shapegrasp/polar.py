@@ -28,7 +28,7 @@ import numpy as np
 from . import kernels
 from .errors import InvalidInput
 
-__all__ = ["PolarProfile", "polar_profile", "polar_profiles", "angle_grid", "wrap_deg", "densify"]
+__all__ = ["PolarProfile", "polar_profile", "polar_profiles", "angle_grid", "wrap_deg", "densify", "densify_all"]
 
 
 @dataclass(frozen=True)
@@ -123,48 +123,21 @@ MAX_DENSE_POINTS = 2_000_000  # most points after densification (a perimeter of 
 
 def densify(contour, densify_px):
     """The closed polygon with its edges subdivided to at most `densify_px` long: ``(M, 2)``."""
-    xy = np.ascontiguousarray(np.asarray(contour, dtype=np.float64).T)
-    return _densify(xy, _closing(np.array([len(contour)])), densify_px)[0].T.copy()
+    return densify_all([contour], densify_px)[0]
 
 
-def _closing(sizes):
-    """The index of each vertex's successor in closed polygons stored one after another (``sizes`` points each)."""
-    ends = np.cumsum(sizes)
-    nxt = np.arange(1, ends[-1] + 1)
-    nxt[ends - 1] = ends - sizes
-    return nxt
-
-
-def _densify(xy, nxt, densify_px):
-    """Subdivide the edges ``xy -> xy[:, nxt]`` of closed polygons (``xy``: ``(2, N)``, x and y rows) to at most
-    `densify_px` long (a number, or one per edge).
-
-    Returns the points (``(2, M)``) and the index of the vertex each starts from (None when nothing was
-    subdivided).
-    """
-    step = xy.take(nxt, axis=1)
-    step -= xy
-    sq = step[0] * step[0]
-    sq += step[1] * step[1]
-    if not (sq > np.square(densify_px)).any():
-        return xy, None
-    counts = np.ceil(np.sqrt(sq) / densify_px).astype(np.intp)
-    np.maximum(counts, 1, out=counts)
-    ends = np.cumsum(counts)
-    total = int(ends[-1])
-    if total > MAX_DENSE_POINTS:
-        px = float(np.min(densify_px))
+def densify_all(contours, densify_px):
+    """:func:`densify` of several polygons at once: a list of ``(M_k, 2)`` arrays."""
+    xy = np.ascontiguousarray(np.vstack([np.asarray(c, dtype=np.float64) for c in contours]))
+    starts = np.cumsum([0] + [len(c) for c in contours])
+    out, ends = kernels.densify(xy, starts, float(densify_px), MAX_DENSE_POINTS)
+    if ends[-1] > MAX_DENSE_POINTS:
         raise InvalidInput(
-            f"the contour is over {total * px:.3g} px long, longer than the {MAX_DENSE_POINTS * px:.3g} px "
-            f"allowed at densify_px={px:g}: give a smaller contour or a larger densify_px"
+            f"the contour is over {ends[-1] * densify_px:.3g} px long, longer than the "
+            f"{MAX_DENSE_POINTS * densify_px:.3g} px allowed at densify_px={densify_px:g}: give a smaller contour "
+            "or a larger densify_px"
         )
-    owner = np.repeat(np.arange(len(counts)), counts)
-    ends -= counts  # each edge's first point
-    frac = (np.arange(total) - ends.take(owner)) / counts.take(owner)
-    out = step.take(owner, axis=1)
-    out *= frac
-    out += xy.take(owner, axis=1)
-    return out, owner
+    return [out[ends[k]:ends[k + 1]] for k in range(len(contours))]
 
 
 def _crossings(ang, n):

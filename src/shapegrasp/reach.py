@@ -106,7 +106,7 @@ import numpy as np
 from . import kernels
 from .contours import perimeter
 from .errors import InvalidInput, NoValidGrasp
-from .polar import densify, polar_profiles
+from .polar import densify_all, polar_profiles
 
 TOUCH_DEPTH_MM = 0.5  # (mm) a pad's first touch is the middle of the contour points it would indent this far
 
@@ -405,7 +405,7 @@ class _Problem:
                         self._kd_ext, self._d_ext)
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
         # coarse pass's (a 4 deg bin is 2.8 px wide 40 px from its anchor, nearer than most contacts)
-        dense = [densify(initial, 1.0), densify(desired, 1.0)]
+        dense = densify_all([initial, desired], 1.0)
         self._dense = _points(dense, self.palm)
         self._touch_points = None  # every px of Ci, sorted by angle about the palm centre, for the pads' touches
         if self.pad is not None:
