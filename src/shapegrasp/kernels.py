@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = [
     "dense_count", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
-    "cast", "touch_lateral", "exact_model", "stacked_edges",
+    "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
@@ -604,3 +604,32 @@ def stacked_edges(xy, starts, size, smooth_px):
             b += 1
         at += n + (-n) % size
     return p, e, tangent, centre, radius, owner
+
+
+@_jit
+def distinct(configs, order, min_sep, periodic, limit):
+    """Greedy: the configurations of `order` (best first) kept unless within `min_sep` in every parameter of
+    one already kept (``periodic`` parameters round the circle, in degrees); at most `limit`."""
+    chosen = np.empty(min(limit, len(order)), np.int64)
+    n = 0
+    for i in order:
+        if n == len(chosen):
+            break
+        keep = True
+        for j in range(n):
+            near = True
+            for k in range(configs.shape[1]):
+                d = abs(configs[i, k] - configs[chosen[j], k])
+                if periodic[k]:
+                    d -= 360.0 * math.floor(d / 360.0)
+                    d = min(d, 360.0 - d)
+                if not d < min_sep:
+                    near = False
+                    break
+            if near:
+                keep = False
+                break
+        if keep:
+            chosen[n] = i
+            n += 1
+    return chosen[:n]

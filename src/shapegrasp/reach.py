@@ -575,43 +575,16 @@ def _wrap(configs, bounds, names, periodic):
     return out
 
 
-def _near(a, b, min_sep_deg, names, periodic):
-    """``(len(a), len(b))``: whether configurations are within `min_sep_deg` in every parameter."""
-    near = np.ones((len(a), len(b)), bool)
-    for k, name in enumerate(names):  # one parameter at a time: numpy is slow on a last axis of 2
-        d = np.abs(a[:, k, None] - b[None, :, k])
-        if name in periodic:
-            d -= 360.0 * np.floor(d * (1.0 / 360.0))  # d % 360, without numpy's slow float modulo
-            np.minimum(d, 360.0 - d, out=d)
-        near &= d < min_sep_deg
-    return near
-
-
-def _distinct(configs, order, min_sep_deg, names, periodic, limit, chunk=128):
+def _distinct(configs, order, min_sep_deg, names, periodic, limit):
     """Indices (from `order`) of configurations at least `min_sep_deg` apart in some parameter, best first.
 
-    Greedy: the best is kept, those near it dropped, and so on; `chunk` candidates at a time, their nearness
-    to each other and to those already kept computed at once.
+    Greedy: the best is kept, those near it dropped, and so on (periodic parameters compared round the
+    circle); at most `limit`.
     """
-    order = np.asarray(order)
-    chosen = []
-    for start in range(0, len(order), chunk):
-        if len(chosen) >= limit:
-            break
-        head = order[start:start + chunk]
-        c = configs[head]
-        near = _near(c, c, min_sep_deg, names, periodic)
-        if chosen:
-            dropped = _near(c, configs[chosen], min_sep_deg, names, periodic).any(axis=1)
-        else:
-            dropped = np.zeros(len(head), bool)
-        for i in range(len(head)):
-            if not dropped[i]:
-                chosen.append(int(head[i]))
-                if len(chosen) == limit:
-                    break
-                dropped |= near[i]
-    return chosen
+    wrap = np.array([name in periodic for name in names], np.bool_)
+    chosen = kernels.distinct(np.ascontiguousarray(configs, float), np.asarray(order, np.int64), float(min_sep_deg),
+                              wrap, int(limit))
+    return chosen.tolist()
 
 
 REFINED_KEPT = 6  # configurations of each refined neighbourhood scored exactly: its binned best and next 5

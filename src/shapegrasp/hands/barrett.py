@@ -149,6 +149,18 @@ def _find_few(p, v, n, dmax, o_min, o_max, max_grasps):
     )
 
 
+def _unique(keys):
+    """``np.unique(keys, return_inverse=True)`` for int keys, without its overhead (a stable sort and a scan)."""
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    new = np.empty(len(keys), bool)
+    new[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=new[1:])
+    inverse = np.empty(len(keys), np.intp)
+    inverse[order] = np.cumsum(new) - 1
+    return ordered[new], inverse
+
+
 @register("barrett")
 class BarrettHand(HandModel):
     """Barrett BH-262: F3 fixed, F1 at ``theta_c - phi`` and F2 at ``theta_c + phi`` (image angles)."""
@@ -320,8 +332,8 @@ class BarrettHand(HandModel):
             travel = np.tile(np.multiply(bh8.TRAVEL, 1e3 * px_per_mm), (3, 1))
         pivot_deg = np.concatenate([yaw - 90.0, yaw + 90.0]) % 360.0  # F1's, F2's
         if rho > 0:
-            keys, inverse = np.unique(np.round(pivot_deg, 6), return_inverse=True)
-            t = np.deg2rad(keys)
+            keys, inverse = _unique(np.rint(pivot_deg * 1e6).astype(np.int64))  # pivots equal to 1e-6 deg
+            t = np.deg2rad(keys * 1e-6)
             anchors = np.vstack([palm, palm + rho * np.column_stack([np.cos(t), np.sin(t)])])
             ids = inverse.reshape(2, -1) + 1
         else:
