@@ -98,7 +98,7 @@ every finger is put on a ray through the palm centre (the paper's radial
 model) with no travel limit, and :func:`shapegrasp.select_grasp` warns.
 """
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import cv2
 import numpy as np
@@ -172,7 +172,7 @@ class ReachSettings:
                 raise InvalidInput(f"{name} must be a positive integer, got {getattr(self, name)!r}")
 
     def to_dict(self):
-        return asdict(self)
+        return {f.name: getattr(self, f.name) for f in fields(self)}  # flat: asdict's deep copy is slow
 
 
 @dataclass(frozen=True)
@@ -504,6 +504,7 @@ class _Problem:
         model, st = self.model, self.settings
         configs = np.atleast_2d(np.asarray(configs, float))
         rays = model.rays(configs, self.palm, self.px_per_mm)
+        self.travel_px = rays.travel_px  # (F, 2): the same for every configuration
         q, f = rays.anchor_id.shape
         anchor = rays.anchors[rays.anchor_id]
         direction = _unit(rays.direction_deg)

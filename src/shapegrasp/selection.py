@@ -550,7 +550,7 @@ def _reach_grasp(model, ev, i, problem):
     """The Grasp record of configuration `i` of an evaluation."""
     config = _config_dict(model, ev.configs[i])
     contact, target = ev.contact()[i], ev.target()[i]
-    travel = model.rays(ev.configs[i:i + 1], problem.palm, problem.px_per_mm).travel_px
+    travel = problem.travel_px
     theta, delta_r = _contact_angles(contact, problem)
     d = problem.prof_i.r - problem.prof_d.r
     k = problem.px_per_mm
@@ -597,19 +597,22 @@ def _contact_angles(contact, problem):
     cx, cy = problem.center
     theta = np.rad2deg(np.arctan2(contact[..., 1] - cy, contact[..., 0] - cx)) % 360.0
     d = problem.prof_i.r - problem.prof_d.r
-    return theta, np.interp(theta, problem.prof_i.theta_deg, d, period=360.0)
+    x = theta / problem.prof_i.step_deg  # linear between the grid's angles, circularly
+    i = np.floor(x).astype(np.intp)
+    w = x - i
+    return theta, d.take(i % len(d)) * (1.0 - w) + d.take((i + 1) % len(d)) * w
 
 
 def _options(model, ev, problem):
     """The ranking of an evaluation, without building each grasp."""
     theta, delta_r = _contact_angles(ev.contact(), problem)
     out = []
-    for i, values in enumerate(ev.configs):
+    for values, t, total, score in zip(ev.configs.tolist(), theta.tolist(), delta_r.sum(axis=1).tolist(),
+                                       ev.score.tolist()):
         config = _config_dict(model, values)
         yaw = config.get("yaw_deg", 0.0) % 360.0
         phi = 180.0 - config["spread_deg"] if "spread_deg" in config else 0.0
-        out.append(GraspOption(float(yaw), float(phi), tuple(float(t) for t in theta[i]), float(delta_r[i].sum()),
-                               config=config, score=float(ev.score[i])))
+        out.append(GraspOption(yaw, phi, tuple(t), total, config=config, score=score))
     return tuple(out)
 
 
