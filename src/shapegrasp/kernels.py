@@ -218,11 +218,12 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
 
 
 @_jit
-def window_profiles(px, py, nth, refs, first, n_bins, width):
+def window_profiles(px, py, nth, refs, first, n_bins, width, max_gap):
     """Farthest point of each contour per bin in windows of `width` bins from reference anchors.
 
     Window ``g`` starts at bin ``first[g]`` (of `n_bins` round the circle) and sees every point ahead of
-    ``refs[g]`` (relative to the palm centre, as `px`, `py`). Returns ``(2, G, width)``, -1 where none.
+    ``refs[g]`` (relative to the palm centre, as `px`, `py`). Returns ``(2, G, width)``: runs of at most
+    `max_gap` empty bins between two filled ones are interpolated, other empty bins are NaN.
     """
     n_g = len(refs)
     out = np.full((2, n_g, width), -1.0)
@@ -242,7 +243,22 @@ def window_profiles(px, py, nth, refs, first, n_bins, width):
             c = nth[j]
             if r2 > out[c, g, k]:
                 out[c, g, k] = r2
-    return _roots(out)
+    _roots(out)
+    for c in range(2):  # runs of at most max_gap empty bins between two hit bins: linear; the rest NaN
+        for g in range(n_g):
+            row = out[c, g]
+            prev = -1
+            for k in range(width):
+                if row[k] < 0.0:
+                    continue
+                if prev >= 0 and 1 < k - prev <= max_gap + 1:
+                    for t in range(prev + 1, k):
+                        row[t] = row[prev] + (row[k] - row[prev]) * (t - prev) / (k - prev)
+                prev = k
+            for k in range(width):
+                if row[k] < 0.0:
+                    row[k] = math.nan
+    return out
 
 
 # -- scores ------------------------------------------------------------------

@@ -99,6 +99,7 @@ model) with no travel limit, and :func:`shapegrasp.select_grasp` warns.
 """
 
 from dataclasses import dataclass, fields
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -325,27 +326,6 @@ def _fill_gaps(out):
     return out
 
 
-def _fill_short_gaps(out, max_gap):
-    """Runs of at most `max_gap` empty bins between two hit bins, interpolated linearly; NaN where none.
-
-    Near an anchor a fine bin is narrower than the points are apart (a 0.5 deg bin is 0.4 px wide 45 px
-    away), so a ray that meets the contour can find its bin empty; a ray that misses it leaves a long run
-    at a window's edge.
-    """
-    w = out.shape[1]
-    idx = np.arange(w)
-    hit = out >= 0
-    prev = np.maximum.accumulate(np.where(hit, idx, -1), axis=1)
-    nxt = np.minimum.accumulate(np.where(hit, idx, w)[:, ::-1], axis=1)[:, ::-1]
-    gap = ~hit & (prev >= 0) & (nxt < w) & (nxt - prev <= max_gap + 1)
-    a = np.take_along_axis(out, np.maximum(prev, 0), axis=1)
-    b = np.take_along_axis(out, np.minimum(nxt, w - 1), axis=1)
-    t = (idx - prev) / np.maximum(nxt - prev, 1)
-    out = np.where(gap, a + (b - a) * t, out)
-    out[out < 0] = np.nan
-    return out
-
-
 def _sorted_run(x, y):
     """Points sorted by their angle about the palm centre, stored twice over (a run of them needs no wrapping):
     ``x``, ``y`` (2N,), the angles (deg) twice over, +360 the second time, with a sentinel (2N + 1,), and the
@@ -480,9 +460,13 @@ class _Problem:
         col = (dirs - first[g] * step) % 360.0 / step  # fractional: bin k is centred on k * step
         # every dense point from every reference anchor (relative to the palm centre)
         px, py, nth = self._dense
-        prof = kernels.window_profiles(px, py, nth, anchor[centre] - self.palm, first, n, width)
+        # Near an anchor a fine bin is narrower than the points are apart (a 0.5 deg bin is 0.4 px wide 45 px
+        # away), so a ray that meets the contour can find its bin empty: runs of empty bins up to 2 deg (1 px
+        # seen 29 px away) between two hit bins are interpolated; a ray that misses leaves a long run at a
+        # window's edge (NaN)
+        prof = kernels.window_profiles(px, py, nth, anchor[centre] - self.palm, first, n, width,
+                                       max(1, int(round(2.0 / step))))
         prof = prof.reshape(2 * n_groups, width)
-        prof = _fill_short_gaps(prof, max(1, int(round(2.0 / step))))  # up to 2 deg: 1 px seen 29 px away
         shape = rays.anchor_id.shape
         at = (g.reshape(shape), col.reshape(shape), d_par.reshape(shape), d_perp.reshape(shape))
         return prof[:n_groups], prof[n_groups:], at
@@ -591,6 +575,15 @@ def _distinct(configs, order, min_sep_deg, names, periodic, limit):
 REFINED_KEPT = 6  # configurations of each refined neighbourhood scored exactly: its binned best and next 5
 
 
+@lru_cache(maxsize=8)
+def _offsets(radius, n_params):
+    """Every offset of a ``(2 radius + 1)^n_params`` neighbourhood, in grid steps (read-only)."""
+    offsets = np.stack(np.meshgrid(*[np.arange(-radius, radius + 1)] * n_params, indexing="ij"), -1)
+    offsets = offsets.reshape(-1, n_params)
+    offsets.flags.writeable = False
+    return offsets
+
+
 def _refine(problem, starts, bounds, radius=5, rounds=1, keep=1):
     """The best configuration on the fine grid near each of `starts`: ``(configs, scores)``; with ``keep > 1``
     also the next best of each neighbourhood (first round; ``(K * keep, C)``, best first within each start).
@@ -604,8 +597,7 @@ def _refine(problem, starts, bounds, radius=5, rounds=1, keep=1):
     step = st.step_deg
     n_bins = int(round(360.0 / step))
     h = max(1, int(round(2.0 / step)))
-    offsets = np.stack(np.meshgrid(*[np.arange(-radius, radius + 1)] * len(names), indexing="ij"), -1)
-    offsets = offsets.reshape(-1, len(names))
+    offsets = _offsets(radius, len(names))
     m = len(offsets)
     middle = m // 2  # the zero offset
     border = np.abs(offsets).max(axis=1) == radius
