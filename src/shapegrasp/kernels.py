@@ -196,7 +196,8 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
 
     `px`, `py` (points relative to the palm centre, stored twice over), `nth` (each point's contour, 0 or
     1); anchor ``a`` (relative to the palm centre) looks at points ``first[a]:first[a] + count[a]`` and
-    keeps those with ``(p - a) . a >= 0``. Returns ``(2, A, n_bins)``, -1 where no point fell.
+    keeps those with ``(p - a) . a >= 0``. Returns ``(2, A, n_bins)``: a bin no point fell in between two
+    that have points is their mean, other empty bins are NaN.
     """
     n_a = len(first)
     out = np.full((2, n_a, n_bins), -1.0)
@@ -214,7 +215,18 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
             c = nth[j]
             if r2 > out[c, a, k]:
                 out[c, a, k] = r2
-    return _roots(out)
+    _roots(out)
+    for c in range(2):  # a bin between two hit bins that no point fell in: their mean (circularly); else NaN
+        for a in range(n_a):
+            row = out[c, a]
+            for k in range(n_bins):
+                if row[k] < 0.0:
+                    before, after = row[k - 1], row[(k + 1) % n_bins]
+                    row[k] = 0.5 * (before + after) if before >= 0.0 and after >= 0.0 else -2.0
+            for k in range(n_bins):
+                if row[k] < 0.0:
+                    row[k] = math.nan
+    return out
 
 
 @_jit

@@ -314,18 +314,6 @@ def _phase_deg(x, y):
     return cv2.phase(x, y, angleInDegrees=True).reshape(x.shape)
 
 
-def _fill_gaps(out):
-    """A bin between two hit bins that no point fell in, circularly: interpolated (one-bin gaps only); NaN
-    where none."""
-    ext = np.concatenate([out[:, -1:], out, out[:, :1]], axis=1)
-    prev, nxt = ext[:, :-2], ext[:, 2:]
-    gap = np.minimum(prev, nxt) >= 0
-    gap &= out < 0
-    out = np.where(gap, 0.5 * (prev + nxt), out)
-    out[out < 0] = np.nan
-    return out
-
-
 def _sorted_run(x, y):
     """Points sorted by their angle about the palm centre, stored twice over (a run of them needs no wrapping):
     ``x``, ``y`` (2N,), the angles (deg) twice over, +360 the second time, with a sentinel (2N + 1,), and the
@@ -415,9 +403,8 @@ class _Problem:
         half = np.where(rho > 0, np.rad2deg(np.arccos(np.minimum(rho / max(rmax, 1e-9), 1.0))) + 1.0, 180.0)
         half = np.minimum(half, 180.0)
         lo, count = _runs(pang, (beta - half) % 360.0, 2.0 * half)
-        prof = kernels.anchor_profiles(px, py, nth, lo, count, rel, n_bins)
-        prof = _fill_gaps(prof.reshape(2 * len(rel), n_bins))
-        return prof[:len(rel)], prof[len(rel):]
+        prof = kernels.anchor_profiles(px, py, nth, lo, count, rel, n_bins)  # one-bin gaps filled
+        return prof[0], prof[1]
 
     def group_profiles(self, rays, group, centre, n_bins, h):
         """Profiles in narrow windows for groups of nearby rays, each group's seen from one reference anchor.
