@@ -22,7 +22,7 @@ import numpy as np
 
 __all__ = [
     "dense_count", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
-    "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct",
+    "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
@@ -86,7 +86,7 @@ def _edge_count(dx, dy, rx, ry, n, densify_px):
     if limit < densify_px:
         limit = densify_px
     sq = ex * ex + ey * ey
-    if not sq > limit * limit:
+    if not (sq > limit * limit and math.isfinite(sq)):  # (a non-finite edge is the caller's to reject)
         return 1
     return max(1, int(math.ceil(math.sqrt(sq) / limit)))
 
@@ -127,7 +127,7 @@ def polar_bins(x, y, starts, n, densify_px):
                 px, py = x0 + ex * f, y0 + ey * f
                 pos = _phase(px, py) * (n / 360.0) + 0.5
                 k = int(pos)
-                if abs(pos - k - 0.5) > 0.5 - margin:
+                if not abs(pos - k - 0.5) <= 0.5 - margin:  # (NaN too: the modulo below keeps k a bin)
                     k = int(math.floor(math.atan2(py, px) * scale + 0.5))
                 k %= n
                 r2 = px * px + py * py
@@ -169,7 +169,8 @@ def densify(xy, starts, densify_px, max_points):
         for i in range(a, b):
             j = i + 1 if i + 1 < b else a
             sq = (xy[j, 0] - xy[i, 0]) ** 2 + (xy[j, 1] - xy[i, 1]) ** 2
-            counts[i] = max(1, int(math.ceil(math.sqrt(sq) / densify_px))) if sq > densify_px * densify_px else 1
+            long = sq > densify_px * densify_px and math.isfinite(sq)
+            counts[i] = max(1, int(math.ceil(math.sqrt(sq) / densify_px))) if long else 1
             total += counts[i]
         out_starts[c + 1] = out_starts[c] + total
     if out_starts[k_n] > max_points:
@@ -208,9 +209,7 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
             dx, dy = px[j] - ax, py[j] - ay
             if dx * ax + dy * ay < limit:
                 continue
-            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5)
-            if k >= n_bins:
-                k -= n_bins
+            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5) % n_bins  # (a bin whatever the point)
             r2 = dx * dx + dy * dy
             c = nth[j]
             if r2 > out[c, a, k]:
@@ -276,6 +275,9 @@ def window_profiles(px, py, nth, refs, first, n_bins, width, max_gap):
 # -- scores ------------------------------------------------------------------
 @_jit
 def _kd_at(table, n, theta):
+    """`table` (``n + 2`` long) at `theta` in [0, 360] deg, linear between its bins; NaN for a NaN angle."""
+    if not 0.0 <= theta <= 360.0:  # (numba does not check bounds: a bad angle must not index)
+        return math.nan
     x = theta * (n / 360.0)
     i = int(math.floor(x))
     w = x - i
@@ -661,3 +663,70 @@ def distinct(configs, order, min_sep, periodic, limit):
             chosen[n] = i
             n += 1
     return chosen[:n]
+
+
+@_jit
+def _stable_by(order, key):
+    """`order` re-sorted by ``key[order]``, ties kept in their order."""
+    return order[np.argsort(key[order], kind="mergesort")]
+
+
+@_jit
+def few_grasps(p, v, n, dmax, o_min, o_max, max_grasps):
+    """The Barrett's valid grasps among a few peaks (bins `p`, values `v` on a grid of `n`), by brute force
+    over every ordered triplet ``(c, plus, minus)`` (see ``hands.barrett._find_few``): the best `max_grasps`
+    by total value, ties by the centre's, the + side's, then the - side's bin: their fingers' bins and peaks
+    (F1, F2, F3: the - side, the + side, the centre), offsets and totals; and how many there are."""
+    npk = len(p)
+    cap = npk * npk * npk
+    cs, ps, ms, os = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
+    tot = np.empty(cap)
+    k = 0
+    for c in range(npk):
+        for plus in range(npk):
+            o = (p[plus] - p[c]) % n  # the + side finger's (F2) offset from the centre
+            if o < o_min or o > o_max:
+                continue
+            for minus in range(npk):
+                o2 = (p[c] - p[minus]) % n  # the - side's (F1)
+                if o2 >= max(o - dmax, 1) and o2 <= min(o + dmax, o_max):
+                    cs[k], ps[k], ms[k], os[k], tot[k] = c, plus, minus, o, v[c] + v[plus] + v[minus]
+                    k += 1
+    order = np.arange(k)
+    order = _stable_by(order, p[ms[:k]])
+    order = _stable_by(order, p[ps[:k]])
+    order = _stable_by(order, p[cs[:k]])
+    order = _stable_by(order, -tot[:k])
+    order = order[:max_grasps]
+    bins = np.empty((len(order), 3), np.int64)  # F1 (- side), F2 (+ side), F3
+    index = np.empty((len(order), 3), np.int64)
+    for i in range(len(order)):
+        j = order[i]
+        centre = p[cs[j]]
+        bins[i, 0], bins[i, 1], bins[i, 2] = (centre - os[j]) % n, (centre + os[j]) % n, centre
+        index[i, 0], index[i, 1], index[i, 2] = ms[j], ps[j], cs[j]
+    return bins, index, os[order], tot[order], k
+
+
+@_jit
+def find_peaks(d):
+    """The two-pass peaks of a circular signal (``selection.find_peaks``): the local maxima
+    (``d[i-1] <= d[i] > d[i+1]``, circularly), then those of them that are local maxima of the sequence of
+    their values."""
+    n = len(d)
+    first = np.empty(n, np.int64)
+    k = 0
+    for i in range(n):
+        if d[i - 1] <= d[i] and d[i] > d[(i + 1) % n]:
+            first[k] = i
+            k += 1
+    if k <= 1:
+        return first[:k]
+    out = np.empty(k, np.int64)
+    m = 0
+    for j in range(k):
+        v = d[first[j]]
+        if d[first[(j - 1) % k]] <= v and v > d[first[(j + 1) % k]]:  # (first[-1] would read past the k found)
+            out[m] = first[j]
+            m += 1
+    return out[:m]

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import hands
+from . import hands, kernels
 from .contours import contains, validate_contour
 from .errors import InvalidInput, NoValidGrasp, ScaleUnknown
 from .polar import PolarProfile, polar_profiles
@@ -293,18 +293,7 @@ def find_peaks(d):
     >>> find_peaks(d).tolist()   # pass 1: 1, 3, 5, 7; pass 2 keeps 3 and 5
     [1, 5]
     """
-    d = np.asarray(d, dtype=np.float64)
-    first = np.flatnonzero(_local_maxima(d))
-    if len(first) <= 1:
-        return first
-    return first[_local_maxima(d[first])]
-
-
-def _local_maxima(v):
-    """``v[i-1] <= v[i] > v[i+1]``, circularly."""
-    prev = np.concatenate((v[-1:], v[:-1]))
-    nxt = np.concatenate((v[1:], v[:1]))
-    return (prev <= v) & (v > nxt)
+    return kernels.find_peaks(np.ascontiguousarray(d, dtype=np.float64))
 
 
 def _check_center(center, name="center"):

@@ -44,10 +44,9 @@ each finger's real top-view path from :mod:`shapegrasp.kinematics.bh8`,
 which holds the hand's geometry.
 """
 
-from functools import lru_cache
-
 import numpy as np
 
+from .. import kernels
 from ..errors import InvalidInput
 from ..kinematics import bh8
 from . import register
@@ -118,34 +117,16 @@ def _no_grasps():
 SMALL_PEAKS = 24  # up to this many peaks, every ordered triplet is checked at once (faster than the search's set-up)
 
 
-@lru_cache(maxsize=SMALL_PEAKS + 1)
-def _triplets(npk):
-    """Every ordered triplet ``(c, plus, minus)`` of `npk` indices (read-only ``(3, npk^3)``)."""
-    out = np.stack([a.ravel() for a in np.meshgrid(*[np.arange(npk)] * 3, indexing="ij")])
-    out.flags.writeable = False
-    return out
-
-
 def _find_few(p, v, n, dmax, o_min, o_max, max_grasps):
-    """:meth:`BarrettHand.find_grasps` for a few peaks: the same grasps, in the same order, by brute force."""
-    c, plus, minus = _triplets(len(p))
-    o = (p[plus] - p[c]) % n  # the + side finger's (F2) offset from the centre
-    o2 = (p[c] - p[minus]) % n  # the - side's (F1)
-    ok = (o >= o_min) & (o <= o_max) & (o2 >= np.maximum(o - dmax, 1)) & (o2 <= np.minimum(o + dmax, o_max))
-    c, plus, minus, o = c[ok], plus[ok], minus[ok], o[ok]
-    if not len(c):
+    """:meth:`BarrettHand.find_grasps` for a few peaks: the same grasps, in the same order, by brute force
+    (a compiled loop over every ordered triplet)."""
+    bins, index, o, total, count = kernels.few_grasps(p.astype(np.int64), v, n, dmax, o_min, o_max, max_grasps)
+    if not count:
         return _no_grasps()
-    total = v[c] + v[plus] + v[minus]
-    order = np.lexsort((p[minus], p[plus], p[c], -total))[:max_grasps]
-    c, plus, minus, o, total = c[order], plus[order], minus[order], o[order], total[order]
-    theta_c = p[c]
     step = 360.0 / n
     return GraspSet(  # columns in finger_names order: F1 (- side), F2 (+ side), F3
-        finger_bins=np.column_stack([(theta_c - o) % n, (theta_c + o) % n, theta_c]),
-        peak_index=np.column_stack([minus, plus, c]),
-        params={"theta_c_deg": theta_c * step, "phi_deg": o * step},
-        total_delta_r=total,
-        count=int(ok.sum()),
+        finger_bins=bins, peak_index=index, params={"theta_c_deg": bins[:, 2] * step, "phi_deg": o * step},
+        total_delta_r=total, count=int(count),
     )
 
 
