@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 __all__ = [
-    "dense_count", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
+    "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
 ]
 
@@ -92,39 +92,40 @@ def _edge_count(dx, dy, rx, ry, n, densify_px):
 
 
 @_jit
-def dense_count(x, y, starts, n, densify_px):
-    """How many points :func:`polar_bins` bins: the polygons' vertices once densified."""
-    total = 0
-    for c in range(len(starts) - 1):
-        a, b = starts[c], starts[c + 1]
-        for i in range(a, b):
-            j = i + 1 if i + 1 < b else a
-            total += _edge_count(x[i], y[i], x[j], y[j], n, densify_px) if densify_px > 0 else 1
-    return total
+def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
+    """Farthest point of each polygon in each of `n` angle bins about ``(x0, y0)``: ``(K, n)``, empty bins
+    interpolated; and how many points were binned (none if that would be over `max_points`).
 
-
-@_jit
-def polar_bins(x, y, starts, n, densify_px):
-    """Farthest point of each polygon in each of `n` angle bins: ``(K, n)``; empty bins interpolated.
-
-    `x`, `y` are the vertices relative to the centre, polygon after polygon (polygon ``c`` is
-    ``starts[c]:starts[c + 1]``). Each edge is cut into equal parts (:func:`_edge_count`, none with
-    ``densify_px = 0``); bin ``k`` holds the angles ``[k - 1/2, k + 1/2) * 360 / n``.
+    `xy` holds the polygons' vertices one after another (polygon ``c`` is ``starts[c]:starts[c + 1]``). Each
+    edge is cut into equal parts (:func:`_edge_count`, none with ``densify_px = 0``); bin ``k`` holds the
+    angles ``[k - 1/2, k + 1/2) * 360 / n``.
     """
     k_out = len(starts) - 1
     out = np.full((k_out, n), -1.0)
+    total = 0
+    for c in range(k_out):
+        a, b = starts[c], starts[c + 1]
+        for i in range(a, b):
+            j = i + 1 if i + 1 < b else a
+            if densify_px > 0:
+                total += _edge_count(xy[i, 0] - x0, xy[i, 1] - y0, xy[j, 0] - x0, xy[j, 1] - y0, n, densify_px)
+            else:
+                total += 1
+    if total > max_points:
+        return out, total
     scale = n / (2.0 * math.pi)
     margin = 5e-5 * n / 360.0  # (bins) twice the polynomial's error: nearer a bin's edge, libm decides
     for c in range(k_out):
         a, b = starts[c], starts[c + 1]
         for i in range(a, b):
             j = i + 1 if i + 1 < b else a
-            x0, y0 = x[i], y[i]
-            ex, ey = x[j] - x0, y[j] - y0
-            m = _edge_count(x0, y0, x[j], y[j], n, densify_px) if densify_px > 0 else 1
+            px0, py0 = xy[i, 0] - x0, xy[i, 1] - y0
+            qx, qy = xy[j, 0] - x0, xy[j, 1] - y0
+            ex, ey = qx - px0, qy - py0
+            m = _edge_count(px0, py0, qx, qy, n, densify_px) if densify_px > 0 else 1
             for t in range(m):
                 f = t / m
-                px, py = x0 + ex * f, y0 + ey * f
+                px, py = px0 + ex * f, py0 + ey * f
                 pos = _phase(px, py) * (n / 360.0) + 0.5
                 k = int(pos)
                 if not abs(pos - k - 0.5) <= 0.5 - margin:  # (NaN too: the modulo below keeps k a bin)
@@ -152,7 +153,7 @@ def polar_bins(x, y, starts, n, densify_px):
             for t in range(1, gap):
                 row[(prev + t) % n] = row[prev] + (row[k] - row[prev]) * t / gap
             prev = k
-    return out
+    return out, total
 
 
 @_jit

@@ -53,13 +53,13 @@ class PolarProfile:
     r: np.ndarray
     center: tuple
     step_deg: float
-    vertices: tuple = field(repr=False, compare=False)  # (x, y) of the contour's vertices relative to the centre
+    vertices: np.ndarray = field(repr=False, compare=False)  # the contour's vertices (N, 2), image px
     _fraction: list = field(default_factory=list, init=False, repr=False, compare=False)  # cache
 
     @property
     def multi_crossing_fraction(self):
         if not self._fraction:
-            x, y = self.vertices
+            x, y = self.vertices[:, 0] - self.center[0], self.vertices[:, 1] - self.center[1]
             vertex_bins = np.arctan2(y, x) * (len(self.r) / (2.0 * np.pi))
             self._fraction.append(float(np.mean(_crossings(vertex_bins, len(self.r)) > 1)))
         return self._fraction[0]
@@ -203,27 +203,22 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     x0, y0 = float(center[0]), float(center[1])
     arrays = [np.asarray(c, dtype=np.float64) for c in contours]
     sizes = [len(c) for c in arrays]
-    stacked = np.concatenate(arrays) if len(arrays) > 1 else arrays[0]
-    rel = np.empty((2, len(stacked)))  # a new array: the inputs are never modified
-    np.subtract(stacked[:, 0], x0, out=rel[0])
-    np.subtract(stacked[:, 1], y0, out=rel[1])
-    dx, dy = rel
+    xy = np.ascontiguousarray(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
     starts = np.cumsum([0] + sizes)
     densify_px = float(densify_px or 0.0)
     # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
-    total = kernels.dense_count(dx, dy, starts, n, densify_px)
+    binned, total = kernels.polar_bins(xy, starts, x0, y0, n, densify_px, MAX_DENSE_POINTS)  # empty bins filled
     if total > MAX_DENSE_POINTS:
         raise InvalidInput(
             f"the contour is over {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} "
             f"px allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
         )
-    binned = kernels.polar_bins(dx, dy, starts, n, densify_px)  # empty bins interpolated
     binned.flags.writeable = False
     theta = _theta(n)
     out, start = [], 0
     for i, size in enumerate(sizes):
         out.append(PolarProfile(theta_deg=theta, r=binned[i], center=(x0, y0), step_deg=360.0 / n,
-                                vertices=rel[:, start:start + size]))
+                                vertices=arrays[i]))
         start += size
     return tuple(out)
 
