@@ -102,15 +102,15 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
     """
     k_out = len(starts) - 1
     out = np.full((k_out, n), -1.0)
-    total = 0
-    for c in range(k_out):
-        a, b = starts[c], starts[c + 1]
-        for i in range(a, b):
-            j = i + 1 if i + 1 < b else a
-            if densify_px > 0:
-                total += _edge_count(xy[i, 0] - x0, xy[i, 1] - y0, xy[j, 0] - x0, xy[j, 1] - y0, n, densify_px)
-            else:
-                total += 1
+    counts = np.ones(len(xy), np.int64)
+    total = len(xy)
+    if densify_px > 0:
+        for c in range(k_out):
+            a, b = starts[c], starts[c + 1]
+            for i in range(a, b):
+                j = i + 1 if i + 1 < b else a
+                counts[i] = _edge_count(xy[i, 0] - x0, xy[i, 1] - y0, xy[j, 0] - x0, xy[j, 1] - y0, n, densify_px)
+                total += counts[i] - 1
     if total > max_points:
         return out, total
     scale = n / (2.0 * math.pi)
@@ -122,7 +122,7 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
             px0, py0 = xy[i, 0] - x0, xy[i, 1] - y0
             qx, qy = xy[j, 0] - x0, xy[j, 1] - y0
             ex, ey = qx - px0, qy - py0
-            m = _edge_count(px0, py0, qx, qy, n, densify_px) if densify_px > 0 else 1
+            m = counts[i]
             for t in range(m):
                 f = t / m
                 px, py = px0 + ex * f, py0 + ey * f
