@@ -90,8 +90,9 @@ The search
    edge of the fingers' reach), the coarse pass's 500 best are tried exactly
    before the object is called unreachable.
 
-The binned passes take angles from OpenCV's ``phase`` (within 0.01 deg):
-they only choose where to look; the exact pass decides.
+The binned passes take angles from a polynomial ``atan2`` (within 2e-5
+deg): they only choose where to look; the exact pass decides. The passes'
+inner loops are compiled (:mod:`shapegrasp.kernels`, numba).
 
 Without an image scale (``px_per_mm=None``) the hand's paths are unknown:
 every finger is put on a ray through the palm centre (the paper's radial
