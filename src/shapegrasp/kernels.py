@@ -455,6 +455,21 @@ def cast(p, e, tangent, centre, radius, owner, size, n_contours, origins, direct
 
 
 @_jit
+def _left(a, x):
+    """``np.searchsorted(a, x)`` (the first index where ``a[i] >= x``; NaN goes to the end)."""
+    lo, hi = 0, len(a)
+    if not x == x:
+        return hi
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if a[mid] < x:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_jit
 def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, radius, touch_depth):
     """Where each pad first touches (see ``reach._Problem.touch_lateral``): the mean lateral offset of the points
     within `touch_depth` of the greatest ``s - drop(w)``, 0 where no point lies under the pad.
@@ -477,7 +492,12 @@ def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, 
             s = near if i < 2 else far
             w = hw if i % 2 else -hw
             ca[i] = _phase(ox + s * ux + w * lx, oy + s * uy + w * ly)
-        ca.sort()
+        for i in range(1, 4):  # sorted (insertion: 4 values)
+            v, j = ca[i], i - 1
+            while j >= 0 and ca[j] > v:
+                ca[j + 1] = ca[j]
+                j -= 1
+            ca[j + 1] = v
         g, widest = 0, -1.0
         for i in range(4):  # the strip's angular extent: the circle but its largest gap between corners
             gap = (ca[(i + 1) % 4] + (360.0 if i == 3 else 0.0)) - ca[i]
@@ -491,8 +511,8 @@ def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, 
         else:
             span += 1.0
         lo_deg = (start - 0.5) % 360.0
-        first = np.searchsorted(ang, lo_deg)
-        hi = np.searchsorted(ang, lo_deg + span)
+        first = _left(ang, lo_deg)
+        hi = _left(ang, lo_deg + span)
         count = min(min(hi, first + (len(ang) - 1) // 2) - first, n_pts)
         top = -math.inf
         for j in range(first, first + count):
@@ -667,17 +687,10 @@ def distinct(configs, order, min_sep, periodic, limit):
 
 
 @_jit
-def _stable_by(order, key):
-    """`order` re-sorted by ``key[order]``, ties kept in their order."""
-    return order[np.argsort(key[order], kind="mergesort")]
-
-
-@_jit
-def few_grasps(p, v, n, dmax, o_min, o_max, max_grasps):
+def few_grasps(p, v, n, dmax, o_min, o_max):
     """The Barrett's valid grasps among a few peaks (bins `p`, values `v` on a grid of `n`), by brute force
-    over every ordered triplet ``(c, plus, minus)`` (see ``hands.barrett._find_few``): the best `max_grasps`
-    by total value, ties by the centre's, the + side's, then the - side's bin: their fingers' bins and peaks
-    (F1, F2, F3: the - side, the + side, the centre), offsets and totals; and how many there are."""
+    over every ordered triplet ``(c, plus, minus)`` of peak indices (see ``hands.barrett._find_few``): for
+    each, the centre, the + side's and the - side's peak, the + side's offset and the total value."""
     npk = len(p)
     cap = npk * npk * npk
     cs, ps, ms, os = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
@@ -693,20 +706,7 @@ def few_grasps(p, v, n, dmax, o_min, o_max, max_grasps):
                 if o2 >= max(o - dmax, 1) and o2 <= min(o + dmax, o_max):
                     cs[k], ps[k], ms[k], os[k], tot[k] = c, plus, minus, o, v[c] + v[plus] + v[minus]
                     k += 1
-    order = np.arange(k)
-    order = _stable_by(order, p[ms[:k]])
-    order = _stable_by(order, p[ps[:k]])
-    order = _stable_by(order, p[cs[:k]])
-    order = _stable_by(order, -tot[:k])
-    order = order[:max_grasps]
-    bins = np.empty((len(order), 3), np.int64)  # F1 (- side), F2 (+ side), F3
-    index = np.empty((len(order), 3), np.int64)
-    for i in range(len(order)):
-        j = order[i]
-        centre = p[cs[j]]
-        bins[i, 0], bins[i, 1], bins[i, 2] = (centre - os[j]) % n, (centre + os[j]) % n, centre
-        index[i, 0], index[i, 1], index[i, 2] = ms[j], ps[j], cs[j]
-    return bins, index, os[order], tot[order], k
+    return cs[:k], ps[:k], ms[:k], os[:k], tot[:k]
 
 
 @_jit

@@ -120,13 +120,20 @@ SMALL_PEAKS = 24  # up to this many peaks, every ordered triplet is checked at o
 def _find_few(p, v, n, dmax, o_min, o_max, max_grasps):
     """:meth:`BarrettHand.find_grasps` for a few peaks: the same grasps, in the same order, by brute force
     (a compiled loop over every ordered triplet)."""
-    bins, index, o, total, count = kernels.few_grasps(p.astype(np.int64), v, n, dmax, o_min, o_max, max_grasps)
-    if not count:
+    c, plus, minus, o, total = kernels.few_grasps(p.astype(np.int64), v, n, dmax, o_min, o_max)
+    if not len(c):
         return _no_grasps()
+    count = len(c)
+    order = np.lexsort((p[minus], p[plus], p[c], -total))[:max_grasps]
+    c, plus, minus, o, total = c[order], plus[order], minus[order], o[order], total[order]
+    theta_c = p[c]
     step = 360.0 / n
     return GraspSet(  # columns in finger_names order: F1 (- side), F2 (+ side), F3
-        finger_bins=bins, peak_index=index, params={"theta_c_deg": bins[:, 2] * step, "phi_deg": o * step},
-        total_delta_r=total, count=int(count),
+        finger_bins=np.column_stack([(theta_c - o) % n, (theta_c + o) % n, theta_c]),
+        peak_index=np.column_stack([minus, plus, c]),
+        params={"theta_c_deg": theta_c * step, "phi_deg": o * step},
+        total_delta_r=total,
+        count=count,
     )
 
 
