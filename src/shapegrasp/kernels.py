@@ -26,6 +26,8 @@ __all__ = [
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
+# helpers called per point or ray: inlined into their callers (a call passing arrays costs their reference counts)
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 _DEG = 180.0 / math.pi
 
@@ -274,7 +276,7 @@ def window_profiles(px, py, nth, refs, first, n_bins, width, max_gap):
 
 
 # -- scores ------------------------------------------------------------------
-@_jit
+@_inline
 def _kd_at(table, n, theta):
     """`table` (``n + 2`` long) at `theta` in [0, 360] deg, linear between its bins; NaN for a NaN angle."""
     if not 0.0 <= theta <= 360.0:  # (numba does not check bounds: a bad angle must not index)
@@ -285,7 +287,7 @@ def _kd_at(table, n, theta):
     return table[i] * (1.0 - w) + table[i + 1] * w
 
 
-@_jit
+@_inline
 def _score_one(s_c, s_t, cos_inc, sin_inc, ux, uy, anc, travel, p, face):
     """One configuration's score from its fingers' crossings ``s_c``, ``s_t`` along their rays and incidence
     (``cos_inc``, signed ``sin_inc``), their directions ``(ux, uy)`` and anchors (``anc``: x, y of each);
@@ -371,7 +373,7 @@ def binned_scores(prof_i, prof_d, row, col, h, step_deg, wrap, dir_deg, anchor_i
     return out
 
 
-@_jit
+@_inline
 def _read(prof, g, x, width):
     i = min(max(int(math.floor(x)), 0), width - 2)
     w = min(max(x - i, 0.0), 1.0)
