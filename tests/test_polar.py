@@ -102,3 +102,12 @@ def test_bins_are_the_arctan2_bins(seed, step):
     got = polar_profile(c, (100.0, 100.0), step, densify_px=0).r
     hit = expected >= 0
     np.testing.assert_array_equal(got[hit], expected[hit])
+
+
+def test_profiles_of_non_finite_contours_do_not_crash():
+    """The compiled binning does not check bounds: NaN or infinite vertices must still bin somewhere (the
+    public callers reject them first; polar_profile itself must not crash)."""
+    for bad in (np.nan, np.inf, -np.inf, 1e308):
+        c = np.array([[0.0, 0.0], [10.0, 0.0], [bad, 10.0], [0.0, 10.0]])
+        p = polar_profile(c, (5.0, 5.0), 1.0)
+        assert p.r.shape == (360,)

@@ -10,7 +10,7 @@ of the model. Compiled once per machine (``cache=True`` keeps the machine
 code beside this file, or in numba's cache folder if that is read-only).
 
 Angles in the reach search's kernels come from a polynomial ``atan2``
-(:func:`_phase`, within 2e-5 deg: they only choose where to look); the polar
+(:func:`phase_deg`, within 2e-5 deg: they only choose where to look); the polar
 profiles (:func:`polar_bins`) use libm's ``atan2`` exactly, as
 :func:`numpy.arctan2` does.
 """
@@ -21,7 +21,7 @@ import numba
 import numpy as np
 
 __all__ = [
-    "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
+    "phase_deg", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
 ]
 
@@ -38,7 +38,7 @@ _ATAN = (0.9999966346192142, -0.33318302605675815, 0.19813210704816367, -0.13247
 
 
 @_jit
-def _phase(x, y):
+def phase_deg(x, y):
     """``atan2(y, x)`` in degrees in [0, 360), within 2e-5 deg (a polynomial: 4x faster than libm's)."""
     ax, ay = abs(x), abs(y)
     big, small = (ax, ay) if ax >= ay else (ay, ax)
@@ -128,7 +128,7 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
             for t in range(m):
                 f = t / m
                 px, py = px0 + ex * f, py0 + ey * f
-                pos = _phase(px, py) * (n / 360.0) + 0.5
+                pos = phase_deg(px, py) * (n / 360.0) + 0.5
                 k = int(pos)
                 if not abs(pos - k - 0.5) <= 0.5 - margin:  # (NaN too: the modulo below keeps k a bin)
                     k = int(math.floor(math.atan2(py, px) * scale + 0.5))
@@ -212,7 +212,7 @@ def anchor_profiles(px, py, nth, first, count, anchors, n_bins):
             dx, dy = px[j] - ax, py[j] - ay
             if dx * ax + dy * ay < limit:
                 continue
-            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5) % n_bins  # (a bin whatever the point)
+            k = int(phase_deg(dx, dy) * (n_bins / 360.0) + 0.5) % n_bins  # (a bin whatever the point)
             r2 = dx * dx + dy * dy
             c = nth[j]
             if r2 > out[c, a, k]:
@@ -249,7 +249,7 @@ def window_profiles(px, py, nth, refs, first, n_bins, width, max_gap):
             dx, dy = px[j] - ax, py[j] - ay
             if dx * ax + dy * ay < limit:
                 continue
-            k = int(_phase(dx, dy) * (n_bins / 360.0) + 0.5) - f0
+            k = int(phase_deg(dx, dy) * (n_bins / 360.0) + 0.5) - f0
             k %= n_bins
             if k >= width:
                 continue
@@ -318,7 +318,7 @@ def _score_one(s_c, s_t, cos_inc, sin_inc, ux, uy, anc, travel, p, face):
         wanted = s - (s_t[f] if math.isfinite(s_t[f]) else lo)
         ax = anc[2 * f] + s * x - cx - lateral * y  # the touch's arm about the centre
         ay = anc[2 * f + 1] + s * y - cy + lateral * x
-        theta = _phase(ax, ay)
+        theta = phase_deg(ax, ay)
         if has_pad:  # the push is D where the pad touches, along the finger
             wanted = _kd_at(d_ext, n, theta) / max(ci, 0.5)
         push = min(wanted, face[f] - lo)
@@ -493,7 +493,7 @@ def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, 
         for i in range(4):  # the strip's corners: near and far end, each side
             s = near if i < 2 else far
             w = hw if i % 2 else -hw
-            ca[i] = _phase(ox + s * ux + w * lx, oy + s * uy + w * ly)
+            ca[i] = phase_deg(ox + s * ux + w * lx, oy + s * uy + w * ly)
         for i in range(1, 4):  # sorted (insertion: 4 values)
             v, j = ca[i], i - 1
             while j >= 0 and ca[j] > v:
