@@ -9,10 +9,14 @@ the literal form of the numpy it replaces; their callers
 of the model. Compiled once per machine (``cache=True`` keeps the machine
 code beside this file, or in numba's cache folder if that is read-only).
 
-Angles in the reach search's kernels come from a polynomial ``atan2``
-(:func:`phase_deg`, within 2e-5 deg: they only choose where to look); the polar
-profiles (:func:`polar_bins`) use libm's ``atan2`` exactly, as
-:func:`numpy.arctan2` does.
+Angles come from a polynomial ``atan2`` (:func:`phase_deg`, within 2e-5
+deg, 4x faster than libm's). The reach search's binned passes use it as it
+is (they only choose where to look); the polar profiles (:func:`polar_bins`)
+ask libm's ``atan2`` for the points within twice that error of a bin's edge,
+so their bins are exactly :func:`numpy.arctan2`'s.
+
+The first call after an install compiles every kernel (15-20 s on a 2-core
+machine); later processes load the cached code (about 0.5 s).
 """
 
 import math
