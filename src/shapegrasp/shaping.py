@@ -81,6 +81,7 @@ __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", 
            "CONTROLLERS"]
 
 CONTROLLERS = ("pid", "jacobian")
+RESTORES = ("best", "hold")
 
 
 class StopReason(str, Enum):
@@ -218,6 +219,11 @@ class LoopConfig:
     approach_speed: float = 0.15
     max_regrasps: int = 0
     regrasp_above: float = 0.5
+    hold_below: float = 0.0
+    hold_fraction: float = 0.05
+    hold_frames: int = 4
+    restore: str = "best"
+    torque_gain: float = 0.0
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -230,7 +236,8 @@ class LoopConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px"):
+        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px",
+                     "hold_below", "hold_fraction", "torque_gain"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
@@ -238,7 +245,10 @@ class LoopConfig:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number or None, got {value!r}")
-        for name in ("settle_frames", "stall_frames", "diverge_frames"):
+        if self.restore not in RESTORES:
+            raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
+                               + ", ".join(f"'{c}'" for c in RESTORES))
+        for name in ("settle_frames", "stall_frames", "diverge_frames", "hold_frames"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InvalidInput(f"{name} must be a positive integer, got {value!r}")
@@ -427,6 +437,18 @@ def _hold_terms(task, pose, gain):
     return gain * (along - np.deg2rad(pose.angle_deg) * task.torque)
 
 
+def _torque_terms(task, force, gain):
+    """Each finger's share of cancelling the fingers' net torque about the grasp centre (px): a finger whose push
+    adds to it eases off, one that opposes it pushes on, in proportion to the torque's share of the total."""
+    f = np.maximum(np.asarray(force, float), 0.0)
+    total = float(np.sum(f * np.abs(task.torque)))
+    scale = float(np.max(np.abs(task.torque)))
+    if total <= 0 or scale <= 0:
+        return np.zeros(len(task.paths))
+    imbalance = float(np.sum(f * task.torque)) / total  # -1..1
+    return -gain * imbalance * task.torque / scale
+
+
 class _Controller:
     """The per-finger PIDs or the Jacobian controller behind one call."""
 
@@ -560,7 +582,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                             or state.regrasps >= config.max_regrasps:
                         raise
                     # back to this grasp's best state, then try another grasp from where the object is now
-                    m = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+                    target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
+                    m = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                  t0 + config.duration) or m
                     contour, click = m.region.contour, m.region.centroid
                     outcome = "regrasp"
@@ -573,8 +596,9 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
         reason, message = stop.reason, stop.message
-        if reason is StopReason.DIVERGING:  # back to the best state seen, and watch it settle
-            restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+        if reason is StopReason.DIVERGING:  # back to the best state seen (or held), and watch it settle
+            target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
+            restored = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                 t0 + config.duration if t0 is not None else None)
             if restored is not None:
                 contour = restored.region.contour
@@ -669,6 +693,8 @@ def _next_command(state, config, m, q, force, contact_force, dt):
             state.phase = "shape"
         return command
     hold = _hold_terms(state.task, m.pose, config.hold_gain)
+    if config.torque_gain > 0:
+        hold = hold + _torque_terms(state.task, force, config.torque_gain)
     speed = state.controller.speeds(m, hold, state.command, dt)
     if config.support_px > 0:
         into = state.task.direction @ np.array([m.pose.dx, m.pose.dy]) > config.support_px
@@ -709,12 +735,17 @@ def _check_shape(config, state, m, q, eg0, best, t):
         names = ", ".join(p.name for p, lag in zip(state.task.paths, lagging) if lag)
         raise _Stop(StopReason.FINGER_STALL, f"{names} stalled: lagging the command by over {config.stall_rad:g} rad "
                                              f"for {state.stalled} frames")
-    worse = m.global_mse > best["mse"] * (1 + config.diverge_fraction) + config.margin_px2
+    early = config.hold_below > 0 and best["mse"] <= config.hold_below * eg0
+    fraction, frames = ((config.hold_fraction, config.hold_frames) if early
+                        else (config.diverge_fraction, config.diverge_frames))
+    margin = min(config.margin_px2, fraction * eg0) if early else config.margin_px2
+    worse = m.global_mse > best["mse"] * (1 + fraction) + margin
     state.diverging = state.diverging + 1 if worse else 0
-    if state.diverging >= config.diverge_frames:
-        raise _Stop(StopReason.DIVERGING, f"the global error stayed over {100 * config.diverge_fraction:g}% above "
+    if state.diverging >= frames:
+        how = "went back to the best state" if config.restore == "best" else "hold where they are"
+        raise _Stop(StopReason.DIVERGING, f"the global error stayed over {100 * fraction:g}% above "
                                           f"its best ({best['mse']:.1f} px^2) for {state.diverging} frames: "
-                                          f"now {m.global_mse:.1f}; the fingers went back to the best state")
+                                          f"now {m.global_mse:.1f}; the fingers {how}")
     state.settled = state.settled + 1 if np.all(np.abs(m.error) < config.tolerance_px) else 0
     if state.settled < config.settle_frames:
         if t - state.progress_t < config.progress_s:
