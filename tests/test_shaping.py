@@ -229,3 +229,56 @@ def test_a_finger_path_measures_on_the_line_through_its_pads_touch():
     assert FingerPath("F3", (0.0, 0.0), (0.0, 1.0)).measured_anchor().tolist() == [0.0, 0.0]
     assert FingerPath.from_finger(Finger("F2", 0.0, (1.0, 0.0), (0.0, 0.0), 1.0, path=((2.0, 0.0), (0.0, 0.0)))
                                   ).offset_px == 0.0
+
+
+def _phases(tmp_path):
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
+    phase = np.array([r[header.index("phase")] for r in rows])
+    t = np.array([r[header.index("t")] for r in rows], float)
+    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    return phase, t, cmd
+
+
+def test_once_below_hold_below_a_rise_stops_after_hold_frames_not_diverge_frames(tmp_path):
+    # the demo is below half its start by 2.5 s; then the camera sees the object swell and the error rises
+    kernel = np.ones((7, 7), np.uint8)
+    swell = lambda cam, scene: Wrapped(cam, 2.5, lambda f: cv2.dilate(f, kernel))  # noqa: E731
+    slow = fake(duration=8.0, out=tmp_path / "slow", wrap_camera=swell,
+                loop=LoopConfig(hold_below=0.0, diverge_frames=20))
+    quick = fake(duration=8.0, out=tmp_path / "quick", wrap_camera=swell,
+                 loop=LoopConfig(hold_below=0.5, hold_frames=3, diverge_frames=20))
+    assert slow["stop_reason"] == quick["stop_reason"] == "diverging"
+    stops = {}
+    for name in ("slow", "quick"):
+        phase, t, _ = _phases(tmp_path / name)
+        shaping = t[(phase == "shape") & (t >= 2.5)]
+        stops[name] = len(shaping)
+    assert stops["quick"] <= 4 < 20 <= stops["slow"], stops
+
+
+def test_restore_hold_keeps_the_fingers_where_they_were_when_it_diverged(tmp_path):
+    kernel = np.ones((9, 9), np.uint8)
+    s = fake(duration=8.0, out=tmp_path, wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, lambda f: cv2.dilate(f, kernel)),
+             loop=LoopConfig(diverge_frames=10, restore="hold"))
+    assert s["stop_reason"] == "diverging" and "hold where they are" in s["stop_message"]
+    phase, _, cmd = _phases(tmp_path)
+    last_shape = np.flatnonzero(phase == "shape")[-1]
+    np.testing.assert_allclose(cmd[phase == "restore"], np.repeat(cmd[[last_shape]], (phase == "restore").sum(), 0),
+                               atol=1e-9)
+
+
+def test_torque_terms_ease_the_finger_that_turns_the_object_and_push_the_one_that_opposes_it():
+    from types import SimpleNamespace
+
+    from shapegrasp.shaping import _torque_terms
+
+    task = SimpleNamespace(paths=[0, 1, 2], torque=np.array([20.0, -10.0, 0.0]))
+    balanced = _torque_terms(task, [1.0, 2.0, 1.0], 2.0)  # 20 - 20: no net torque
+    np.testing.assert_allclose(balanced, 0.0, atol=1e-12)
+    terms = _torque_terms(task, [2.0, 1.0, 1.0], 2.0)  # net +30 of 50: F1 adds to it, F2 opposes it
+    assert terms[0] < 0 < terms[1] and terms[2] == 0
+    np.testing.assert_allclose(terms, -2.0 * 0.6 * task.torque / 20.0)
+    np.testing.assert_allclose(_torque_terms(task, [0.0, 0.0, 0.0], 2.0), 0.0)  # nothing touches yet
+    with pytest.raises(Exception):
+        LoopConfig(restore="nowhere")
