@@ -145,11 +145,12 @@ def test_regrasp_opens_reselects_and_is_logged(tmp_path):
 
 
 def test_diverging_with_a_regrasp_left_goes_back_then_tries_another_grasp(tmp_path):
-    # from 2 s to 3.5 s the camera sees the object swell: this grasp diverges; the next one is a new configuration
+    # from 2 s to 5 s the camera sees the object swell: this grasp diverges, its best state looks no better (the
+    # swell goes on), and the next grasp is a new configuration
     kernel = np.ones((9, 9), np.uint8)
     s = fake(duration=8.0, out=tmp_path, max_regrasps=1, loop=LoopConfig(diverge_frames=10),
              wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, lambda f: cv2.dilate(f, kernel)
-                                                    if scene.time < 3.5 else f))
+                                                    if scene.time < 5.0 else f))
     assert len(s["grasps"]) == 2, s["stop_reason"]
     first, second = (g["config"] for g in s["grasps"])
     assert max(abs(first[k] - second[k]) for k in first) >= 10.0  # not the grasp that diverged
@@ -282,3 +283,15 @@ def test_torque_terms_ease_the_finger_that_turns_the_object_and_push_the_one_tha
     np.testing.assert_allclose(_torque_terms(task, [0.0, 0.0, 0.0], 2.0), 0.0)  # nothing touches yet
     with pytest.raises(Exception):
         LoopConfig(restore="nowhere")
+
+
+def test_a_diverging_grasp_whose_best_state_holds_a_good_shape_is_kept_not_regrasped():
+    # the swell (2 s to 3.5 s) makes the grasp diverge; back at its best state the shape is below regrasp_above
+    # of its start again, so the regrasp left is not spent on it
+    kernel = np.ones((9, 9), np.uint8)
+    s = fake(duration=8.0, max_regrasps=1, loop=LoopConfig(diverge_frames=10),
+             wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, lambda f: cv2.dilate(f, kernel)
+                                                    if scene.time < 3.5 else f))
+    assert s["stop_reason"] == "diverging" and "kept, no regrasp" in s["stop_message"]
+    assert len(s["grasps"]) == 1
+    assert s["final_global_mse"] <= 0.5 * s["initial_global_mse"]

@@ -24,7 +24,9 @@ turned and spread with its fingers open:
    on ``E`` (the paper's, ``controller="pid"``), or the model-based
    :class:`~shapegrasp.control.JacobianController` (``"jacobian"``).
    ``hold_gain`` adds the object's drift and rotation to each finger's
-   error, so the fingers push the object back where it came from.
+   error, so the fingers push the object back where it came from, and
+   ``torque_gain`` the fingers' measured net torque, so the finger that
+   turns the object eases off.
 
 Stop reasons (:class:`StopReason`) tell the truth:
 
@@ -38,8 +40,9 @@ Stop reasons (:class:`StopReason`) tell the truth:
   best for ``progress_s`` (fingers that cannot settle, and no regrasp is
   left);
 * ``diverging``: ``E_g`` stayed more than ``diverge_fraction`` above its
-  best for ``diverge_frames`` frames; the fingers go back to the commands
-  of the best frame first;
+  best for ``diverge_frames`` frames (``hold_fraction`` for
+  ``hold_frames`` once the best is below ``hold_below`` of the start); the
+  fingers go back to the commands of the best frame first (``restore``);
 * ``rotated``: the object turned more than ``max_rotation_deg``;
 * ``off_centre``, ``object_lost``, ``finger_stall``, ``force_limit``,
   ``limit`` (a finger at the end of its travel, or one that got there in
@@ -190,7 +193,27 @@ class LoopConfig:
         Closing speed before contact (rad/s).
     max_regrasps : int
     regrasp_above : float
-        Regrasp when the settled ``E_g`` is above this fraction of its start.
+        Regrasp when the settled ``E_g`` is above this fraction of its start
+        (a grasp that stops making progress, or whose best state holds
+        after it diverged, is kept when ``E_g`` is at or below it).
+    hold_below : float
+        Once a grasp's best ``E_g`` is at or below this fraction of its
+        start, ``diverging`` is quicker: ``E_g`` more than
+        ``hold_fraction`` above its best (plus ``margin_px2``, at most
+        ``hold_fraction`` of the start) for ``hold_frames`` frames. The
+        object turning under the pads then raises the error; stopping
+        early keeps the run near its best. 0 turns it off.
+    hold_fraction : float
+    hold_frames : int
+    restore : {"best", "hold"}
+        What the fingers do when the loop stops ``diverging``: go back to
+        the best frame's commands, or hold where they are.
+    torque_gain : float
+        Weight (px) of the fingers' net torque about the grasp centre in
+        each finger's error: the measured forces times each finger's
+        torque per push give the net torque as a share (-1 to 1) of the
+        total; a finger whose push adds to it closes less, one that
+        opposes it more. 0 turns it off.
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -219,11 +242,11 @@ class LoopConfig:
     approach_speed: float = 0.15
     max_regrasps: int = 0
     regrasp_above: float = 0.5
-    hold_below: float = 0.0
+    hold_below: float = 0.5
     hold_fraction: float = 0.05
     hold_frames: int = 4
     restore: str = "best"
-    torque_gain: float = 0.0
+    torque_gain: float = 1.0
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -586,6 +609,11 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                     m = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                  t0 + config.duration) or m
                     contour, click = m.region.contour, m.region.centroid
+                    if m.global_mse <= config.regrasp_above * eg0:  # the best state holds a good shape: keep it
+                        kept = _Stop(StopReason.DIVERGING, stop.message + f" (there, the global error is "
+                                                                          f"{m.global_mse:.1f} px^2: kept, no regrasp)")
+                        kept.restored = True
+                        raise kept from None
                     outcome = "regrasp"
                 if outcome == "regrasp":
                     task = _regrasp(state, hand, config, regrasp, contour, m, task)
@@ -596,7 +624,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
         reason, message = stop.reason, stop.message
-        if reason is StopReason.DIVERGING:  # back to the best state seen (or held), and watch it settle
+        if reason is StopReason.DIVERGING and not getattr(stop, "restored", False):  # back to the best state
+            # seen (or held), and watch it settle
             target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
             restored = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                 t0 + config.duration if t0 is not None else None)
@@ -750,8 +779,8 @@ def _check_shape(config, state, m, q, eg0, best, t):
     if state.settled < config.settle_frames:
         if t - state.progress_t < config.progress_s:
             return None
-        if state.regrasps < config.max_regrasps:
-            return "regrasp"
+        if state.regrasps < config.max_regrasps and m.global_mse > config.regrasp_above * eg0:
+            return "regrasp"  # (a shape already below regrasp_above of its start is kept)
         raise _Stop(StopReason.NO_PROGRESS, f"the global error has not fallen {100 * config.progress_fraction:g}% "
                                             f"below its best ({best['mse']:.1f} px^2, start {eg0:.1f}) for "
                                             f"{config.progress_s:g} s")
