@@ -234,3 +234,19 @@ def test_a_method_given_twice_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "'spaced' is given twice" in err and err.count("\n") == 1
     assert not (tmp_path / "dup" / "results.jsonl").exists()
+
+
+def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
+    import shapegrasp.experiment as experiment
+    from shapegrasp.bench.trial import MAX_REGRASPS
+
+    seen = {}
+
+    def fake_run(obj, target, **kwargs):
+        seen.update(kwargs)
+        return {"initial_global_mse": 10.0, "final_global_mse": 4.0, "stop_reason": "diverging"}
+
+    monkeypatch.setattr(experiment, "run_simulation", fake_run)
+    r = run_trial(tasks[0], "reach", seed=0, duration=DURATION)
+    assert MAX_REGRASPS == 1 and seen["max_regrasps"] == MAX_REGRASPS and r["max_regrasps"] == MAX_REGRASPS
+    assert r["success"] and r["stop_reason"] == "diverging"

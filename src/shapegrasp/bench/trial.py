@@ -25,7 +25,8 @@ Back ends: every trial runs through the project's entry point,
 :func:`shapegrasp.experiment.run_simulation` (``backend="fake"`` or
 ``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera of
 :mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
-its ``config``. A task's ``scene_overrides`` change the fake scene's model
+its ``config``, with ``MAX_REGRASPS`` regrasps allowed. A task's
+``scene_overrides`` change the fake scene's model
 (:meth:`shapegrasp.fakesim.FakeScene.reconfigure`) when the loop starts
 (fake back end only).
 
@@ -50,6 +51,7 @@ FOUND_TOLERANCE_DEG = 10.0  # a method found the hidden grasp: every finger dire
 ORACLE_TOP_K = 3
 RANDOM_DRAWS = 50
 DURATION_S = 10.0
+MAX_REGRASPS = 1  # each trial's loop may regrasp once (shapegrasp.shaping: regrasp_above, no progress, diverging)
 SWEEP_VALIDATE_EVERY = 30  # frames between checks of the projected camera against the rendered one
 TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_seconds")
 
@@ -207,7 +209,7 @@ def _once(task, method, config, backend, duration):
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
-                                 **extra)
+                                 max_regrasps=MAX_REGRASPS, **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
         return _no_grasp(view, _desired(task, view), exc, config)
@@ -300,7 +302,8 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
     wall0 = time.perf_counter()
     record = {"key": trial_key(task.id, method, seed), "task": task.id, "method": method, "seed": seed,
               "backend": backend, "duration": float(duration), "object": task.object,
-              "object_family": task.object_family, "target_family": task.target_family, "scene_seed": task.scene_seed}
+              "object_family": task.object_family, "target_family": task.target_family, "scene_seed": task.scene_seed,
+              "max_regrasps": MAX_REGRASPS}
     fields = SUMMARY_FIELDS
     try:
         out = _trial(task, method, seed, backend, duration)
