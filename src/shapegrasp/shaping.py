@@ -561,7 +561,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "diverge_fraction", "diverge_frames", "progress_s",
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
-                                                  "regrasp_above")}
+                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
                    "force_unit": getattr(hand, "force_unit", "N")}
     try:
