@@ -260,8 +260,8 @@ def test_once_below_hold_below_a_rise_stops_after_hold_frames_not_diverge_frames
 
 def test_restore_hold_keeps_the_fingers_where_they_were_when_it_diverged(tmp_path):
     kernel = np.ones((9, 9), np.uint8)
-    s = fake(duration=8.0, out=tmp_path, wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, lambda f: cv2.dilate(f, kernel)),
-             loop=LoopConfig(diverge_frames=10, restore="hold"))
+    s = fake(duration=8.0, out=tmp_path, loop=LoopConfig(diverge_frames=10, restore="hold"),
+             wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, lambda f: cv2.dilate(f, kernel)))
     assert s["stop_reason"] == "diverging" and "hold where they are" in s["stop_message"]
     phase, _, cmd = _phases(tmp_path)
     last_shape = np.flatnonzero(phase == "shape")[-1]
