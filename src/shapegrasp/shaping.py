@@ -24,7 +24,9 @@ turned and spread with its fingers open:
    on ``E`` (the paper's, ``controller="pid"``), or the model-based
    :class:`~shapegrasp.control.JacobianController` (``"jacobian"``).
    ``hold_gain`` adds the object's drift and rotation to each finger's
-   error, so the fingers push the object back where it came from.
+   error, so the fingers push the object back where it came from, and
+   ``torque_gain`` the fingers' measured net torque, so the finger that
+   turns the object eases off.
 
 Stop reasons (:class:`StopReason`) tell the truth:
 
@@ -38,8 +40,9 @@ Stop reasons (:class:`StopReason`) tell the truth:
   best for ``progress_s`` (fingers that cannot settle, and no regrasp is
   left);
 * ``diverging``: ``E_g`` stayed more than ``diverge_fraction`` above its
-  best for ``diverge_frames`` frames; the fingers go back to the commands
-  of the best frame first;
+  best for ``diverge_frames`` frames (``hold_fraction`` for
+  ``hold_frames`` once the best is below ``hold_below`` of the start); the
+  fingers go back to the commands of the best frame first (``restore``);
 * ``rotated``: the object turned more than ``max_rotation_deg``;
 * ``off_centre``, ``object_lost``, ``finger_stall``, ``force_limit``,
   ``limit`` (a finger at the end of its travel, or one that got there in
@@ -81,6 +84,7 @@ __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", 
            "CONTROLLERS"]
 
 CONTROLLERS = ("pid", "jacobian")
+RESTORES = ("best", "hold")
 
 
 class StopReason(str, Enum):
@@ -189,7 +193,27 @@ class LoopConfig:
         Closing speed before contact (rad/s).
     max_regrasps : int
     regrasp_above : float
-        Regrasp when the settled ``E_g`` is above this fraction of its start.
+        Regrasp when the settled ``E_g`` is above this fraction of its start
+        (a grasp that stops making progress, or whose best state holds
+        after it diverged, is kept when ``E_g`` is at or below it).
+    hold_below : float
+        Once a grasp's best ``E_g`` is at or below this fraction of its
+        start, ``diverging`` is quicker: ``E_g`` more than
+        ``hold_fraction`` above its best (plus ``margin_px2``, at most
+        ``hold_fraction`` of the start) for ``hold_frames`` frames. The
+        object turning under the pads then raises the error; stopping
+        early keeps the run near its best. 0 turns it off.
+    hold_fraction : float
+    hold_frames : int
+    restore : {"best", "hold"}
+        What the fingers do when the loop stops ``diverging``: go back to
+        the best frame's commands, or hold where they are.
+    torque_gain : float
+        Weight (px) of the fingers' net torque about the grasp centre in
+        each finger's error: the measured forces times each finger's
+        torque per push give the net torque as a share (-1 to 1) of the
+        total; a finger whose push adds to it closes less, one that
+        opposes it more. 0 turns it off.
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -218,6 +242,11 @@ class LoopConfig:
     approach_speed: float = 0.15
     max_regrasps: int = 0
     regrasp_above: float = 0.5
+    hold_below: float = 0.5
+    hold_fraction: float = 0.05
+    hold_frames: int = 4
+    restore: str = "best"
+    torque_gain: float = 1.0
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -230,7 +259,8 @@ class LoopConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px"):
+        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px",
+                     "hold_below", "hold_fraction", "torque_gain"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
@@ -238,7 +268,10 @@ class LoopConfig:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number or None, got {value!r}")
-        for name in ("settle_frames", "stall_frames", "diverge_frames"):
+        if self.restore not in RESTORES:
+            raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
+                               + ", ".join(f"'{c}'" for c in RESTORES))
+        for name in ("settle_frames", "stall_frames", "diverge_frames", "hold_frames"):
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InvalidInput(f"{name} must be a positive integer, got {value!r}")
@@ -427,6 +460,18 @@ def _hold_terms(task, pose, gain):
     return gain * (along - np.deg2rad(pose.angle_deg) * task.torque)
 
 
+def _torque_terms(task, force, gain):
+    """Each finger's share of cancelling the fingers' net torque about the grasp centre (px): a finger whose push
+    adds to it eases off, one that opposes it pushes on, in proportion to the torque's share of the total."""
+    f = np.maximum(np.asarray(force, float), 0.0)
+    total = float(np.sum(f * np.abs(task.torque)))
+    scale = float(np.max(np.abs(task.torque)))
+    if total <= 0 or scale <= 0:
+        return np.zeros(len(task.paths))
+    imbalance = float(np.sum(f * task.torque)) / total  # -1..1
+    return -gain * imbalance * task.torque / scale
+
+
 class _Controller:
     """The per-finger PIDs or the Jacobian controller behind one call."""
 
@@ -516,7 +561,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "diverge_fraction", "diverge_frames", "progress_s",
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
-                                                  "regrasp_above")}
+                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
                    "force_unit": getattr(hand, "force_unit", "N")}
     try:
@@ -560,9 +605,15 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                             or state.regrasps >= config.max_regrasps:
                         raise
                     # back to this grasp's best state, then try another grasp from where the object is now
-                    m = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+                    target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
+                    m = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                  t0 + config.duration) or m
                     contour, click = m.region.contour, m.region.centroid
+                    if m.global_mse <= config.regrasp_above * eg0:  # the best state holds a good shape: keep it
+                        kept = _Stop(StopReason.DIVERGING, stop.message + f" (there, the global error is "
+                                                                          f"{m.global_mse:.1f} px^2: kept, no regrasp)")
+                        kept.restored = True
+                        raise kept from None
                     outcome = "regrasp"
                 if outcome == "regrasp":
                     task = _regrasp(state, hand, config, regrasp, contour, m, task)
@@ -573,8 +624,10 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
         reason, message = stop.reason, stop.message
-        if reason is StopReason.DIVERGING:  # back to the best state seen, and watch it settle
-            restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+        if reason is StopReason.DIVERGING and not getattr(stop, "restored", False):  # back to the best state
+            # seen (or held), and watch it settle
+            target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
+            restored = _restore(camera, hand, state, target, log, on_frame, click, t0,
                                 t0 + config.duration if t0 is not None else None)
             if restored is not None:
                 contour = restored.region.contour
@@ -669,6 +722,8 @@ def _next_command(state, config, m, q, force, contact_force, dt):
             state.phase = "shape"
         return command
     hold = _hold_terms(state.task, m.pose, config.hold_gain)
+    if config.torque_gain > 0:
+        hold = hold + _torque_terms(state.task, force, config.torque_gain)
     speed = state.controller.speeds(m, hold, state.command, dt)
     if config.support_px > 0:
         into = state.task.direction @ np.array([m.pose.dx, m.pose.dy]) > config.support_px
@@ -709,18 +764,23 @@ def _check_shape(config, state, m, q, eg0, best, t):
         names = ", ".join(p.name for p, lag in zip(state.task.paths, lagging) if lag)
         raise _Stop(StopReason.FINGER_STALL, f"{names} stalled: lagging the command by over {config.stall_rad:g} rad "
                                              f"for {state.stalled} frames")
-    worse = m.global_mse > best["mse"] * (1 + config.diverge_fraction) + config.margin_px2
+    early = config.hold_below > 0 and best["mse"] <= config.hold_below * eg0
+    fraction, frames = ((config.hold_fraction, config.hold_frames) if early
+                        else (config.diverge_fraction, config.diverge_frames))
+    margin = min(config.margin_px2, fraction * eg0) if early else config.margin_px2
+    worse = m.global_mse > best["mse"] * (1 + fraction) + margin
     state.diverging = state.diverging + 1 if worse else 0
-    if state.diverging >= config.diverge_frames:
-        raise _Stop(StopReason.DIVERGING, f"the global error stayed over {100 * config.diverge_fraction:g}% above "
+    if state.diverging >= frames:
+        how = "went back to the best state" if config.restore == "best" else "hold where they are"
+        raise _Stop(StopReason.DIVERGING, f"the global error stayed over {100 * fraction:g}% above "
                                           f"its best ({best['mse']:.1f} px^2) for {state.diverging} frames: "
-                                          f"now {m.global_mse:.1f}; the fingers went back to the best state")
+                                          f"now {m.global_mse:.1f}; the fingers {how}")
     state.settled = state.settled + 1 if np.all(np.abs(m.error) < config.tolerance_px) else 0
     if state.settled < config.settle_frames:
         if t - state.progress_t < config.progress_s:
             return None
-        if state.regrasps < config.max_regrasps:
-            return "regrasp"
+        if state.regrasps < config.max_regrasps and m.global_mse > config.regrasp_above * eg0:
+            return "regrasp"  # (a shape already below regrasp_above of its start is kept)
         raise _Stop(StopReason.NO_PROGRESS, f"the global error has not fallen {100 * config.progress_fraction:g}% "
                                             f"below its best ({best['mse']:.1f} px^2, start {eg0:.1f}) for "
                                             f"{config.progress_s:g} s")
