@@ -209,6 +209,9 @@ def load_contour(source):
             data = json.loads(path.read_text())
         except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise InvalidInput(f"contour file '{path}' is not valid JSON: {exc}") from None
+        except (ValueError, RecursionError):  # a number of over 4300 digits, or nesting too deep to parse
+            raise InvalidInput(f"contour file '{path}' is not a contour: numbers too long or nesting too deep "
+                               "(give [[x, y], ...] pairs)") from None
         if isinstance(data, dict):
             if "points" not in data:
                 raise InvalidInput(f"contour file '{path}' is an object without a 'points' field")

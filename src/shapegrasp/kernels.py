@@ -34,6 +34,7 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's divisi
 _inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 _DEG = 180.0 / math.pi
+_MAX_EDGE_POINTS = 2.0**40  # an edge's points are capped here, so a sum over < 2^23 edges cannot overflow int64
 
 
 # atan(a) on [0, 1] as a * P(a^2), least squares on 20,001 Chebyshev nodes: within 1.6e-5 deg (2.7e-7 rad)
@@ -94,7 +95,7 @@ def _edge_count(dx, dy, rx, ry, n, densify_px):
     sq = ex * ex + ey * ey
     if not (sq > limit * limit and math.isfinite(sq)):  # (a non-finite edge is the caller's to reject)
         return 1
-    return max(1, int(math.ceil(math.sqrt(sq) / limit)))
+    return max(1, int(min(math.ceil(math.sqrt(sq) / limit), _MAX_EDGE_POINTS)))
 
 
 @_jit
@@ -177,7 +178,7 @@ def densify(xy, starts, densify_px, max_points):
             j = i + 1 if i + 1 < b else a
             sq = (xy[j, 0] - xy[i, 0]) ** 2 + (xy[j, 1] - xy[i, 1]) ** 2
             long = sq > densify_px * densify_px and math.isfinite(sq)
-            counts[i] = max(1, int(math.ceil(math.sqrt(sq) / densify_px))) if long else 1
+            counts[i] = max(1, int(min(math.ceil(math.sqrt(sq) / densify_px), _MAX_EDGE_POINTS))) if long else 1
             total += counts[i]
         out_starts[c + 1] = out_starts[c] + total
     if out_starts[k_n] > max_points:

@@ -119,6 +119,46 @@ def _next(a):
 
 
 MAX_DENSE_POINTS = 2_000_000  # most points after densification (a perimeter of 2e6 px at 1 px)
+MIN_DENSIFY_PX = 1e-3  # finest densification spacing (px)
+
+
+def _polygons(contours):
+    """Polygons as ``(N, 2)`` float64 arrays (OpenCV's ``(N, 1, 2)`` accepted), at least one, each non-empty:
+    the compiled loops read ``[:, 0]`` and ``[:, 1]`` without checking."""
+    if isinstance(contours, np.ndarray) or not len(contours):
+        raise InvalidInput("contours must be a non-empty list of (N, 2) arrays")
+    out = []
+    for c in contours:
+        try:
+            a = np.asarray(c, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError):
+            raise InvalidInput("a contour must be a sequence of [x, y] pairs of numbers") from None
+        if a.ndim == 3 and a.shape[1] == 1:
+            a = a[:, 0, :]
+        if a.ndim != 2 or a.shape[1] != 2 or not len(a):
+            raise InvalidInput(f"a contour must have shape (N, 2) with N >= 1, got {a.shape}")
+        out.append(a)
+    return out
+
+
+def _point(value, name):
+    try:
+        x, y = (float(v) for v in value)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidInput(f"{name} must be an (x, y) pair of numbers, got {value!r}") from None
+    return x, y
+
+
+def _spacing(densify_px, allow_zero=False):
+    """`densify_px` checked: finite and at least ``MIN_DENSIFY_PX`` (or 0 / None for none, where allowed)."""
+    try:
+        px = float(densify_px or 0.0)
+    except (TypeError, ValueError, OverflowError):
+        px = float("nan")
+    if (allow_zero and px == 0.0) or (np.isfinite(px) and px >= MIN_DENSIFY_PX):
+        return px
+    allowed = f"0 (none) or at least {MIN_DENSIFY_PX:g}" if allow_zero else f"at least {MIN_DENSIFY_PX:g}"
+    raise InvalidInput(f"densify_px must be {allowed} px, got {densify_px!r}")
 
 
 def densify(contour, densify_px):
@@ -128,9 +168,11 @@ def densify(contour, densify_px):
 
 def densify_all(contours, densify_px):
     """:func:`densify` of several polygons at once: a list of ``(M_k, 2)`` arrays."""
-    xy = np.ascontiguousarray(np.vstack([np.asarray(c, dtype=np.float64) for c in contours]))
-    starts = np.cumsum([0] + [len(c) for c in contours])
-    out, ends = kernels.densify(xy, starts, float(densify_px), MAX_DENSE_POINTS)
+    arrays = _polygons(contours)
+    densify_px = _spacing(densify_px)
+    xy = np.ascontiguousarray(np.vstack(arrays))
+    starts = np.cumsum([0] + [len(c) for c in arrays])
+    out, ends = kernels.densify(xy, starts, densify_px, MAX_DENSE_POINTS)
     if ends[-1] > MAX_DENSE_POINTS:
         raise InvalidInput(
             f"the contour is over {ends[-1] * densify_px:.3g} px long, longer than the "
@@ -200,12 +242,12 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     tuple of PolarProfile
     """
     n = n_bins(step_deg)
-    x0, y0 = float(center[0]), float(center[1])
-    arrays = [np.asarray(c, dtype=np.float64) for c in contours]
+    x0, y0 = _point(center, "center")
+    arrays = _polygons(contours)
     sizes = [len(c) for c in arrays]
     xy = np.ascontiguousarray(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
     starts = np.cumsum([0] + sizes)
-    densify_px = float(densify_px or 0.0)
+    densify_px = _spacing(densify_px, allow_zero=True)
     # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
     binned, total = kernels.polar_bins(xy, starts, x0, y0, n, densify_px, MAX_DENSE_POINTS)  # empty bins filled
     if total > MAX_DENSE_POINTS:

@@ -106,7 +106,7 @@ import cv2
 import numpy as np
 
 from . import kernels
-from .contours import perimeter
+from .contours import as_contour, perimeter
 from .errors import InvalidInput, NoValidGrasp
 from .polar import densify_all, polar_profiles
 
@@ -279,7 +279,14 @@ def ray_hits(contour, origins, directions):
     [5.0, nan]
     """
     e = contour if isinstance(contour, tuple) else edges(contour)
-    dist, normal = _cast(e, origins, directions)
+    try:
+        o, d = np.broadcast_arrays(np.atleast_2d(np.asarray(origins, float)), np.atleast_2d(np.asarray(directions, float)))
+    except ValueError:
+        o = d = np.zeros((0, 3))
+    if o.ndim != 2 or o.shape[1] != 2:
+        raise InvalidInput(f"origins and directions must be (R, 2) arrays (or one (2,) pair), got "
+                           f"{np.shape(origins)} and {np.shape(directions)}")
+    dist, normal = _cast(e, o, d)
     return dist[0], normal[0]
 
 
@@ -297,9 +304,12 @@ def _stacked_edges(contours, size=16, smooth_px=4.0):
     smoothed tangents, padded to whole runs of `size` edges (NaN edges, never crossed), the runs' bounding
     circles (centres, radii) and polygons, `size` and the number of polygons
     (:func:`shapegrasp.kernels.stacked_edges`)."""
-    xy = np.ascontiguousarray(np.vstack([np.asarray(c, float) for c in contours]))
-    starts = np.concatenate([[0], np.cumsum([len(c) for c in contours])])
-    return (*kernels.stacked_edges(xy, starts, size, float(smooth_px)), size, len(contours))
+    arrays = [np.asarray(c, float) for c in contours]
+    if any(a.ndim != 2 or a.shape[1] != 2 or len(a) < 2 for a in arrays):
+        raise InvalidInput(f"a polygon must be an (N, 2) array with N >= 2, got {[a.shape for a in arrays]}")
+    xy = np.ascontiguousarray(np.vstack(arrays))
+    starts = np.concatenate([[0], np.cumsum([len(a) for a in arrays])])
+    return (*kernels.stacked_edges(xy, starts, size, float(smooth_px)), size, len(arrays))
 
 
 def _points(contours, origin):
@@ -351,7 +361,7 @@ class _Problem:
             half_deg = settings.spread_deg
         else:
             half_mm = model.contact_width_mm / 2 + settings.spread_mm
-            half_deg = np.rad2deg(half_mm * px_per_mm / self.r_mean)
+            half_deg = min(np.rad2deg(half_mm * px_per_mm / self.r_mean), 180.0)  # at most the whole outline
         w = max(half_deg / prof_i.step_deg, 1.0)  # half-width in bins
         j = np.arange(-int(np.floor(w)), int(np.floor(w)) + 1)
         k = 0.5 * (1 + np.cos(np.pi * j / w))
@@ -555,8 +565,9 @@ def _distinct(configs, order, min_sep_deg, names, periodic, limit):
     circle); at most `limit`.
     """
     wrap = np.array([name in periodic for name in names], np.bool_)
-    chosen = kernels.distinct(np.ascontiguousarray(configs, float), np.asarray(order, np.int64), float(min_sep_deg),
-                              wrap, int(limit))
+    order = np.asarray(order, np.int64)
+    chosen = kernels.distinct(np.ascontiguousarray(configs, float), order, float(min_sep_deg), wrap,
+                              int(min(limit, len(order))))
     return chosen.tolist()
 
 
@@ -639,6 +650,7 @@ def search(model, initial, desired, center, palm, px_per_mm, settings=ReachSetti
         ``unreachable`` when no configuration touches the object with every
         finger, ``no_reduction`` when none reduces the error.
     """
+    initial, desired, center, palm, px_per_mm = _checked(initial, desired, center, palm, px_per_mm)
     problem = _Problem(model, initial, desired, center, palm, px_per_mm, settings)
     bounds = model.config_bounds(settings.min_spread_deg)
     grid = model.config_grid(settings.coarse_step_deg, settings.min_spread_deg)
@@ -694,5 +706,36 @@ def _take(ev, index):
 
 def evaluate_config(model, initial, desired, center, palm, px_per_mm, config, settings=ReachSettings()):
     """The exact reach model at one configuration: ``(Evaluation, problem)``."""
+    initial, desired, center, palm, px_per_mm = _checked(initial, desired, center, palm, px_per_mm)
+    try:
+        values = np.asarray(config, float).reshape(-1)
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    if len(values) != len(model.config_names):
+        raise InvalidInput(f"config must hold {len(model.config_names)} numbers ({', '.join(model.config_names)}), "
+                           f"got {config!r}")
     problem = _Problem(model, initial, desired, center, palm, px_per_mm, settings)
-    return problem.evaluate(np.asarray(config, float)[None]), problem
+    return problem.evaluate(values[None]), problem
+
+
+def _checked(initial, desired, center, palm, px_per_mm):
+    """The public entry points' inputs checked (the compiled loops do not check): contours, points, scale."""
+    initial, desired = as_contour(initial, "initial contour"), as_contour(desired, "desired contour")
+    points = []
+    for name, value in (("center", center), ("palm", palm)):
+        try:
+            p = np.asarray(value, float).reshape(2)
+        except (TypeError, ValueError):
+            p = np.full(2, np.nan)
+        if not np.all(np.isfinite(p)):
+            raise InvalidInput(f"{name} must be a finite (x, y) pair, got {value!r}")
+        points.append(p)
+    if px_per_mm is not None:
+        try:
+            k = float(px_per_mm)
+        except (TypeError, ValueError):
+            k = float("nan")
+        if not (np.isfinite(k) and k > 0):
+            raise InvalidInput(f"px_per_mm must be a positive number or None, got {px_per_mm!r}")
+        px_per_mm = k
+    return initial, desired, points[0], points[1], px_per_mm

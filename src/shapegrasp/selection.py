@@ -293,7 +293,13 @@ def find_peaks(d):
     >>> find_peaks(d).tolist()   # pass 1: 1, 3, 5, 7; pass 2 keeps 3 and 5
     [1, 5]
     """
-    return kernels.find_peaks(np.ascontiguousarray(d, dtype=np.float64))
+    try:
+        d = np.ascontiguousarray(d, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidInput("d must be a 1-D sequence of numbers") from None
+    if d.ndim != 1:
+        raise InvalidInput(f"d must be 1-D, got shape {d.shape}")
+    return kernels.find_peaks(d)
 
 
 def _check_center(center, name="center"):
@@ -464,6 +470,8 @@ def grasp_at(initial, desired, *, center, config, hand="barrett", px_per_mm=None
         ``unreachable``: a finger cannot touch the object in this
         configuration.
     """
+    if settings is not None and not isinstance(settings, ReachSettings):
+        raise InvalidInput(f"settings must be a ReachSettings, got {type(settings).__name__}")
     st = settings or ReachSettings()
     model, center, initial, desired, palm, px_per_mm = _reach_inputs(hand, initial, desired, center, palm_center,
                                                                     px_per_mm)

@@ -87,14 +87,39 @@ def algorithm1(theta1, theta2, theta3, tolerance_deg):
     return None
 
 
+def _number(value):
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        return float("nan")
+
+
 def _check_options(tolerance_deg, min_spread_deg):
-    tol = float(tolerance_deg)
-    if not np.isfinite(tol) or tol <= 0.0:
-        raise InvalidInput(f"tolerance_deg must be a positive number of degrees, got {tolerance_deg!r}")
-    spread = float(min_spread_deg)
+    tol = _number(tolerance_deg)
+    if not np.isfinite(tol) or not 0.0 < tol <= 180.0:
+        raise InvalidInput(f"tolerance_deg must be a number of degrees in (0, 180], got {tolerance_deg!r}")
+    spread = _number(min_spread_deg)
     if not np.isfinite(spread) or not 0.0 <= spread < 180.0:
         raise InvalidInput(f"min_spread_deg must be in [0, 180) degrees, got {min_spread_deg!r}")
     return tol, spread
+
+
+def _check_peaks(peak_bins, peak_delta_r, n_bins):
+    """The peaks as arrays, checked: increasing distinct bins in ``[0, n_bins)``, one finite value each."""
+    if isinstance(n_bins, (bool, np.bool_)) or not isinstance(n_bins, (int, np.integer)) or n_bins < 3:
+        raise InvalidInput(f"n_bins must be an integer of at least 3, got {n_bins!r}")
+    try:
+        p = np.asarray(peak_bins, dtype=np.intp)
+        v = np.asarray(peak_delta_r, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidInput("peak_bins must be integers and peak_delta_r numbers") from None
+    if p.ndim != 1 or v.shape != p.shape:
+        raise InvalidInput(f"peak_bins and peak_delta_r must be 1-D and of one length, got {p.shape} and {v.shape}")
+    if len(p) and (p[0] < 0 or p[-1] >= n_bins or (len(p) > 1 and np.any(np.diff(p) <= 0))):
+        raise InvalidInput(f"peak_bins must be increasing distinct bins in [0, {int(n_bins)})")
+    if not np.all(np.isfinite(v)):
+        raise InvalidInput("peak_delta_r must be finite numbers")
+    return p, v, int(n_bins)
 
 
 def _ranges(starts, counts):
@@ -191,9 +216,10 @@ class BarrettHand(HandModel):
 
     def find_grasps(self, peak_bins, peak_delta_r, n_bins, *, tolerance_deg, min_spread_deg, max_grasps=100):
         tol, min_spread = _check_options(tolerance_deg, min_spread_deg)
-        p = np.asarray(peak_bins, dtype=np.intp)
-        v = np.asarray(peak_delta_r, dtype=np.float64)
-        n = int(n_bins)
+        p, v, n = _check_peaks(peak_bins, peak_delta_r, n_bins)
+        if isinstance(max_grasps, (bool, np.bool_)) or not isinstance(max_grasps, (int, np.integer)) or max_grasps < 1:
+            raise InvalidInput(f"max_grasps must be a positive integer, got {max_grasps!r}")
+        max_grasps = int(min(max_grasps, 2**62))
         step = 360.0 / n
         npk = len(p)
         dmax = int(np.ceil(tol / step - 1e-9)) - 1  # largest |phi_a - phi_b| in bins
