@@ -348,6 +348,23 @@ def _score_one(s_c, s_t, cos_inc, sin_inc, ux, uy, anc, travel, p, face):
     return reduction * (1.0 - balance_w * min(imbalance, 1.0)) * (1.0 - travel_w * min(over_frac, 1.0))
 
 
+@_inline
+def _finger_buffers(f_n):
+    """Scratch for :func:`_score_one`: crossings, incidence, directions, anchors and faces of one configuration."""
+    return (np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n),
+            np.empty(2 * f_n), np.empty(f_n))
+
+
+@_inline
+def _finger_ray(dir_deg, anchor_id, anchors, q, f, ux, uy, anc):
+    """Finger `f` of configuration `q`: its direction's unit vector into ``ux``, ``uy`` and its anchor into
+    ``anc``."""
+    t = dir_deg[q, f] / _DEG
+    ux[f], uy[f] = math.cos(t), math.sin(t)
+    a = anchor_id[q, f]
+    anc[2 * f], anc[2 * f + 1] = anchors[a, 0], anchors[a, 1]
+
+
 @_jit
 def binned_scores(prof_i, prof_d, row, col, h, step_deg, wrap, dir_deg, anchor_id, anchors, travel, p):
     """Scores of `Q` configurations whose finger ``f`` crosses the contours at ``prof[row[q, f], col[q, f]]``
@@ -357,8 +374,7 @@ def binned_scores(prof_i, prof_d, row, col, h, step_deg, wrap, dir_deg, anchor_i
     width = prof_i.shape[1]
     inv = 1.0 / (2 * h * step_deg / _DEG)
     out = np.empty(q_n)
-    s_c, s_t, ci, si = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n)
-    ux, uy, face, anc = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(2 * f_n)
+    s_c, s_t, ci, si, ux, uy, anc, face = _finger_buffers(f_n)
     for q in range(q_n):
         for f in range(f_n):
             r, c = row[q, f], col[q, f]
@@ -370,10 +386,7 @@ def binned_scores(prof_i, prof_d, row, col, h, step_deg, wrap, dir_deg, anchor_i
             slope = (prof_i[r, c_hi] - prof_i[r, c_lo]) * inv
             norm = 1.0 / math.sqrt(s * s + slope * slope)
             s_c[f], s_t[f], ci[f], si[f] = s, prof_d[r, c], s * norm, slope * norm
-            t = dir_deg[q, f] / _DEG
-            ux[f], uy[f] = math.cos(t), math.sin(t)
-            a = anchor_id[q, f]
-            anc[2 * f], anc[2 * f + 1] = anchors[a, 0], anchors[a, 1]
+            _finger_ray(dir_deg, anchor_id, anchors, q, f, ux, uy, anc)
         out[q] = _score_one(s_c, s_t, ci, si, ux, uy, anc, travel, p, face)
     return out
 
@@ -385,6 +398,17 @@ def _read(prof, g, x, width):
     return prof[g, i] * (1.0 - w) + prof[g, i + 1] * w, i + (1 if w > 0.5 else 0)
 
 
+@_inline
+def _read_shifted(prof, g, c0, d_perp, to_bins, width):
+    """Where a ray at column `c0`, shifted `d_perp` sideways, crosses profile `g`: its column moves by the
+    angle ``d_perp / s`` at the crossing's distance ``s`` there (a ray that misses reads its own bin)."""
+    s0, _ = _read(prof, g, c0, width)
+    x = c0 + d_perp / s0 * to_bins
+    if not math.isfinite(x):
+        x = c0
+    return _read(prof, g, x, width)
+
+
 @_jit
 def shifted_scores(prof_i, prof_d, group, col, d_par, d_perp, h, step_deg, dir_deg, anchor_id, anchors, travel, p):
     """Scores of configurations whose rays are read off their group's reference profile (``(G, W)``
@@ -394,30 +418,18 @@ def shifted_scores(prof_i, prof_d, group, col, d_par, d_perp, h, step_deg, dir_d
     to_bins = _DEG / step_deg
     inv = 1.0 / (2 * h * step_deg / _DEG)
     out = np.empty(q_n)
-    s_c, s_t, ci, si = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(f_n)
-    ux, uy, face, anc = np.empty(f_n), np.empty(f_n), np.empty(f_n), np.empty(2 * f_n)
+    s_c, s_t, ci, si, ux, uy, anc, face = _finger_buffers(f_n)
     for q in range(q_n):
         for f in range(f_n):
             g, c0, dp, dn = group[q, f], col[q, f], d_par[q, f], d_perp[q, f]
-            s0, _ = _read(prof_i, g, c0, width)
-            x = c0 + dn / s0 * to_bins
-            if not math.isfinite(x):
-                x = c0
-            s_ref, nearest = _read(prof_i, g, x, width)
-            s0, _ = _read(prof_d, g, c0, width)
-            x = c0 + dn / s0 * to_bins
-            if not math.isfinite(x):
-                x = c0
-            s_tgt, _ = _read(prof_d, g, x, width)
+            s_ref, nearest = _read_shifted(prof_i, g, c0, dn, to_bins, width)
+            s_tgt, _ = _read_shifted(prof_d, g, c0, dn, to_bins, width)
             lo = min(max(nearest - h, 0), width - 1)
             hi = min(max(nearest + h, 0), width - 1)
             slope = (prof_i[g, hi] - prof_i[g, lo]) * inv
             norm = 1.0 / math.sqrt(s_ref * s_ref + slope * slope)
             s_c[f], s_t[f], ci[f], si[f] = s_ref - dp, s_tgt - dp, s_ref * norm, slope * norm
-            t = dir_deg[q, f] / _DEG
-            ux[f], uy[f] = math.cos(t), math.sin(t)
-            a = anchor_id[q, f]
-            anc[2 * f], anc[2 * f + 1] = anchors[a, 0], anchors[a, 1]
+            _finger_ray(dir_deg, anchor_id, anchors, q, f, ux, uy, anc)
         out[q] = _score_one(s_c, s_t, ci, si, ux, uy, anc, travel, p, face)
     return out
 
@@ -546,11 +558,11 @@ def touch_lateral(x2, y2, ang, n_pts, r_max, rel, directions, s_ray, flat_half, 
 
 
 @_jit
-def exact_model(origins, directions, s_c, s_t, normal, lateral, f_n, travel, has_pad, p):
+def exact_model(origins, directions, s_c, s_t, normal, lateral, f_n, travel, p):
     """The exact model's numbers (see ``reach._Problem.evaluate``) from each ray's crossings on its touch line
     (rays ``(Q * F,)``, configuration after configuration): push, over-travel, incidence cosine and
     reachability per ray; reduction, net force, net torque, imbalance and score per configuration."""
-    (cx, cy, r_mean, graze_cos, n, k2, preload, balance_w, travel_w, _, flat_half, radius, kd_ext, _) = p
+    (cx, cy, r_mean, graze_cos, n, k2, preload, balance_w, travel_w, has_pad, flat_half, radius, kd_ext, _) = p
     n_r = len(origins)
     q_n = n_r // f_n
     push = np.empty(n_r)

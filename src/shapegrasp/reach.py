@@ -376,12 +376,10 @@ class _Problem:
         self.pad = model.pad.scaled(px_per_mm) if model.pad is not None and px_per_mm is not None else None
         self.touch_depth = TOUCH_DEPTH_MM * px_per_mm if px_per_mm is not None else 0.0
         self._edges = _stacked_edges([initial, desired])
-        pad = self.pad if self.pad is not None else model.pad  # (no pad without a scale: unused then)
+        flat, radius = (float(self.pad.flat_half), float(self.pad.radius)) if self.pad is not None else (0.0, 0.0)
         self._params = (float(self.center[0]), float(self.center[1]), self.r_mean, float(self.graze_cos), self.n,
                         self.k2, float(settings.preload_px), float(settings.balance_weight),
-                        float(settings.travel_weight), self.pad is not None,
-                        float(pad.flat_half) if pad is not None else 0.0, float(pad.radius) if pad is not None else 0.0,
-                        self._kd_ext, self._d_ext)
+                        float(settings.travel_weight), self.pad is not None, flat, radius, self._kd_ext, self._d_ext)
         # points for the binned profiles: every px for the fine bins, every other one (<= 2 px apart) for the
         # coarse pass's (a 4 deg bin is 2.8 px wide 40 px from its anchor, nearer than most contacts)
         dense = densify_all([initial, desired], 1.0)
@@ -497,8 +495,7 @@ class _Problem:
             o = o + lateral[:, None] * np.column_stack([-d[:, 1], d[:, 0]])
             (s_c, s_t), (normal, _) = self.cast(o, d)
         push, over, cos_inc, reachable, reduction, net_force, net_torque, imbalance, score = kernels.exact_model(
-            o, d, s_c, s_t, normal, lateral, f, np.ascontiguousarray(rays.travel_px, float), self.pad is not None,
-            self._params)
+            o, d, s_c, s_t, normal, lateral, f, np.ascontiguousarray(rays.travel_px, float), self._params)
         push, over, cos_inc, reachable = (a.reshape(q, f) for a in (push, over, cos_inc, reachable))
         s_c, s_t, lateral = s_c.reshape(q, f), s_t.reshape(q, f), lateral.reshape(q, f)
         return Evaluation(
