@@ -19,11 +19,13 @@ Conventions (the whole project keeps to them)
 """
 
 import json
+import math
 from pathlib import Path
 
 import cv2
 import numpy as np
 
+from . import kernels
 from .errors import InvalidInput
 
 __all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
@@ -68,26 +70,32 @@ def as_contour(points, name="contour"):
     ...
     shapegrasp.errors.InvalidInput: contour has coordinates up to 1e+09 px, must lie within +-100000 px
     """
+    return _checked(points, name)[0]
+
+
+def _checked(points, name, center=(math.nan, math.nan)):
+    """:func:`as_contour`'s contour, and where `center` lies (1 inside, 0 on the edge, -1 outside): one
+    compiled pass checks the coordinates, the area and the centre."""
     try:
         arr = np.array(points, dtype=np.float64)
     except (TypeError, ValueError, OverflowError):
         raise InvalidInput(f"{name} must be a sequence of [x, y] pairs of numbers") from None
     if arr.ndim == 3 and arr.shape[1] == 1:
-        arr = arr[:, 0, :]
+        arr = np.ascontiguousarray(arr[:, 0, :])
     if arr.ndim != 2 or arr.shape[1] != 2:
         raise InvalidInput(f"{name} must have shape (N, 2), got {arr.shape}")
     if len(arr) < 3:
         raise InvalidInput(f"{name} needs at least 3 points, got {len(arr)}")
     if len(arr) > MAX_POINTS:
         raise InvalidInput(f"{name} has {len(arr)} points, at most {MAX_POINTS} are allowed")
-    top = float(np.abs(arr).max())  # NaN if any is NaN
-    if not np.isfinite(top):
+    top, area, where = kernels.contour_check(arr, center[0], center[1])
+    if not math.isfinite(top):
         raise InvalidInput(f"{name} has non-finite (NaN or infinite) coordinates")
     if top > COORD_LIMIT:
         raise InvalidInput(f"{name} has coordinates up to {top:g} px, must lie within +-{COORD_LIMIT:g} px")
-    if contour_area(arr) <= 1e-9:
+    if area <= 1e-9:
         raise InvalidInput(f"{name} has zero area: collinear or repeated points, or a figure eight")
-    return arr
+    return arr, where
 
 
 def contour_area(contour):
@@ -104,8 +112,8 @@ def contour_area(contour):
 
 def contains(contour, point):
     """Whether `point` ``(x, y)`` lies strictly inside `contour`."""
-    pts = np.asarray(contour, dtype=np.float32).reshape(-1, 1, 2)
-    return cv2.pointPolygonTest(pts, (float(point[0]), float(point[1])), False) > 0
+    pts = np.ascontiguousarray(np.asarray(contour, dtype=np.float64).reshape(-1, 2))
+    return kernels.point_in_polygon(pts, float(point[0]), float(point[1])) > 0
 
 
 def validate_contour(contour, center, name="contour"):
@@ -118,8 +126,8 @@ def validate_contour(contour, center, name="contour"):
     -------
     contour : (N, 2) float64 ndarray
     """
-    contour = as_contour(contour, name)
-    if not contains(contour, center):
+    contour, where = _checked(contour, name, (float(center[0]), float(center[1])))
+    if where <= 0:
         raise InvalidInput(
             f"the centre ({center[0]:.1f}, {center[1]:.1f}) is not inside the {name}: "
             "the polar transform needs its origin inside both contours"

@@ -27,6 +27,7 @@ import numpy as np
 __all__ = [
     "phase_deg", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
+    "contour_check", "point_in_polygon", "peaks_check",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
@@ -89,10 +90,12 @@ def _roots(out):
 def _edge_count(dx, dy, rx, ry, n, densify_px):
     """Points an edge is cut into: at most `densify_px` apart or a bin's width at its nearer end."""
     ex, ey = rx - dx, ry - dy
-    limit = min(math.sqrt(dx * dx + dy * dy), math.sqrt(rx * rx + ry * ry)) * (2.0 * math.pi / n)
+    sq = ex * ex + ey * ey
+    if not sq > densify_px * densify_px:  # short (most edges of a pixel contour): no roots needed
+        return 1
+    limit = math.sqrt(min(dx * dx + dy * dy, rx * rx + ry * ry)) * (2.0 * math.pi / n)
     if limit < densify_px:
         limit = densify_px
-    sq = ex * ex + ey * ey
     if not (sq > limit * limit and math.isfinite(sq)):  # (a non-finite edge is the caller's to reject)
         return 1
     return max(1, int(min(math.ceil(math.sqrt(sq) / limit), _MAX_EDGE_POINTS)))
@@ -131,13 +134,17 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
             ex, ey = qx - px0, qy - py0
             m = counts[i]
             for t in range(m):
-                f = t / m
-                px, py = px0 + ex * f, py0 + ey * f
+                if m == 1:  # (most edges: no division)
+                    px, py = px0, py0
+                else:
+                    f = t / m
+                    px, py = px0 + ex * f, py0 + ey * f
                 pos = phase_deg(px, py) * (n / 360.0) + 0.5
                 k = int(pos)
-                if not abs(pos - k - 0.5) <= 0.5 - margin:  # (NaN too: the modulo below keeps k a bin)
-                    k = int(math.floor(math.atan2(py, px) * scale + 0.5))
-                k %= n
+                if not abs(pos - k - 0.5) <= 0.5 - margin:  # (NaN too: the modulo keeps k a bin)
+                    k = int(math.floor(math.atan2(py, px) * scale + 0.5)) % n
+                elif k >= n:  # (phase_deg < 360, so pos < n + 1/2: no division needed)
+                    k -= n
                 r2 = px * px + py * py
                 if r2 > out[c, k]:
                     out[c, k] = r2
@@ -706,10 +713,38 @@ def distinct(configs, order, min_sep, periodic, limit):
 
 
 @_jit
-def few_grasps(p, v, n, dmax, o_min, o_max):
+def few_grasps(p, v, n, dmax, o_min, o_max, max_grasps):
     """The Barrett's valid grasps among a few peaks (bins `p`, values `v` on a grid of `n`), by brute force
-    over every ordered triplet ``(c, plus, minus)`` of peak indices (see ``hands.barrett._find_few``): for
-    each, the centre, the + side's and the - side's peak, the + side's offset and the total value."""
+    over every ordered triplet ``(c, plus, minus)`` of peak indices (see ``hands.barrett._find_few``), best
+    first: by total value (largest first), then the centre's, the + side's and the - side's bins, as
+    ``np.lexsort`` orders them; the first `max_grasps`.
+
+    Returns ``(finger_bins, peak_index, offsets, total, count)``: each grasp's F1, F2, F3 bins and peak
+    indices, the + side's offset from the centre (bins), the total value, and how many grasps there are
+    in all."""
+    cs, ps, ms, os, tot = _triplets(p, v, n, dmax, o_min, o_max)
+    count = len(cs)
+    order = np.arange(count)
+    for key in (p[ms].astype(np.float64), p[ps].astype(np.float64), p[cs].astype(np.float64), -tot):
+        order = order[np.argsort(key[order], kind="mergesort")]  # stable: least significant key first
+    k = min(count, max_grasps)
+    bins = np.empty((k, 3), np.int64)
+    index = np.empty((k, 3), np.int64)
+    offsets = np.empty(k, np.int64)
+    total = np.empty(k)
+    for j in range(k):
+        i = order[j]
+        t = p[cs[i]]
+        bins[j, 0], bins[j, 1], bins[j, 2] = (t - os[i]) % n, (t + os[i]) % n, t  # F1 (- side), F2 (+), F3
+        index[j, 0], index[j, 1], index[j, 2] = ms[i], ps[i], cs[i]
+        offsets[j], total[j] = os[i], tot[i]
+    return bins, index, offsets, total, count
+
+
+@_jit
+def _triplets(p, v, n, dmax, o_min, o_max):
+    """Every valid ordered triplet ``(c, plus, minus)`` of peak indices: the centre, the + side's and the -
+    side's peak, the + side's offset and the total value."""
     npk = len(p)
     cap = npk * npk * npk
     cs, ps, ms, os = np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64), np.empty(cap, np.int64)
@@ -750,3 +785,65 @@ def find_peaks(d):
             out[m] = first[j]
             m += 1
     return out[:m]
+
+
+# -- input checks (shapegrasp.contours, shapegrasp.hands.barrett) ------------------------------------
+@_jit
+def contour_check(xy, x0, y0):
+    """One pass over a polygon ``(N, 2)``, N >= 1: its largest ``|x|`` or ``|y|`` (NaN if any coordinate is
+    not finite), its area (shoelace) and where ``(x0, y0)`` lies (:func:`point_in_polygon`)."""
+    top = 0.0
+    finite = True
+    for i in range(len(xy)):
+        for j in range(2):
+            a = abs(xy[i, j])
+            if not math.isfinite(a):
+                finite = False
+            elif a > top:
+                top = a
+    if not finite:
+        return math.nan, math.nan, -1
+    return top, _area(xy), point_in_polygon(xy, x0, y0)
+
+
+@_jit
+def _area(xy):
+    n = len(xy)
+    s = 0.0
+    for i in range(n):
+        k = i + 1 if i + 1 < n else 0
+        s += xy[i, 0] * xy[k, 1] - xy[i, 1] * xy[k, 0]
+    return abs(s) / 2.0
+
+
+@_jit
+def point_in_polygon(xy, x0, y0):
+    """1 if ``(x0, y0)`` is strictly inside the closed polygon ``(N, 2)``, 0 on an edge or vertex, -1 outside
+    (``cv2.pointPolygonTest(..., False)``'s answer, in float64; crossing number, even-odd rule)."""
+    n = len(xy)
+    inside = False
+    for i in range(n):
+        ax, ay = xy[i, 0], xy[i, 1]
+        k = i + 1 if i + 1 < n else 0
+        bx, by = xy[k, 0], xy[k, 1]
+        cross = (bx - ax) * (y0 - ay) - (by - ay) * (x0 - ax)
+        if cross == 0.0 and min(ax, bx) <= x0 <= max(ax, bx) and min(ay, by) <= y0 <= max(ay, by):
+            return 0
+        if (ay > y0) != (by > y0):
+            # the edge crosses the horizontal line through the point: right of it?
+            if (cross > 0.0) == (by > ay):
+                inside = not inside
+    return 1 if inside else -1
+
+
+@_jit
+def peaks_check(bins, values, n):
+    """0 if `bins` are increasing distinct bins in ``[0, n)`` and `values` finite, 1 if the bins are not,
+    2 if a value is not finite (same lengths assumed)."""
+    for i in range(len(bins)):
+        if bins[i] < 0 or bins[i] >= n or (i > 0 and bins[i] <= bins[i - 1]):
+            return 1
+    for i in range(len(values)):
+        if not math.isfinite(values[i]):
+            return 2
+    return 0

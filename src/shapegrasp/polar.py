@@ -20,6 +20,7 @@ star-shaped around the centre) make ``r(theta)`` jump; the fraction of grid
 angles where that happens is reported as ``multi_crossing_fraction``.
 """
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -99,7 +100,7 @@ def n_bins(step_deg):
         step = float(step_deg)
     except (TypeError, ValueError):
         raise InvalidInput(f"step_deg must be a number, got {step_deg!r}") from None
-    if not np.isfinite(step) or not MIN_STEP_DEG <= step <= 120.0:
+    if not math.isfinite(step) or not MIN_STEP_DEG <= step <= 120.0:
         raise InvalidInput(f"step_deg must be in [{MIN_STEP_DEG:g}, 120] degrees, got {step_deg!r}")
     n = int(round(360.0 / step))
     if abs(n * step - 360.0) > 1e-6:
@@ -149,13 +150,21 @@ def _point(value, name):
     return x, y
 
 
+def _starts(sizes):
+    """Where each of the stacked polygons of `sizes` points starts, and the total: ``(len(sizes) + 1,)`` int64."""
+    out = [0]
+    for size in sizes:
+        out.append(out[-1] + size)
+    return np.array(out, np.int64)
+
+
 def _spacing(densify_px, allow_zero=False):
     """`densify_px` checked: finite and at least ``MIN_DENSIFY_PX`` (or 0 / None for none, where allowed)."""
     try:
         px = float(densify_px or 0.0)
     except (TypeError, ValueError, OverflowError):
         px = float("nan")
-    if (allow_zero and px == 0.0) or (np.isfinite(px) and px >= MIN_DENSIFY_PX):
+    if (allow_zero and px == 0.0) or (math.isfinite(px) and px >= MIN_DENSIFY_PX):
         return px
     allowed = f"0 (none) or at least {MIN_DENSIFY_PX:g}" if allow_zero else f"at least {MIN_DENSIFY_PX:g}"
     raise InvalidInput(f"densify_px must be {allowed} px, got {densify_px!r}")
@@ -171,7 +180,7 @@ def densify_all(contours, densify_px):
     arrays = _polygons(contours)
     densify_px = _spacing(densify_px)
     xy = np.ascontiguousarray(np.vstack(arrays))
-    starts = np.cumsum([0] + [len(c) for c in arrays])
+    starts = _starts([len(c) for c in arrays])
     out, ends = kernels.densify(xy, starts, densify_px, MAX_DENSE_POINTS)
     if ends[-1] > MAX_DENSE_POINTS:
         raise InvalidInput(
@@ -246,7 +255,7 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     arrays = _polygons(contours)
     sizes = [len(c) for c in arrays]
     xy = np.ascontiguousarray(np.concatenate(arrays) if len(arrays) > 1 else arrays[0])
-    starts = np.cumsum([0] + sizes)
+    starts = _starts(sizes)
     densify_px = _spacing(densify_px, allow_zero=True)
     # an edge no longer than a bin is wide at its nearer end already puts a point in every bin it crosses
     binned, total = kernels.polar_bins(xy, starts, x0, y0, n, densify_px, MAX_DENSE_POINTS)  # empty bins filled

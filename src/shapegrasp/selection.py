@@ -304,12 +304,15 @@ def find_peaks(d):
 
 def _check_center(center, name="center"):
     try:
-        c = np.asarray(center, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        c = np.zeros(0)
-    if c.shape != (2,) or not np.isfinite(c).all():
+        c = center.reshape(-1) if isinstance(center, np.ndarray) else center
+        if isinstance(c, (str, bytes, dict, set, frozenset)):
+            raise TypeError
+        x, y = (float(v) for v in c)
+    except (TypeError, ValueError, OverflowError, AttributeError):
+        x = y = math.nan
+    if not (math.isfinite(x) and math.isfinite(y)):
         raise InvalidInput(f"{name} must be two finite numbers (x, y), got {center!r}")
-    return float(c[0]), float(c[1])
+    return x, y
 
 
 def _fingers(hand, finger_theta_deg, initial, desired, bins=None):
@@ -321,16 +324,9 @@ def _fingers(hand, finger_theta_deg, initial, desired, bins=None):
     x0, y0 = initial.center
     out = []
     for name, theta, r_i, r_d in zip(hand.finger_names, finger_theta_deg, ci, cd):
+        theta, r_i, r_d = float(theta), float(r_i), float(r_d)
         c, s = math.cos(math.radians(theta)), math.sin(math.radians(theta))
-        out.append(
-            Finger(
-                name=name,
-                theta_deg=float(theta),
-                contact=(float(x0 + r_i * c), float(y0 + r_i * s)),
-                target=(float(x0 + r_d * c), float(y0 + r_d * s)),
-                delta_r=float(r_i - r_d),
-            )
-        )
+        out.append(Finger(name, theta, (x0 + r_i * c, y0 + r_i * s), (x0 + r_d * c, y0 + r_d * s), r_i - r_d))
     return tuple(out)
 
 
@@ -643,7 +639,7 @@ def _select_paper(initial, desired, *, center, hand, step_deg, tolerance_deg, mi
     desired = validate_contour(desired, center, "desired contour")
     prof_i, prof_d = polar_profiles([initial, desired], center, step_deg)
     d = prof_i.r - prof_d.r
-    peaks = find_peaks(d)
+    peaks = kernels.find_peaks(d)  # (d is 1-D float64: find_peaks's checks are not needed)
     peaks = peaks[d[peaks] > 0.0]
     step = prof_i.step_deg
     settings = {"step_deg": step, "tolerance_deg": float(tolerance_deg), "min_spread_deg": float(min_spread_deg)}
@@ -671,12 +667,10 @@ def _select_paper(initial, desired, *, center, hand, step_deg, tolerance_deg, mi
             f"constraint within tolerance_deg={tolerance_deg:g}",
             "no_triplet",
         )
-    theta_c = found.params["theta_c_deg"]
-    phi = found.params["phi_deg"]
-    finger_deg = found.finger_bins * step
-    ranked = tuple(
-        GraspOption(float(tc), float(ph), tuple(float(x) for x in fd), float(tot))
-        for tc, ph, fd, tot in zip(theta_c, phi, finger_deg, found.total_delta_r)
+    ranked = tuple(  # (Python floats from tolist: the records hold no numpy scalars)
+        GraspOption(tc, ph, tuple(fd), tot)
+        for tc, ph, fd, tot in zip(found.params["theta_c_deg"].tolist(), found.params["phi_deg"].tolist(),
+                                   (found.finger_bins * step).tolist(), found.total_delta_r.tolist())
     )
     best = ranked[0]
     peak_deg = peaks * step

@@ -44,6 +44,8 @@ each finger's real top-view path from :mod:`shapegrasp.kinematics.bh8`,
 which holds the hand's geometry.
 """
 
+import math
+
 import numpy as np
 
 from .. import kernels
@@ -96,10 +98,10 @@ def _number(value):
 
 def _check_options(tolerance_deg, min_spread_deg):
     tol = _number(tolerance_deg)
-    if not np.isfinite(tol) or not 0.0 < tol <= 180.0:
+    if not math.isfinite(tol) or not 0.0 < tol <= 180.0:
         raise InvalidInput(f"tolerance_deg must be a number of degrees in (0, 180], got {tolerance_deg!r}")
     spread = _number(min_spread_deg)
-    if not np.isfinite(spread) or not 0.0 <= spread < 180.0:
+    if not math.isfinite(spread) or not 0.0 <= spread < 180.0:
         raise InvalidInput(f"min_spread_deg must be in [0, 180) degrees, got {min_spread_deg!r}")
     return tol, spread
 
@@ -115,9 +117,10 @@ def _check_peaks(peak_bins, peak_delta_r, n_bins):
         raise InvalidInput("peak_bins must be integers and peak_delta_r numbers") from None
     if p.ndim != 1 or v.shape != p.shape:
         raise InvalidInput(f"peak_bins and peak_delta_r must be 1-D and of one length, got {p.shape} and {v.shape}")
-    if len(p) and (p[0] < 0 or p[-1] >= n_bins or (len(p) > 1 and np.any(np.diff(p) <= 0))):
+    bad = kernels.peaks_check(p.astype(np.int64, copy=False), v, int(n_bins))
+    if bad == 1:
         raise InvalidInput(f"peak_bins must be increasing distinct bins in [0, {int(n_bins)})")
-    if not np.all(np.isfinite(v)):
+    if bad == 2:
         raise InvalidInput("peak_delta_r must be finite numbers")
     return p, v, int(n_bins)
 
@@ -144,19 +147,16 @@ SMALL_PEAKS = 24  # up to this many peaks, every ordered triplet is checked at o
 
 def _find_few(p, v, n, dmax, o_min, o_max, max_grasps):
     """:meth:`BarrettHand.find_grasps` for a few peaks: the same grasps, in the same order, by brute force
-    (a compiled loop over every ordered triplet)."""
-    c, plus, minus, o, total = kernels.few_grasps(p.astype(np.int64), v, n, dmax, o_min, o_max)
-    if not len(c):
+    (a compiled loop over every ordered triplet, sorted as the search sorts)."""
+    bins, index, o, total, count = kernels.few_grasps(p.astype(np.int64, copy=False), v, n, dmax, o_min, o_max,
+                                                      max_grasps)
+    if not count:
         return _no_grasps()
-    count = len(c)
-    order = np.lexsort((p[minus], p[plus], p[c], -total))[:max_grasps]
-    c, plus, minus, o, total = c[order], plus[order], minus[order], o[order], total[order]
-    theta_c = p[c]
     step = 360.0 / n
     return GraspSet(  # columns in finger_names order: F1 (- side), F2 (+ side), F3
-        finger_bins=np.column_stack([(theta_c - o) % n, (theta_c + o) % n, theta_c]),
-        peak_index=np.column_stack([minus, plus, c]),
-        params={"theta_c_deg": theta_c * step, "phi_deg": o * step},
+        finger_bins=bins,
+        peak_index=index,
+        params={"theta_c_deg": bins[:, 2] * step, "phi_deg": o * step},
         total_delta_r=total,
         count=count,
     )
@@ -222,9 +222,9 @@ class BarrettHand(HandModel):
         max_grasps = int(min(max_grasps, 2**62))
         step = 360.0 / n
         npk = len(p)
-        dmax = int(np.ceil(tol / step - 1e-9)) - 1  # largest |phi_a - phi_b| in bins
+        dmax = math.ceil(tol / step - 1e-9) - 1  # largest |phi_a - phi_b| in bins
         o_max = (n - 1) // 2  # phi < 180
-        o_min = max(int(np.ceil(min_spread / step - 1e-9)), 1)
+        o_min = max(math.ceil(min_spread / step - 1e-9), 1)
         if npk < 3 or o_min > o_max:
             return _no_grasps()
         if npk <= SMALL_PEAKS:
