@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from common import dented, pixel_disk, rotate
-from shapegrasp.errors import EndOfStream, SimulationUnstable
+from shapegrasp.errors import EndOfStream, InvalidInput, SimulationUnstable
 from shapegrasp.experiment import replay, run_simulation
 from shapegrasp.recording import read_log
 from shapegrasp.shaping import FingerPath, LoopConfig, StopReason
@@ -295,3 +295,15 @@ def test_a_diverging_grasp_whose_best_state_holds_a_good_shape_is_kept_not_regra
     assert s["stop_reason"] == "diverging" and "kept, no regrasp" in s["stop_message"]
     assert len(s["grasps"]) == 1
     assert s["final_global_mse"] <= 0.5 * s["initial_global_mse"]
+
+
+def test_a_finger_at_the_end_of_its_travel_stops_the_loop_or_holds_there_as_configured():
+    deep = "dent:at=30/150/270,depth=60,width=20"  # F1's target lies beyond its closed end
+    stopped = fake(target=deep, duration=8.0)
+    assert stopped["stop_reason"] == "limit" and stopped["stop_message"] == "F1 reached the end of its travel"
+    held = fake(target=deep, duration=8.0, loop=LoopConfig(travel_end="hold"))
+    assert held["stop_reason"] != "limit"
+    assert held["stop_message"].endswith("(F1 held at the end of travel)")
+    assert held["thresholds"]["travel_end"] == "hold"
+    with pytest.raises(InvalidInput, match="travel_end"):
+        LoopConfig(travel_end="push")

@@ -85,6 +85,7 @@ __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", 
 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
+TRAVEL_ENDS = ("hold", "stop")
 
 
 class StopReason(str, Enum):
@@ -214,6 +215,14 @@ class LoopConfig:
         torque per push give the net torque as a share (-1 to 1) of the
         total; a finger whose push adds to it closes less, one that
         opposes it more. 0 turns it off.
+    travel_end : {"stop", "hold"}
+        What a finger that reaches the closed end of its travel while
+        shaping does: stop the loop (``limit``), or hold there while the
+        others go on (the loop then ends on the shape's own stops;
+        ``limit`` only when every finger is at its end). A finger that
+        closes through its whole travel before it touches is always
+        ``limit``. On the fake benchmark (``reach``) "hold" halved 57 of
+        seed 0's 100 tasks (56 with "stop") but 34 of seed 23's 60 (37).
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -247,6 +256,7 @@ class LoopConfig:
     hold_frames: int = 4
     restore: str = "best"
     torque_gain: float = 1.0
+    travel_end: str = "stop"
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -268,6 +278,9 @@ class LoopConfig:
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number or None, got {value!r}")
+        if self.travel_end not in TRAVEL_ENDS:
+            raise InvalidInput(f"{self.travel_end!r} is not a valid travel_end, must be one of "
+                               + ", ".join(f"'{c}'" for c in TRAVEL_ENDS))
         if self.restore not in RESTORES:
             raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
                                + ", ".join(f"'{c}'" for c in RESTORES))
@@ -561,7 +574,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "diverge_fraction", "diverge_frames", "progress_s",
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
-                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames")}
+                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames", "travel_end")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
                    "force_unit": getattr(hand, "force_unit", "N")}
     try:
@@ -644,6 +657,9 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
         reason, message = StopReason.INTERRUPTED, "interrupted by the user"
     finally:
         hand.stop()
+    if state.at_end.any() and reason is not StopReason.LIMIT:
+        names = ", ".join(p.name for p, e in zip(state.task.paths, state.at_end) if e)
+        message += f" ({names} held at the end of travel)"
     return ShapingResult(reason, message, log, contour, state.grasps, eg0, best_mse, thresholds, timings)
 
 
@@ -708,9 +724,11 @@ class _LoopState:
     regrasps: int = 0
     progress_t: float = None  # when E_g last fell clearly below its best
     force_unit: str = "N"
+    at_end: np.ndarray = None  # fingers that have held at the end of their travel while shaping
 
     def __post_init__(self):
         self.touching = np.zeros(self.n, bool)
+        self.at_end = np.zeros(self.n, bool)
 
 
 def _next_command(state, config, m, q, force, contact_force, dt):
@@ -753,7 +771,9 @@ def _check_limit(config, state, m, force, max_force, limits):
         travel = "its travel" if at_end.sum() == 1 else "their travel"
         if state.phase == "approach":  # closed all the way through where the object should be
             raise _Stop(StopReason.LIMIT, f"{names} reached the end of {travel} without touching the object")
-        raise _Stop(StopReason.LIMIT, f"{names} reached the end of {travel}")
+        if config.travel_end == "stop" or at_end.all():
+            raise _Stop(StopReason.LIMIT, f"{names} reached the end of {travel}")
+        state.at_end |= at_end  # held there (the command is clipped to the travel): the others go on
 
 
 def _check_shape(config, state, m, q, eg0, best, t):
@@ -822,5 +842,6 @@ def _regrasp(state, hand, config, regrasp, contour, m, task):
     state.phase = "approach"
     state.progress_t = None
     state.touching = np.zeros(state.n, bool)
+    state.at_end = np.zeros(state.n, bool)
     state.settled = state.stalled = state.diverging = 0
     return new
