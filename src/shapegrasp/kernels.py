@@ -104,7 +104,8 @@ def _edge_count(dx, dy, rx, ry, n, densify_px):
 @_jit
 def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
     """Farthest point of each polygon in each of `n` angle bins about ``(x0, y0)``: ``(K, n)``, empty bins
-    interpolated; and how many points were binned (none if that would be over `max_points`).
+    interpolated; and how many points were binned (the count stops, and the bins are not all filled, once
+    it is over `max_points`: the caller refuses such a contour).
 
     `xy` holds the polygons' vertices one after another (polygon ``c`` is ``starts[c]:starts[c + 1]``). Each
     edge is cut into equal parts (:func:`_edge_count`, none with ``densify_px = 0``); bin ``k`` holds the
@@ -112,17 +113,7 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
     """
     k_out = len(starts) - 1
     out = np.full((k_out, n), -1.0)
-    counts = np.ones(len(xy), np.int64)
-    total = len(xy)
-    if densify_px > 0:
-        for c in range(k_out):
-            a, b = starts[c], starts[c + 1]
-            for i in range(a, b):
-                j = i + 1 if i + 1 < b else a
-                counts[i] = _edge_count(xy[i, 0] - x0, xy[i, 1] - y0, xy[j, 0] - x0, xy[j, 1] - y0, n, densify_px)
-                total += counts[i] - 1
-    if total > max_points:
-        return out, total
+    total = 0
     scale = n / (2.0 * math.pi)
     margin = 5e-5 * n / 360.0  # (bins) twice the polynomial's error: nearer a bin's edge, libm decides
     for c in range(k_out):
@@ -132,7 +123,10 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
             px0, py0 = xy[i, 0] - x0, xy[i, 1] - y0
             qx, qy = xy[j, 0] - x0, xy[j, 1] - y0
             ex, ey = qx - px0, qy - py0
-            m = counts[i]
+            m = _edge_count(px0, py0, qx, qy, n, densify_px) if densify_px > 0 else 1
+            total += m
+            if total > max_points:  # (the caller refuses the contour: the bins are not needed)
+                return out, total
             for t in range(m):
                 if m == 1:  # (most edges: no division)
                     px, py = px0, py0
@@ -160,12 +154,15 @@ def polar_bins(xy, starts, x0, y0, n, densify_px, max_points):
             continue
         prev = first
         for step in range(1, n + 1):
-            k = (first + step) % n
+            k = first + step
+            if k >= n:  # (circularly, without a division)
+                k -= n
             if row[k] < 0.0:
                 continue
-            gap = (k - prev) % n if k != prev else n
+            gap = k - prev if k > prev else k - prev + n
             for t in range(1, gap):
-                row[(prev + t) % n] = row[prev] + (row[k] - row[prev]) * t / gap
+                at = prev + t
+                row[at if at < n else at - n] = row[prev] + (row[k] - row[prev]) * t / gap
             prev = k
     return out, total
 
