@@ -139,19 +139,25 @@ def test_strain_baseline_and_band():
 
 def test_ctrl_c_aborts_a_move_midway():
     with HandEmulator(time_scale=0.0) as emu:
-        hand = BH262(emu.device, timeout=0.5, move_timeout=5.0)
+        hand = BH262(emu.device, timeout=0.5, move_timeout=15.0)
         hand.initialize()
-        emu.time_scale = 2.0  # the move takes 3.4 s: a timer late under load still lands inside it
-        ctrl_c_s = 1.0
-        timer = threading.Timer(ctrl_c_s, _thread.interrupt_main)  # Ctrl-C while the fingers close
-        t0 = time.monotonic()
-        timer.start()
+        emu.time_scale = 8.0  # the move takes about 7 s: 2,000 counts at 1.7 s, 9,000 at 6.3 s
+        sent = []
+
+        def ctrl_c_midway():  # Ctrl-C once every finger is a fifth of the way: a late thread still lands in the move
+            end = time.monotonic() + 10.0
+            while time.monotonic() < end and min(emu.position[k] for k in "123") < 2000:
+                time.sleep(0.01)
+            sent.append(time.monotonic())
+            _thread.interrupt_main()
+
+        threading.Thread(target=ctrl_c_midway, daemon=True).start()
         with pytest.raises(KeyboardInterrupt):
             hand.move_fingers([2.8 / 2, 2.8 / 2, 2.8 / 2])  # 10,000 counts
         hand.stop()
-        stopped = time.monotonic() - t0
+        stopped = time.monotonic() - sent[0]
         assert emu.received[-2:] == ["^C", "T"]
-        assert stopped < ctrl_c_s + 0.8
+        assert stopped < 0.8
         state = hand.read()  # the hand answers again, fingers where the abort left them
         assert (counts(state.finger_rad) > 2000).all() and (counts(state.finger_rad) < 9000).all()
         hand.close()
