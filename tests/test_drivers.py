@@ -137,7 +137,16 @@ def test_strain_baseline_and_band():
     assert Hand.force_unit == "N" and (Hand.contact_threshold, Hand.overload_threshold) == (0.02, 25.0)
 
 
-def test_ctrl_c_aborts_a_move_midway():
+@pytest.fixture
+def ctrl_c():
+    """Ctrl-C raises KeyboardInterrupt, as in a terminal: a shell's background job starts with SIGINT ignored,
+    and interrupt_main does nothing then."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_aborts_a_move_midway(ctrl_c):
     with HandEmulator(time_scale=0.0) as emu:
         hand = BH262(emu.device, timeout=0.5, move_timeout=15.0)
         hand.initialize()
