@@ -106,8 +106,7 @@ def contour_area(contour):
     >>> contour_area(np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]))
     4.0
     """
-    x, y = contour[:, 0], contour[:, 1]
-    return float(abs(np.dot(x[:-1], y[1:]) - np.dot(y[:-1], x[1:]) + x[-1] * y[0] - y[-1] * x[0]) / 2.0)
+    return float(kernels.polygon_area(np.ascontiguousarray(np.reshape(contour, (-1, 2)), dtype=np.float64)))
 
 
 def contains(contour, point):

@@ -27,7 +27,7 @@ import numpy as np
 __all__ = [
     "phase_deg", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
-    "contour_check", "point_in_polygon", "peaks_check",
+    "contour_check", "polygon_area", "point_in_polygon", "peaks_check",
 ]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
@@ -800,11 +800,12 @@ def contour_check(xy, x0, y0):
                 top = a
     if not finite:
         return math.nan, math.nan, -1
-    return top, _area(xy), point_in_polygon(xy, x0, y0)
+    return top, polygon_area(xy), point_in_polygon(xy, x0, y0)
 
 
 @_jit
-def _area(xy):
+def polygon_area(xy):
+    """Area enclosed by the closed polygon ``(N, 2)`` (shoelace formula)."""
     n = len(xy)
     s = 0.0
     for i in range(n):

@@ -261,17 +261,15 @@ def polar_profiles(contours, center, step_deg=1.0, *, densify_px=1.0):
     binned, total = kernels.polar_bins(xy, starts, x0, y0, n, densify_px, MAX_DENSE_POINTS)  # empty bins filled
     if total > MAX_DENSE_POINTS:
         raise InvalidInput(
-            f"the contour is over {total * densify_px:.3g} px long, longer than the {MAX_DENSE_POINTS * densify_px:.3g} "
-            f"px allowed at densify_px={densify_px:g}: give a smaller contour or a larger densify_px"
+            f"the contour is over {total * densify_px:.3g} px long, longer than the "
+            f"{MAX_DENSE_POINTS * densify_px:.3g} px allowed at densify_px={densify_px:g}: give a smaller contour "
+            "or a larger densify_px"
         )
     binned.flags.writeable = False
     theta = _theta(n)
-    out, start = [], 0
-    for i, size in enumerate(sizes):
-        out.append(PolarProfile(theta_deg=theta, r=binned[i], center=(x0, y0), step_deg=360.0 / n,
-                                vertices=arrays[i]))
-        start += size
-    return tuple(out)
+    step = 360.0 / n
+    return tuple(PolarProfile(theta_deg=theta, r=binned[i], center=(x0, y0), step_deg=step, vertices=a)
+                 for i, a in enumerate(arrays))
 
 
 @lru_cache(maxsize=64)

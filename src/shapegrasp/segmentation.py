@@ -312,10 +312,14 @@ def _otsu(dist, below=256, ignore=None):
     return int(np.argmax(between))
 
 
+def _disk(radius):
+    """A disk of `radius` px as OpenCV's structuring element (``2 radius + 1`` square)."""
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+
+
 def _close(mask, close_px):
     if close_px:
-        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * close_px + 1, 2 * close_px + 1))
-        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, kernel)
+        mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, _disk(close_px))
     return mask
 
 
@@ -432,11 +436,9 @@ def _grabcut(crop, filled_crop, rng_seed=0):
     out = np.zeros_like(filled_crop)
     crop, filled_crop = crop[y0:y1, x0:x1], filled_crop[y0:y1, x0:x1]
     gc = np.full(filled_crop.shape, cv2.GC_BGD, np.uint8)
-    def disk(r):
-        return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-    gc[cv2.dilate(filled_crop, disk(2 * size)) > 0] = cv2.GC_PR_BGD
-    gc[cv2.dilate(filled_crop, disk(size)) > 0] = cv2.GC_PR_FGD
-    gc[cv2.erode(filled_crop, disk(max(2, size // 3))) > 0] = cv2.GC_FGD
+    gc[cv2.dilate(filled_crop, _disk(2 * size)) > 0] = cv2.GC_PR_BGD
+    gc[cv2.dilate(filled_crop, _disk(size)) > 0] = cv2.GC_PR_FGD
+    gc[cv2.erode(filled_crop, _disk(max(2, size // 3))) > 0] = cv2.GC_FGD
     if (gc == cv2.GC_BGD).any() and (gc == cv2.GC_FGD).any():
         cv2.setRNGSeed(rng_seed)  # GrabCut's GMM initialisation draws from OpenCV's RNG
         bgd, fgd = np.zeros((1, 65), np.float64), np.zeros((1, 65), np.float64)

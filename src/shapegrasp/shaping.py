@@ -574,7 +574,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "diverge_fraction", "diverge_frames", "progress_s",
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
-                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames", "travel_end")}
+                                                  "regrasp_above", "hold_below", "hold_fraction", "hold_frames",
+                                                  "travel_end")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
                    "force_unit": getattr(hand, "force_unit", "N")}
     try:
@@ -618,9 +619,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                             or state.regrasps >= config.max_regrasps:
                         raise
                     # back to this grasp's best state, then try another grasp from where the object is now
-                    target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
-                    m = _restore(camera, hand, state, target, log, on_frame, click, t0,
-                                 t0 + config.duration) or m
+                    m = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
+                                 t0, t0 + config.duration) or m
                     contour, click = m.region.contour, m.region.centroid
                     if m.global_mse <= config.regrasp_above * eg0:  # the best state holds a good shape: keep it
                         kept = _Stop(StopReason.DIVERGING, stop.message + f" (there, the global error is "
@@ -639,9 +639,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
         reason, message = stop.reason, stop.message
         if reason is StopReason.DIVERGING and not getattr(stop, "restored", False):  # back to the best state
             # seen (or held), and watch it settle
-            target = best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
-            restored = _restore(camera, hand, state, target, log, on_frame, click, t0,
-                                t0 + config.duration if t0 is not None else None)
+            restored = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
+                                t0, t0 + config.duration if t0 is not None else None)
             if restored is not None:
                 contour = restored.region.contour
                 message += f" (there, the global error is {restored.global_mse:.1f} px^2)"
@@ -676,6 +675,11 @@ def _record(log, on_frame, t, frame, phase, state, m, q, force):
     log.append(row)
     if on_frame is not None:
         on_frame(t, frame, m.region.contour, row.to_dict())
+
+
+def _restore_target(config, state, best):
+    """The commands a ``diverging`` stop goes back to: the best frame's, or where the fingers are (``restore``)."""
+    return best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
 
 
 def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None):
