@@ -166,3 +166,23 @@ def test_demo_runs_the_simulation(capsys, tmp_path):
 def test_simulate_bad_input(capsys, argv, code, message):
     got, out, err = run(capsys, *argv)
     assert got == code and message in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_a_fresh_install_says_it_is_compiling(capsys, scene, monkeypatch, cached):
+    # the first run after an install compiles the kernels for 15-20 s: the terminal says so, once
+    from shapegrasp import kernels
+
+    monkeypatch.setattr(kernels, "cached", lambda: cached)
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150",
+                         "--target", str(scene / "target.json"), "--json")
+    assert code == 0, err
+    assert ("compiling the selection's kernels" in err) is not cached
+    json.loads(out)  # stdout stays the JSON alone
+
+
+def test_the_kernel_cache_is_found_after_a_call():
+    from shapegrasp import kernels
+
+    kernels.polygon_area(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
+    assert kernels.cached() is True

@@ -1,5 +1,7 @@
 """The shaping loop on the fast fake scene (no MuJoCo): pose tracking, every stop reason, regrasp."""
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 import pytest
@@ -307,3 +309,29 @@ def test_a_finger_at_the_end_of_its_travel_stops_the_loop_or_holds_there_as_conf
     assert held["thresholds"]["travel_end"] == "hold"
     with pytest.raises(InvalidInput, match="travel_end"):
         LoopConfig(travel_end="push")
+
+
+def test_a_stop_listed_in_regrasp_on_opens_the_fingers_and_regrasps_on_the_relaxed_contour(tmp_path):
+    deep = "dent:at=30/150/270,depth=60,width=20"  # F1 reaches its closed end before the shape is half its start
+    loop = LoopConfig(regrasp_on=("diverging", "limit"), regrasp_above=0.05)
+    s = fake(target=deep, duration=8.0, max_regrasps=1, loop=loop, out=tmp_path)
+    assert len(s["grasps"]) == 2, s["stop_message"]
+    assert s["thresholds"]["regrasp_on"] == ["diverging", "limit"] and s["settings"]["loop"]["regrasp_on"] == [
+        "diverging", "limit"]
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
+    phase = np.array([r[header.index("phase")] for r in rows])
+    index = np.array([int(r[header.index("grasp_index")]) for r in rows])
+    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    opening = np.flatnonzero(phase == "open")
+    assert opening.size >= 10 and (index[opening] == 0).all() and (cmd[opening] == 0).all()  # open, then watched
+    assert (index[opening[-1] + 1:] == 1).all()  # the second grasp comes after the object has sprung back
+    # without "limit" in regrasp_on the same run stops there, as before
+    assert fake(target=deep, duration=8.0, max_regrasps=1, loop=replace(loop, regrasp_on=("diverging",)))[
+        "stop_reason"] == "limit"
+
+
+@pytest.mark.parametrize("bad", ["limit", ("limit", "converged"), 3, ("time_limit",)])
+def test_regrasp_on_takes_only_stops_a_regrasp_can_follow(bad):
+    with pytest.raises(InvalidInput, match="regrasp_on must be a tuple of stop reasons from diverging"):
+        LoopConfig(regrasp_on=bad)

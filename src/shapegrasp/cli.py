@@ -11,12 +11,13 @@ import re
 import sys
 import warnings
 
-from . import __version__, hands
+from . import __version__, hands, kernels
 from .errors import InvalidInput, NoValidGrasp, ShapeGraspError
 from .selection import METHODS
 from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
+COMPILING_COMMANDS = ("select", "setup", "simulate", "run", "demo", "bench")  # they call the compiled kernels
 
 
 class _Parser(argparse.ArgumentParser):
@@ -520,6 +521,8 @@ def main(argv=None):
     if getattr(args, "out", None) is not None and not str(args.out).strip():
         parser.error("--out must name a folder, got ''")
     message = None
+    if args.command in COMPILING_COMMANDS and not kernels.cached():  # a fresh install: say why nothing shows
+        print("shapegrasp: compiling the selection's kernels for this machine, once (15-20 s)...", file=sys.stderr)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:

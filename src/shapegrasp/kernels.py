@@ -27,8 +27,16 @@ import numpy as np
 __all__ = [
     "phase_deg", "polar_bins", "densify", "anchor_profiles", "window_profiles", "binned_scores", "shifted_scores",
     "cast", "touch_lateral", "exact_model", "stacked_edges", "distinct", "few_grasps", "find_peaks",
-    "contour_check", "polygon_area", "point_in_polygon", "peaks_check",
+    "contour_check", "polygon_area", "point_in_polygon", "peaks_check", "cached",
 ]
+
+def cached():
+    """Whether compiled kernels are cached beside this module (numba's index files): False after a fresh
+    install, when the first call will compile them. A hint only (a stale cache is recompiled all the same)."""
+    from pathlib import Path
+
+    return any((Path(__file__).parent / "__pycache__").glob("kernels.*.nbi"))
+
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN
 # helpers called per point or ray: inlined into their callers (a call passing arrays costs their reference counts)

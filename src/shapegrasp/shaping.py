@@ -51,11 +51,16 @@ Stop reasons (:class:`StopReason`) tell the truth:
 
 **Regrasp** (``max_regrasps > 0``): when the fingers have settled but
 ``E_g`` is still above ``regrasp_above`` of its start, when it makes no
-progress, or when a grasp is ``diverging`` (after its fingers went back to
-its best state), the fingers open, ``regrasp(contour, desired)`` (given by
-the caller) selects a new grasp on the current contour, and the loop closes
-again; each grasp diverges from its own best. Every grasp is logged. (The
-simulation's regrasp picks a configuration it has not tried yet.)
+progress, or when a grasp stops for a reason listed in ``regrasp_on``
+(``diverging`` by default, after its fingers went back to its best state;
+``limit``, ``force_limit``, ``rotated`` and ``finger_stall`` when listed, if
+that grasp's best ``E_g`` is still above ``regrasp_above`` of the start),
+the fingers open and the loop watches the object spring back for
+``OPEN_SECONDS`` (logged as phase ``open``); then ``regrasp(contour,
+desired)`` (given by the caller) selects a new grasp on that relaxed
+contour, and the loop closes again; each grasp diverges from its own best.
+Every grasp is logged. (The simulation's regrasp picks a configuration it
+has not tried yet.)
 
 Whatever the reason, the fingers are then held and every frame's log is
 returned.
@@ -86,6 +91,7 @@ __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
 TRAVEL_ENDS = ("hold", "stop")
+REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
 
 
 class StopReason(str, Enum):
@@ -223,6 +229,13 @@ class LoopConfig:
         closes through its whole travel before it touches is always
         ``limit``. On the fake benchmark (``reach``) "hold" halved 57 of
         seed 0's 100 tasks (56 with "stop") but 34 of seed 23's 60 (37).
+    regrasp_on : tuple of str
+        The stops a regrasp may follow (while ``max_regrasps`` lasts),
+        from ``REGRASP_STOPS``: ``diverging`` (the default), ``limit``,
+        ``force_limit``, ``rotated``, ``finger_stall``. Any other stop ends
+        the run. On the fake benchmark (``reach``, one regrasp) adding
+        ``limit`` and ``force_limit`` halved 57 of seed 0's 100 tasks, as
+        the default did; with three regrasps, 57 too.
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -257,6 +270,7 @@ class LoopConfig:
     restore: str = "best"
     torque_gain: float = 1.0
     travel_end: str = "stop"
+    regrasp_on: tuple = ("diverging",)
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -281,6 +295,11 @@ class LoopConfig:
         if self.travel_end not in TRAVEL_ENDS:
             raise InvalidInput(f"{self.travel_end!r} is not a valid travel_end, must be one of "
                                + ", ".join(f"'{c}'" for c in TRAVEL_ENDS))
+        on = self.regrasp_on
+        if isinstance(on, str) or not isinstance(on, (tuple, list)) or any(r not in REGRASP_STOPS for r in on):
+            raise InvalidInput(f"regrasp_on must be a tuple of stop reasons from {', '.join(REGRASP_STOPS)}, "
+                               f"got {on!r}")
+        object.__setattr__(self, "regrasp_on", tuple(on))
         if self.restore not in RESTORES:
             raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
                                + ", ".join(f"'{c}'" for c in RESTORES))
@@ -295,6 +314,7 @@ class LoopConfig:
         d = asdict(self)
         d["gains"] = self.gains.to_dict()
         d["jacobian"] = self.jacobian.to_dict()
+        d["regrasp_on"] = list(self.regrasp_on)  # as JSON gives it back
         return d
 
 
@@ -575,9 +595,9 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
                                                   "regrasp_above", "hold_below", "hold_fraction", "hold_frames",
-                                                  "travel_end")}
+                                                  "travel_end", "regrasp_on")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
-                   "force_unit": getattr(hand, "force_unit", "N")}
+                   "force_unit": getattr(hand, "force_unit", "N"), "regrasp_on": list(config.regrasp_on)}
     try:
         while True:
             c0 = clock()
@@ -609,30 +629,37 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             if phase == "shape" and m.global_mse < best["mse"]:
                 best = {"mse": m.global_mse, "command": np.asarray(state.command, float).copy()}
                 best_mse = min(best_mse, m.global_mse)
-            for check in (_check_pose, _check_force, _check_limit):
-                check(config, state, m, force, max_force, (lo, hi))
-            if phase == "shape":
-                try:
-                    outcome = _check_shape(config, state, m, q, eg0, best, t)
-                except _Stop as stop:
-                    if stop.reason is not StopReason.DIVERGING or regrasp is None \
-                            or state.regrasps >= config.max_regrasps:
-                        raise
-                    # back to this grasp's best state, then try another grasp from where the object is now
+            try:
+                for check in (_check_pose, _check_force, _check_limit):
+                    check(config, state, m, force, max_force, (lo, hi))
+                outcome = _check_shape(config, state, m, q, eg0, best, t) if phase == "shape" else None
+            except _Stop as stop:
+                if stop.reason.value not in config.regrasp_on or regrasp is None \
+                        or state.regrasps >= config.max_regrasps:
+                    raise
+                if stop.reason is StopReason.DIVERGING:
+                    # back to this grasp's best state; a good shape there is kept
                     m = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
                                  t0, t0 + config.duration) or m
-                    contour, click = m.region.contour, m.region.centroid
-                    if m.global_mse <= config.regrasp_above * eg0:  # the best state holds a good shape: keep it
-                        kept = _Stop(StopReason.DIVERGING, stop.message + f" (there, the global error is "
-                                                                          f"{m.global_mse:.1f} px^2: kept, no regrasp)")
+                    click = m.region.centroid
+                    if m.global_mse <= config.regrasp_above * eg0:
+                        kept = _Stop(stop.reason, stop.message + f" (there, the global error is "
+                                                                 f"{m.global_mse:.1f} px^2: kept, no regrasp)")
                         kept.restored = True
                         raise kept from None
-                    outcome = "regrasp"
-                if outcome == "regrasp":
-                    task = _regrasp(state, hand, config, regrasp, contour, m, task)
-                    best = {"mse": np.inf, "command": np.zeros(n)}  # each grasp diverges from its own best
-                    last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
-                    continue
+                elif best["mse"] <= config.regrasp_above * eg0:  # this grasp has shaped well: no regrasp
+                    raise
+                outcome = "regrasp"
+            if outcome == "regrasp":
+                if regrasp is None:
+                    raise _Stop(StopReason.SHAPE_NOT_REACHED, "the fingers settled above the regrasp threshold and "
+                                                              "no regrasp function was given")
+                m = _open(camera, hand, state, log, on_frame, click, t0, t0 + config.duration) or m
+                contour, click = m.region.contour, m.region.centroid
+                task = _regrasp(state, hand, config, regrasp, contour, m, task)
+                best = {"mse": np.inf, "command": np.zeros(n)}  # each grasp diverges from its own best
+                last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
+                continue
             if t - t0 >= config.duration:
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
@@ -663,6 +690,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
 
 
 RESTORE_SECONDS = 1.0  # (s) watched after going back to the best state
+OPEN_SECONDS = 0.5  # (s) watched while the fingers open before a regrasp (the fake sponge relaxes in 0.08 s)
 
 
 def _record(log, on_frame, t, frame, phase, state, m, q, force):
@@ -686,6 +714,17 @@ def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None)
     """Command the best state's fingers and log the frames while they get there (at most ``RESTORE_SECONDS``,
     never past the loop's time limit `t_end`); the last measurement, or None."""
     state.command = hand.move_fingers(command)
+    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "restore", RESTORE_SECONDS)
+
+
+def _open(camera, hand, state, log, on_frame, click, t0, t_end=None):
+    """Open the fingers before a regrasp and log the object springing back (``OPEN_SECONDS``, never past
+    `t_end`): the next grasp is chosen on the contour it relaxes to. The last measurement, or None."""
+    state.command = hand.move_fingers(np.zeros(state.n))
+    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "open", OPEN_SECONDS)
+
+
+def _watch(camera, hand, state, log, on_frame, click, t0, t_end, phase, seconds):
     last, start = None, None
     try:
         while True:
@@ -693,10 +732,10 @@ def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None)
             start = t if start is None else start
             m = state.task.measure(frame, click)
             hs = hand.read()
-            _record(log, on_frame, t - t0, frame, "restore", state, m, np.asarray(hs.finger_rad, float),
+            _record(log, on_frame, t - t0, frame, phase, state, m, np.asarray(hs.finger_rad, float),
                     np.asarray(hs.force, float))
             last, click = m, m.region.centroid
-            if t - start >= RESTORE_SECONDS or (t_end is not None and t >= t_end):
+            if t - start >= seconds or (t_end is not None and t >= t_end):
                 return last
     except (_Stop, SegmentationError, EndOfStream):
         return last
@@ -825,14 +864,10 @@ def _check_shape(config, state, m, q, eg0, best, t):
 
 
 def _regrasp(state, hand, config, regrasp, contour, m, task):
-    """Open, select again on the current contour, close again."""
+    """Select again on the contour the object has relaxed to (the fingers open), then close again."""
     from .errors import NoValidGrasp
 
-    if regrasp is None:
-        raise _Stop(StopReason.SHAPE_NOT_REACHED, "the fingers settled above the regrasp threshold and no regrasp "
-                                                  "function was given")
     state.regrasps += 1
-    state.command = hand.move_fingers(np.zeros(state.n))
     carried = m.pose.apply(task.desired)
     try:
         grasp, paths = regrasp(contour, carried)
