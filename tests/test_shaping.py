@@ -335,3 +335,20 @@ def test_a_stop_listed_in_regrasp_on_opens_the_fingers_and_regrasps_on_the_relax
 def test_regrasp_on_takes_only_stops_a_regrasp_can_follow(bad):
     with pytest.raises(InvalidInput, match="regrasp_on must be a tuple of stop reasons from diverging"):
         LoopConfig(regrasp_on=bad)
+
+
+def test_a_regrasp_that_finds_no_grasp_goes_back_to_the_best_state(monkeypatch):
+    # before: the loop stopped with the fingers open, the shape back at its start (6 of 260 benchmark runs)
+    from shapegrasp import experiment
+    from shapegrasp.errors import NoValidGrasp
+
+    def nothing(*args, **kwargs):
+        raise NoValidGrasp("the object reaches past the open fingers", "unreachable")
+
+    monkeypatch.setattr(experiment, "_regrasp_in_scene", nothing)
+    s = fake("circle:scale=0.85", duration=12.0, max_regrasps=1, loop=LoopConfig(regrasp_above=0.3))
+    assert s["stop_reason"] == "shape_not_reached" and "regrasp 1 found no grasp" in s["stop_message"]
+    assert "went back to this grasp's best state" in s["stop_message"]
+    assert len(s["grasps"]) == 1
+    assert s["final_global_mse"] <= s["best_global_mse"] * 1.3 + 2.0  # not the open fingers' start again
+    assert s["final_global_mse"] < 0.8 * s["initial_global_mse"]

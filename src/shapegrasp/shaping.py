@@ -656,7 +656,16 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                               "no regrasp function was given")
                 m = _open(camera, hand, state, log, on_frame, click, t0, t0 + config.duration) or m
                 contour, click = m.region.contour, m.region.centroid
-                task = _regrasp(state, hand, config, regrasp, contour, m, task)
+                try:
+                    task = _regrasp(state, hand, config, regrasp, contour, m, task)
+                except _Stop as stop:  # no grasp to take (the hand has not turned): back to this one's best state
+                    restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+                                        t0 + config.duration)
+                    if restored is not None:
+                        contour = restored.region.contour
+                        stop.message += (f" (the fingers went back to this grasp's best state: global error "
+                                         f"{restored.global_mse:.1f} px^2)")
+                    raise
                 best = {"mse": np.inf, "command": np.zeros(n)}  # each grasp diverges from its own best
                 last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
                 continue
