@@ -191,7 +191,9 @@ def test_resume_keeps_the_stored_settings_and_the_report_says_them(tmp_path, cap
     capsys.readouterr()
     refused = [((), "1", "--duration 0.5, not --duration 1"),  # another duration
                ((), None, "--duration 0.5, not --duration 10"),  # the default is not the stored one
-               (("--backend", "mujoco"), "0.5", "--backend fake, not --backend mujoco")]
+               (("--backend", "mujoco"), "0.5", "--backend fake, not --backend mujoco"),
+               (("--max-regrasps", "2"), "0.5", "--max-regrasps 1, not --max-regrasps 2"),
+               (("--regrasp-on", "diverging,limit"), "0.5", "--regrasp-on diverging, not --regrasp-on diverging,limit")]
     for extra, duration, message in refused:
         assert _bench(out, "--resume", *extra, duration=duration) == 2
         err = capsys.readouterr().err
@@ -218,6 +220,8 @@ def test_report_command_comes_from_the_records(tmp_path):
     records = run_bench(make_tasks(1, seed=0), ["spaced"], tmp_path / "a", duration=0.5, progress=False)
     assert bench_command(records, "a") == ("shapegrasp bench --tasks 1 --methods spaced --seed 0 --backend fake "
                                            "--duration 0.5 --out a")
+    more = [{**r, "max_regrasps": 3, "regrasp_on": "diverging,limit"} for r in records]
+    assert bench_command(more, "a").endswith("--duration 0.5 --max-regrasps 3 --regrasp-on diverging,limit --out a")
     mixed = records + [{**records[0], "method": "random", "key": "x", "duration": 20.0}]
     text = write_report(mixed, tmp_path / "a", command=bench_command(mixed, "a"), plots=False).read_text()
     assert "--duration 0.5|20" in text and "different settings (duration 0.5|20)" in text
@@ -250,3 +254,31 @@ def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
     r = run_trial(tasks[0], "reach", seed=0, duration=DURATION)
     assert MAX_REGRASPS == 1 and seen["max_regrasps"] == MAX_REGRASPS and r["max_regrasps"] == MAX_REGRASPS
     assert r["success"] and r["stop_reason"] == "diverging"
+    assert seen["loop"].regrasp_on == ("diverging",) and r["regrasp_on"] == "diverging"
+    r = run_trial(tasks[0], "reach", seed=0, duration=DURATION, max_regrasps=3, regrasp_on="diverging, limit")
+    assert seen["max_regrasps"] == 3 and seen["loop"].regrasp_on == ("diverging", "limit")
+    assert r["max_regrasps"] == 3 and r["regrasp_on"] == "diverging,limit"
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--max-regrasps", "11"], "max_regrasps must be an integer in [0, 10], got 11"),
+    (["--regrasp-on", "converged"], "regrasp_on must be a tuple of stop reasons from diverging"),
+    (["--regrasp-on", ""], "regrasp_on must be a tuple of stop reasons"),
+])
+def test_bad_loop_options_are_one_line_and_nothing_is_written(tmp_path, capsys, argv, message):
+    assert _bench(tmp_path / "run", *argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "run" / "results.jsonl").exists()
+
+
+def test_trials_written_before_regrasp_on_was_recorded_resume_as_diverging(tmp_path):
+    out = tmp_path / "old"
+    first = run_bench(make_tasks(1, seed=0), ["spaced"], out, duration=0.5, progress=False)
+    old = [{k: v for k, v in r.items() if k != "regrasp_on"} for r in first]
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in old))
+    again = run_bench(make_tasks(1, seed=0), ["spaced", "random"], out, resume=True, duration=0.5, progress=False)
+    assert len(again) == 2 and again[1]["regrasp_on"] == "diverging"
+    with pytest.raises(InvalidInput, match="--regrasp-on diverging, not --regrasp-on limit"):
+        run_bench(make_tasks(1, seed=0), ["spaced"], out, resume=True, duration=0.5, regrasp_on="limit",
+                  progress=False)

@@ -8,7 +8,7 @@ import pytest
 
 from common import dented, pixel_disk, rotate
 from shapegrasp.errors import EndOfStream, InvalidInput, SimulationUnstable
-from shapegrasp.experiment import replay, run_simulation
+from shapegrasp.experiment import REGRASP_NEW_DEG, replay, run_simulation
 from shapegrasp.recording import read_log
 from shapegrasp.shaping import FingerPath, LoopConfig, StopReason
 from shapegrasp.tracking import Pose, Tracker
@@ -155,7 +155,7 @@ def test_diverging_with_a_regrasp_left_goes_back_then_tries_another_grasp(tmp_pa
                                                     if scene.time < 5.0 else f))
     assert len(s["grasps"]) == 2, s["stop_reason"]
     first, second = (g["config"] for g in s["grasps"])
-    assert max(abs(first[k] - second[k]) for k in first) >= 10.0  # not the grasp that diverged
+    assert max(abs(first[k] - second[k]) for k in first) >= REGRASP_NEW_DEG == 30.0  # not the grasp that diverged
     header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
     rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
     phase = [r[header.index("phase")] for r in rows]

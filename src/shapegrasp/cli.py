@@ -164,6 +164,11 @@ def build_parser():
     ex.add_argument("--dask", action="store_true", help="run on a Dask distributed LocalCluster")
     ex.add_argument("--scheduler", metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
     p.add_argument("--duration", type=float, default=10.0, help="loop time limit a trial, simulated s (default 10)")
+    p.add_argument("--max-regrasps", type=int, default=1, metavar="K",
+                   help="regrasps a trial's loop may make, 0-10 (default 1)")
+    p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
+                   help="the stops a regrasp may follow, comma-separated, from diverging, limit, force_limit, "
+                        "rotated, finger_stall (default diverging)")
     p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -415,7 +420,7 @@ def cmd_bench(args):
     tasks = make_tasks(args.tasks, seed=args.seed)
     records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
                         workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
-                        progress=not args.no_progress)
+                        max_regrasps=args.max_regrasps, regrasp_on=args.regrasp_on, progress=not args.no_progress)
     where = f"--scheduler {shlex.quote(args.scheduler)}" if args.scheduler else "--dask" if args.dask else ""
     # the trials' settings from their records; the executor (wall times only) is this invocation's
     command = bench_command(records, args.out, " ".join(filter(None, [f"--workers {workers}", where,

@@ -485,7 +485,8 @@ def clear_angles(reach_mm, clearance_mm=READY_CLEARANCE_MM):
                            "turning the hand would sweep them through it", "unreachable") from None
 
 
-REGRASP_NEW_DEG = 10.0  # a regrasp's configuration differs from every tried one by this much in some parameter
+REGRASP_NEW_DEG = 30.0  # a regrasp's configuration differs from every tried one by this much in some parameter
+REGRASP_RANKED = 200  # grasps a regrasp's ranking keeps: far enough down to hold configurations that far apart
 
 
 def _untried(grasp, tried):
@@ -520,7 +521,7 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
                                "it", "unreachable")
     grasp = select_grasp(contour, carried, center=center, hand=model, method="reach", px_per_mm=scene.px_per_mm,
                          palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
-                         min_spread_deg=selection["min_spread_deg"])
+                         min_spread_deg=selection["min_spread_deg"], max_grasps=REGRASP_RANKED)
     config = _untried(grasp, tried)
     if config is None:
         raise NoValidGrasp("every reachable configuration near the ranking's best has been tried", "unreachable")

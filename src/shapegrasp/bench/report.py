@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path
-from .trial import FOUND_TOLERANCE_DEG, METHODS, SUCCESS_RATIO
+from .trial import FOUND_TOLERANCE_DEG, MAX_REGRASPS, METHODS, REGRASP_ON, SUCCESS_RATIO
 
 __all__ = ["aggregate", "write_report", "markdown_table", "run_settings", "bench_command", "RunSettings"]
 
@@ -86,14 +86,17 @@ class RunSettings:
     seeds: tuple
     backends: tuple
     durations: tuple
+    max_regrasps: tuple = (1,)
+    regrasp_on: tuple = ("diverging",)
 
     def mixed(self):
         """The names of the settings with more than one value."""
-        return [name for name in ("seeds", "backends", "durations") if len(getattr(self, name)) > 1]
+        return [name for name in ("seeds", "backends", "durations", "max_regrasps", "regrasp_on")
+                if len(getattr(self, name)) > 1]
 
 
-def _distinct(records, name):
-    values = {r.get(name) for r in records}
+def _distinct(records, name, before=None):
+    values = {r.get(name, before) for r in records}
     return tuple(sorted(values - {None})) + ((None,) if None in values else ())
 
 
@@ -101,7 +104,8 @@ def run_settings(records):
     """The :class:`RunSettings` of a list of records."""
     return RunSettings(tasks=len({r["task"] for r in records}), methods=tuple(_methods(records)),
                        seeds=_distinct(records, "seed"), backends=_distinct(records, "backend"),
-                       durations=_distinct(records, "duration"))
+                       durations=_distinct(records, "duration"), max_regrasps=_distinct(records, "max_regrasps"),
+                       regrasp_on=_distinct(records, "regrasp_on", "diverging"))
 
 
 def _values(values):
@@ -114,7 +118,9 @@ def bench_command(records, out, options=""):
     s = run_settings(records)
     return " ".join(filter(None, [
         f"shapegrasp bench --tasks {s.tasks} --methods {','.join(s.methods)} --seed {_values(s.seeds)}",
-        f"--backend {_values(s.backends)} --duration {_values(s.durations)}", options,
+        f"--backend {_values(s.backends)} --duration {_values(s.durations)}",
+        "" if s.max_regrasps == (MAX_REGRASPS,) else f"--max-regrasps {_values(s.max_regrasps)}",
+        "" if s.regrasp_on == (REGRASP_ON,) else f"--regrasp-on {_values(s.regrasp_on)}", options,
         f"--out {shlex.quote(str(out))}"]))
 
 
@@ -122,7 +128,8 @@ def _settings_note(records):
     """A warning line when the trials ran with different or unrecorded settings, else None."""
     s = run_settings(records)
     unknown = sum(1 for r in records if r.get("duration") is None)
-    notes = [f"{name[:-1]} {_values(getattr(s, name))}" for name in s.mixed()]
+    label = {"seeds": "seed", "backends": "backend", "durations": "duration"}
+    notes = [f"{label.get(name, name)} {_values(getattr(s, name))}" for name in s.mixed()]
     text = []
     if notes:
         text.append("the trials ran with different settings (" + "; ".join(notes) + "): their numbers are not "

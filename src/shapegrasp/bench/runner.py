@@ -8,7 +8,8 @@ anything is appended), and runs only the trials whose key
 (``task|method|seed``) is not there yet. The task set is written first to
 ``OUT/tasks.json``; a resumed run must have the same one, and the settings
 its stored trials record (:data:`SETTINGS`: ``seed``, ``backend``,
-``duration``) and every stored method: it may add methods, whose trials
+``duration``, ``max_regrasps``, ``regrasp_on``; trials written before they
+recorded ``regrasp_on`` ran with ``diverging``) and every stored method: it may add methods, whose trials
 then run under the same settings. A results file whose trials do not
 record their duration (written before records carried it) cannot be
 resumed.
@@ -30,7 +31,7 @@ from pathlib import Path
 from .._files import atomic_path
 from ..errors import InvalidInput, MissingDependency, ShapeGraspError
 from .tasks import Task
-from .trial import DURATION_S, METHODS, run_trial, trial_key
+from .trial import DURATION_S, MAX_REGRASPS, METHODS, REGRASP_ON, check_loop_options, run_trial, trial_key
 
 __all__ = ["run_bench", "read_results", "EXECUTORS"]
 
@@ -38,7 +39,9 @@ EXECUTORS = ("process", "dask", "scheduler")
 BACKENDS = ("fake", "mujoco", "sweep")
 RESULTS = "results.jsonl"
 TASKS = "tasks.json"
-SETTINGS = ("seed", "backend", "duration")  # recorded by every trial; besides task and method, they fix its outcome
+SETTINGS = ("seed", "backend", "duration", "max_regrasps", "regrasp_on")  # recorded by every trial; with task and
+# method they fix its outcome
+BEFORE_RECORDED = {"regrasp_on": "diverging"}  # what trials that do not record a setting ran with
 
 
 def read_results(path, repair=False):
@@ -103,13 +106,14 @@ def _check(methods, executor, workers):
 
 
 def _flag(name, value):
+    name = name.replace("_", "-")  # the CLI's option
     return f"--{name} {value:g}" if isinstance(value, float) else f"--{name} {value}"
 
 
 def _check_settings(results, records, settings):
     """Refuse to resume stored trials under other settings (a dict of :data:`SETTINGS`)."""
     for name in SETTINGS:
-        values = {r.get(name) for r in records}
+        values = {r.get(name, BEFORE_RECORDED.get(name)) for r in records}
         if None in values:
             raise InvalidInput(f"'{results}' holds trials that do not record their {name} (an older shapegrasp "
                                f"wrote them), so they cannot be resumed: choose another --out")
@@ -166,7 +170,8 @@ def _progress(total, initial, enabled):
 
 
 def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process", workers=1, scheduler=None,
-              resume=False, duration=DURATION_S, progress=True, trial_fn=run_trial):
+              resume=False, duration=DURATION_S, max_regrasps=MAX_REGRASPS, regrasp_on=REGRASP_ON, progress=True,
+              trial_fn=run_trial):
     """Run every (task, method) trial not yet in ``OUT/results.jsonl``.
 
     Parameters
@@ -185,10 +190,15 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     resume : bool
     duration : float
         Loop time limit of each trial (simulated s).
+    max_regrasps : int
+        Regrasps each trial's loop may make (0-10).
+    regrasp_on : str or sequence of str
+        The stops a regrasp may follow (comma-separated;
+        :attr:`shapegrasp.shaping.LoopConfig.regrasp_on`).
     progress : bool
         A progress bar on stderr (tqdm).
     trial_fn : callable
-        ``trial_fn(task_dict, method, seed, backend, duration) -> record``
+        ``trial_fn(task_dict, method, seed, backend, duration, max_regrasps=, regrasp_on=) -> record``
         (importable by the workers); the record has ``key``, ``method``
         and the :data:`SETTINGS` it ran with.
 
@@ -202,7 +212,10 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     if backend not in BACKENDS:
         raise InvalidInput(f"{backend!r} is not a back end, must be one of {', '.join(BACKENDS)}")
     tasks = [t if isinstance(t, Task) else Task.from_dict(t) for t in tasks]
-    settings = {"seed": seed, "backend": backend, "duration": float(duration)}
+    max_regrasps, regrasp_on = check_loop_options(max_regrasps, regrasp_on)
+    settings = {"seed": seed, "backend": backend, "duration": float(duration), "max_regrasps": max_regrasps,
+                "regrasp_on": regrasp_on}
+    loop = {"max_regrasps": max_regrasps, "regrasp_on": regrasp_on}
     results, done = _prepare(out, tasks, resume, methods, settings)
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
     total = len(tasks) * len(methods)
@@ -211,9 +224,9 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     sink = _Appender(results)
     try:
         if executor == "process":
-            _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar)
+            _run_pool(todo, seed, backend, duration, loop, workers, trial_fn, sink, bar)
         else:
-            _run_dask(todo, seed, backend, duration, workers, scheduler if executor == "scheduler" else None,
+            _run_dask(todo, seed, backend, duration, loop, workers, scheduler if executor == "scheduler" else None,
                       trial_fn, sink, bar)
     except BaseException:
         sink.close()
@@ -227,10 +240,10 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     return read_results(results)
 
 
-def _lost(task, method, seed, backend, duration, exc):
+def _lost(task, method, seed, backend, duration, loop, exc):
     """The record of a trial whose worker died."""
     return {"key": trial_key(task["id"], method, seed), "task": task["id"], "method": method, "seed": seed,
-            "backend": backend, "duration": float(duration), "object": task["object"],
+            "backend": backend, "duration": float(duration), **loop, "object": task["object"],
             "object_family": task["object_family"], "target_family": task["target_family"],
             "scene_seed": task["scene_seed"], "stop_reason": "crashed",
             "stop_message": f"its worker died: {type(exc).__name__}: {exc}", "error": repr(exc), "success": False,
@@ -244,10 +257,10 @@ def _emit(record, sink, bar):
         bar.set_postfix_str(f"{record['task']} {record['method']}: {record['stop_reason']}", refresh=False)
 
 
-def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
+def _run_pool(todo, seed, backend, duration, loop, workers, trial_fn, sink, bar):
     if workers == 1:
         for task, method in todo:
-            _emit(trial_fn(task, method, seed, backend, duration), sink, bar)
+            _emit(trial_fn(task, method, seed, backend, duration, **loop), sink, bar)
         return
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -256,7 +269,7 @@ def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
 
     # spawn, not fork: the parent may hold threads (tqdm's monitor, BLAS), and forking them is unsafe.
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(trial_fn, task, method, seed, backend, duration) for task, method in todo]
+        futures = [pool.submit(trial_fn, task, method, seed, backend, duration, **loop) for task, method in todo]
         try:
             for future in as_completed(futures):
                 _emit(future.result(), sink, bar)
@@ -268,7 +281,7 @@ def _run_pool(todo, seed, backend, duration, workers, trial_fn, sink, bar):
             raise
 
 
-def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, bar):
+def _run_dask(todo, seed, backend, duration, loop, workers, address, trial_fn, sink, bar):
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -283,14 +296,14 @@ def _run_dask(todo, seed, backend, duration, workers, address, trial_fn, sink, b
         except (OSError, TimeoutError) as exc:
             raise InvalidInput(f"cannot reach the Dask scheduler at '{address}': {exc}") from None
     try:
-        futures = {client.submit(trial_fn, task, method, seed, backend, duration, pure=False): (task, method)
+        futures = {client.submit(trial_fn, task, method, seed, backend, duration, **loop, pure=False): (task, method)
                    for task, method in todo}
         for future in as_completed(futures):
             try:
                 record = future.result()
             except Exception as exc:  # the trial never raises: its worker died (Dask's KilledWorker), record it
                 task, method = futures[future]
-                record = _lost(task, method, seed, backend, duration, exc)
+                record = _lost(task, method, seed, backend, duration, loop, exc)
             _emit(record, sink, bar)
     finally:
         client.close()

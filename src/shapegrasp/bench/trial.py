@@ -25,7 +25,9 @@ Back ends: every trial runs through the project's entry point,
 :func:`shapegrasp.experiment.run_simulation` (``backend="fake"`` or
 ``"mujoco"``; ``"sweep"`` is MuJoCo with the projected camera of
 :mod:`shapegrasp.bench.sweep`); a forced configuration goes in as
-its ``config``, with ``MAX_REGRASPS`` regrasps allowed. A task's
+its ``config``, with ``max_regrasps`` regrasps allowed (``MAX_REGRASPS``,
+1, by default) after the stops in ``regrasp_on`` (``REGRASP_ON``:
+``diverging``; :class:`shapegrasp.shaping.LoopConfig`). A task's
 ``scene_overrides`` change the fake scene's model
 (:meth:`shapegrasp.fakesim.FakeScene.reconfigure`) when the loop starts
 (fake back end only).
@@ -42,8 +44,8 @@ import numpy as np
 
 from .tasks import Task, seed_of, load_object
 
-__all__ = ["METHODS", "run_trial", "trial_key", "found_hidden", "TIMING_FIELDS", "SUCCESS_RATIO",
-           "FOUND_TOLERANCE_DEG", "ORACLE_TOP_K"]
+__all__ = ["METHODS", "run_trial", "trial_key", "found_hidden", "check_loop_options", "TIMING_FIELDS",
+           "SUCCESS_RATIO", "FOUND_TOLERANCE_DEG", "ORACLE_TOP_K", "MAX_REGRASPS", "REGRASP_ON"]
 
 METHODS = ("paper", "reach", "random", "spaced", "oracle")
 SUCCESS_RATIO = 0.5  # success: final global MSE <= SUCCESS_RATIO * initial
@@ -52,6 +54,8 @@ ORACLE_TOP_K = 3
 RANDOM_DRAWS = 50
 DURATION_S = 10.0
 MAX_REGRASPS = 1  # each trial's loop may regrasp once (shapegrasp.shaping: regrasp_above, no progress, diverging)
+REGRASP_ON = "diverging"  # the stops a regrasp may follow, comma-separated (LoopConfig.regrasp_on)
+MAX_MAX_REGRASPS = 10
 SWEEP_VALIDATE_EVERY = 30  # frames between checks of the projected camera against the rendered one
 TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_seconds")
 
@@ -59,6 +63,23 @@ TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_
 def trial_key(task_id, method, seed):
     """The key a trial is stored and resumed under."""
     return f"{task_id}|{method}|{seed}"
+
+
+def check_loop_options(max_regrasps, regrasp_on):
+    """``(max_regrasps, regrasp_on)`` checked, ``regrasp_on`` as the records keep it (comma-separated);
+    InvalidInput names what is wrong."""
+    from ..errors import InvalidInput
+    from ..shaping import LoopConfig
+
+    if isinstance(max_regrasps, bool) or not isinstance(max_regrasps, (int, np.integer)) or not (
+            0 <= max_regrasps <= MAX_MAX_REGRASPS):
+        raise InvalidInput(f"max_regrasps must be an integer in [0, {MAX_MAX_REGRASPS}], got {max_regrasps!r}")
+    names = regrasp_on.split(",") if isinstance(regrasp_on, str) else regrasp_on
+    try:
+        config = LoopConfig(regrasp_on=tuple(n.strip() for n in names))
+    except (TypeError, AttributeError):
+        raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
+    return int(max_regrasps), ",".join(config.regrasp_on)
 
 
 def _wrap(angle_deg):
@@ -184,12 +205,14 @@ SUMMARY_FIELDS = ("initial_global_mse", "final_global_mse", "best_global_mse", "
                   "final_rotation_deg", "final_iou", "final_chamfer_mm", "loop_wall_seconds", "config", "grasp")
 
 
-def _once(task, method, config, backend, duration):
+def _once(task, method, config, backend, duration, loop):
     """One run of the project's simulation entry point (``sweep``: MuJoCo with the projected camera)."""
     from ..errors import NoValidGrasp
     from ..experiment import run_simulation
+    from ..shaping import LoopConfig
 
     obj, scene_backend = _scene_inputs(task, backend)
+    max_regrasps, regrasp_on = loop
     extra, cams = {}, []
     if backend == "sweep":
         from .sweep import ProjectedCamera
@@ -209,7 +232,8 @@ def _once(task, method, config, backend, duration):
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
-                                 max_regrasps=MAX_REGRASPS, **extra)
+                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=tuple(regrasp_on.split(","))),
+                                 **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
         return _no_grasp(view, _desired(task, view), exc, config)
@@ -222,9 +246,9 @@ def _once(task, method, config, backend, duration):
     return out
 
 
-def _oracle(task, seed, backend, duration):
+def _oracle(task, seed, backend, duration, loop):
     if task.hidden_config is not None:
-        out = _once(task, "reach", dict(task.hidden_config), backend, duration)
+        out = _once(task, "reach", dict(task.hidden_config), backend, duration, loop)
         out["oracle_candidates"] = 1
         return out
     from ..errors import NoValidGrasp
@@ -239,7 +263,7 @@ def _oracle(task, seed, backend, duration):
     ranking_ms = 1e3 * (time.perf_counter() - t0)
     best = None
     for rank, config in enumerate(configs):
-        out = _once(task, "reach", config, backend, duration)
+        out = _once(task, "reach", config, backend, duration, loop)
         out["oracle_rank"] = rank
         if out.get("final_global_mse") is not None and (best is None or out["final_global_mse"] <
                                                         best["final_global_mse"]):
@@ -252,15 +276,15 @@ def _oracle(task, seed, backend, duration):
     return best
 
 
-def _trial(task, method, seed, backend, duration):
+def _trial(task, method, seed, backend, duration, loop):
     from ..errors import InvalidInput, NoValidGrasp
 
     if method not in METHODS:
         raise InvalidInput(f"{method!r} is not a benchmark method, must be one of {', '.join(METHODS)}")
     if method == "oracle":
-        return _oracle(task, seed, backend, duration)
+        return _oracle(task, seed, backend, duration, loop)
     if method in ("paper", "reach"):
-        return _once(task, method, None, backend, duration)
+        return _once(task, method, None, backend, duration, loop)
     view = _first_view(task, backend)
     desired = _desired(task, view)
     t0 = time.perf_counter()
@@ -269,12 +293,13 @@ def _trial(task, method, seed, backend, duration):
     except NoValidGrasp as exc:
         return _no_grasp(view, desired, exc, None)
     choose_ms = 1e3 * (time.perf_counter() - t0)
-    out = _once(task, "reach", config, backend, duration)
+    out = _once(task, "reach", config, backend, duration, loop)
     out["selection_ms"] = choose_ms
     return out
 
 
-def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
+def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S, max_regrasps=MAX_REGRASPS,
+              regrasp_on=REGRASP_ON):
     """Run one trial; never raises (see the module docstring).
 
     Parameters
@@ -289,6 +314,11 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
         (:mod:`shapegrasp.bench.sweep`).
     duration : float
         Loop time limit (simulated s).
+    max_regrasps : int
+        Regrasps the loop may make (0-10).
+    regrasp_on : str or sequence of str
+        The stops a regrasp may follow (comma-separated, or a sequence;
+        :attr:`shapegrasp.shaping.LoopConfig.regrasp_on`).
 
     Returns
     -------
@@ -303,10 +333,12 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S):
     record = {"key": trial_key(task.id, method, seed), "task": task.id, "method": method, "seed": seed,
               "backend": backend, "duration": float(duration), "object": task.object,
               "object_family": task.object_family, "target_family": task.target_family, "scene_seed": task.scene_seed,
-              "max_regrasps": MAX_REGRASPS}
+              "max_regrasps": max_regrasps, "regrasp_on": regrasp_on}
     fields = SUMMARY_FIELDS
     try:
-        out = _trial(task, method, seed, backend, duration)
+        loop = check_loop_options(max_regrasps, regrasp_on)
+        record["regrasp_on"] = loop[1]
+        out = _trial(task, method, seed, backend, duration, loop)
         record.update({k: out.get(k) for k in fields})
         record.update({k: v for k, v in out.items() if k.startswith(("oracle_", "sweep_"))})
         record["error"] = None
