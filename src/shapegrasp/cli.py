@@ -191,6 +191,9 @@ def _add_loop_options(p):
     p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
                    help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
     p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
+    p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
+                   help="with --max-regrasps: the stops a regrasp may follow, comma-separated, from diverging, "
+                        "limit, force_limit, rotated, finger_stall (default diverging)")
 
 
 def _loop_config(args):
@@ -201,7 +204,8 @@ def _loop_config(args):
 
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
-    return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px)
+    return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,
+                      regrasp_on=tuple(n.strip() for n in args.regrasp_on.split(",")))
 
 
 def _add_simulation_options(p, duration=10.0):
