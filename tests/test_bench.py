@@ -258,6 +258,8 @@ def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
     r = run_trial(tasks[0], "reach", seed=0, duration=DURATION, max_regrasps=3, regrasp_on="diverging, limit")
     assert seen["max_regrasps"] == 3 and seen["loop"].regrasp_on == ("diverging", "limit")
     assert r["max_regrasps"] == 3 and r["regrasp_on"] == "diverging,limit"
+    r = run_trial(tasks[0], "reach", seed=0, duration=DURATION, max_regrasps=np.int64(2), regrasp_on="limit,diverging")
+    assert r["regrasp_on"] == "diverging,limit" and type(r["max_regrasps"]) is int  # a set, in one order
 
 
 @pytest.mark.parametrize("argv, message", [

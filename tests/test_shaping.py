@@ -352,3 +352,15 @@ def test_a_regrasp_that_finds_no_grasp_goes_back_to_the_best_state(monkeypatch):
     assert len(s["grasps"]) == 1
     assert s["final_global_mse"] <= s["best_global_mse"] * 1.3 + 2.0  # not the open fingers' start again
     assert s["final_global_mse"] < 0.8 * s["initial_global_mse"]
+
+
+def test_no_regrasp_starts_without_the_time_to_open_choose_and_close(tmp_path):
+    deep = "dent:at=30/150/270,depth=60,width=20"
+    loop = LoopConfig(regrasp_on=("diverging", "limit"), regrasp_above=0.05)
+    fake(target=deep, duration=8.0, max_regrasps=1, loop=loop, out=tmp_path)
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
+    t_open = min(float(r[header.index("t")]) for r in rows if r[header.index("phase")] == "open")
+    late = fake(target=deep, duration=t_open + 0.2, max_regrasps=1, loop=loop)  # the same stop, 0.2 s from the end
+    assert late["stop_reason"] == "limit" and late["stop_message"].endswith("(no time left for a regrasp)")
+    assert len(late["grasps"]) == 1

@@ -191,9 +191,6 @@ def _add_loop_options(p):
     p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
                    help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
     p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
-    p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
-                   help="with --max-regrasps: the stops a regrasp may follow, comma-separated, from diverging, "
-                        "limit, force_limit, rotated, finger_stall (default diverging)")
 
 
 def _loop_config(args):
@@ -205,7 +202,7 @@ def _loop_config(args):
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,
-                      regrasp_on=tuple(n.strip() for n in args.regrasp_on.split(",")))
+                      regrasp_on=tuple(n.strip() for n in getattr(args, "regrasp_on", "diverging").split(",")))
 
 
 def _add_simulation_options(p, duration=10.0):
@@ -234,6 +231,9 @@ def _add_simulation_options(p, duration=10.0):
                    help="loop controller: pid (the paper's, per finger; default) or jacobian (model-based)")
     p.add_argument("--max-regrasps", type=int, default=0, help="regrasps allowed when the fingers settle but the "
                                                                "shape is still far (default 0)")
+    p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
+                   help="with --max-regrasps: the stops a regrasp may follow, comma-separated, from diverging, "
+                        "limit, force_limit, rotated, finger_stall (default diverging)")
     p.add_argument("--backend", choices=("mujoco", "fake"), default="mujoco",
                    help="physics: MuJoCo (default) or the fast numpy model")
     p.add_argument("--alignment", choices=("lines", "paper"), default="lines",

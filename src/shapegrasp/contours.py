@@ -28,7 +28,8 @@ import numpy as np
 from . import kernels
 from .errors import InvalidInput
 
-__all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area", "contains"]
+__all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area",
+           "contains"]
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
 COORD_LIMIT = 1e5  # (px) largest |x| or |y| of a contour point

@@ -501,9 +501,11 @@ def _untried(grasp, tried):
 
 
 def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), preshape=False):
-    """Open, select on the current contour (a configuration not in `tried`), turn and spread the hand.
+    """Select on the contour the object relaxed to (a configuration not in `tried`), turn and spread the hand.
 
-    The loop has commanded the fingers open (0). With `preshape` (the
+    The loop has opened the fingers (0) and watched the object spring back
+    (:func:`shapegrasp.shaping.shape`); the hand still waits
+    ``REGRASP_OPEN_SECONDS`` before it turns. With `preshape` (the
     MuJoCo BH-262, whose fingers open flat from Barrett's zero) they open
     only to :func:`clear_angles` instead, and after the turn close to the
     new grasp's :func:`ready_angles`, as before the first approach: the
@@ -551,6 +553,8 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
     initial = float(np.mean(grasp.difference**2))
     final = float(last["global_mse"]) if n else None
     phase = np.asarray(log["phase"]) if n else np.zeros(0)
+    shaped = (phase != "approach") & (phase != "open")  # the frames of a grasp at work (not its approach, nor the
+    # fingers opening before a regrasp)
     converge_time = float(log["t"][-1]) if stop_reason == "converged" and n else None
     return {
         "grasp": grasp.to_dict(),
@@ -558,8 +562,7 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
                                                  "hand", "method", "controller", "config")},
         "initial_global_mse": initial,
         "final_global_mse": final,
-        "best_global_mse": float(np.min(log["global_mse"][phase != "approach"])) if (phase != "approach").any()
-        else final,
+        "best_global_mse": float(np.min(log["global_mse"][shaped])) if shaped.any() else final,
         "final_global_mse_fixed": float(last["global_mse_fixed"]) if n else None,
         "success": bool(final is not None and final <= SUCCESS_FRACTION * initial),
         "final_iou": float(last["iou"]) if n else None,

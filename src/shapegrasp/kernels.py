@@ -31,11 +31,19 @@ __all__ = [
 ]
 
 def cached():
-    """Whether compiled kernels are cached beside this module (numba's index files): False after a fresh
-    install, when the first call will compile them. A hint only (a stale cache is recompiled all the same)."""
+    """Whether numba has cached these kernels (its index files, beside this module or in ``NUMBA_CACHE_DIR``):
+    False after a fresh install, when the first call will compile them. A hint only: a stale cache is
+    recompiled all the same, and where the package folder cannot be written (numba then caches in the user's
+    cache folder) it says True."""
+    import os
     from pathlib import Path
 
-    return any((Path(__file__).parent / "__pycache__").glob("kernels.*.nbi"))
+    here = Path(__file__).parent
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return any(Path(os.environ["NUMBA_CACHE_DIR"]).rglob("kernels.*.nbi"))
+    if not os.access(here, os.W_OK):
+        return True
+    return any((here / "__pycache__").glob("kernels.*.nbi"))
 
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")  # numpy's division: x / 0 is inf or NaN

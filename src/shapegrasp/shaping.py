@@ -86,7 +86,7 @@ from .segmentation import extract_object, track_object
 from .tracking import Tracker
 
 __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", "StopReason", "shape",
-           "CONTROLLERS"]
+           "CONTROLLERS", "REGRASP_STOPS"]
 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
@@ -402,9 +402,14 @@ PROFILE_SAMPLES = 36  # global-error samples in the Jacobian controller's error 
 
 
 class _Stop(Exception):
-    def __init__(self, reason, message):
+    """A stop of the loop. ``may_regrasp``: a stop a regrasp may replace whatever ``regrasp_on`` says (the
+    fingers settled, or stopped making progress, above ``regrasp_above``); ``restored``: the fingers have
+    gone back to the best state already."""
+
+    def __init__(self, reason, message, may_regrasp=False):
         super().__init__(message)
-        self.reason, self.message = reason, message
+        self.reason, self.message, self.may_regrasp = reason, message, may_regrasp
+        self.restored = False
 
 
 @dataclass
@@ -605,6 +610,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             c1 = clock()
             timings["camera"] += c1 - c0
             t0 = t if t0 is None else t0
+            state.t = t
             dt = (t - last_t) if last_t is not None else 0.0
             last_t = t
             m = task.measure(frame, click)
@@ -632,40 +638,43 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             try:
                 for check in (_check_pose, _check_force, _check_limit):
                     check(config, state, m, force, max_force, (lo, hi))
-                outcome = _check_shape(config, state, m, q, eg0, best, t) if phase == "shape" else None
+                if phase == "shape":
+                    _check_shape(config, state, m, q, eg0, best, t)
             except _Stop as stop:
-                if stop.reason.value not in config.regrasp_on or regrasp is None \
-                        or state.regrasps >= config.max_regrasps:
+                if regrasp is None or state.regrasps >= config.max_regrasps or not (
+                        stop.may_regrasp or stop.reason.value in config.regrasp_on):
                     raise
                 if stop.reason is StopReason.DIVERGING:
                     # back to this grasp's best state; a good shape there is kept
                     m = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
                                  t0, t0 + config.duration) or m
-                    click = m.region.centroid
+                    contour, click = m.region.contour, m.region.centroid
+                    stop.restored = True
                     if m.global_mse <= config.regrasp_above * eg0:
-                        kept = _Stop(stop.reason, stop.message + f" (there, the global error is "
-                                                                 f"{m.global_mse:.1f} px^2: kept, no regrasp)")
-                        kept.restored = True
-                        raise kept from None
-                elif best["mse"] <= config.regrasp_above * eg0:  # this grasp has shaped well: no regrasp
+                        stop.message += f" (there, the global error is {m.global_mse:.1f} px^2: kept, no regrasp)"
+                        raise
+                    stop.message += f" (there, the global error is {m.global_mse:.1f} px^2)"
+                elif not stop.may_regrasp and best["mse"] <= config.regrasp_above * eg0:
+                    raise  # this grasp has shaped well: no regrasp
+                if state.t - t0 > config.duration - OPEN_SECONDS:  # no time left to open, choose and close again
+                    stop.message += " (no time left for a regrasp)"
                     raise
-                outcome = "regrasp"
-            if outcome == "regrasp":
-                if regrasp is None:
-                    raise _Stop(StopReason.SHAPE_NOT_REACHED, "the fingers settled above the regrasp threshold and "
-                                                              "no regrasp function was given")
                 m = _open(camera, hand, state, log, on_frame, click, t0, t0 + config.duration) or m
                 contour, click = m.region.contour, m.region.centroid
                 try:
                     task = _regrasp(state, hand, config, regrasp, contour, m, task)
-                except _Stop as stop:  # no grasp to take (the hand has not turned): back to this one's best state
-                    restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
-                                        t0 + config.duration)
-                    if restored is not None:
-                        contour = restored.region.contour
-                        stop.message += (f" (the fingers went back to this grasp's best state: global error "
-                                         f"{restored.global_mse:.1f} px^2)")
-                    raise
+                except _Stop as none:  # no grasp to take (the hand has not turned): back to this one's best state
+                    none.message = f"{stop.message}; then {none.message}"
+                    if np.isfinite(best["mse"]):
+                        restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
+                                            t0 + config.duration)
+                        if restored is not None:
+                            contour = restored.region.contour
+                            none.message += (f" (the fingers went back to this grasp's best state: global error "
+                                             f"{restored.global_mse:.1f} px^2)")
+                    else:
+                        none.message += " (this grasp never shaped the object: the fingers stay open)"
+                    raise none from None
                 best = {"mse": np.inf, "command": np.zeros(n)}  # each grasp diverges from its own best
                 last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
                 continue
@@ -673,7 +682,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
         reason, message = stop.reason, stop.message
-        if reason is StopReason.DIVERGING and not getattr(stop, "restored", False):  # back to the best state
+        if reason is StopReason.DIVERGING and not stop.restored:  # back to the best state
             # seen (or held), and watch it settle
             restored = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
                                 t0, t0 + config.duration if t0 is not None else None)
@@ -699,7 +708,9 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
 
 
 RESTORE_SECONDS = 1.0  # (s) watched after going back to the best state
-OPEN_SECONDS = 0.5  # (s) watched while the fingers open before a regrasp (the fake sponge relaxes in 0.08 s)
+OPEN_SECONDS = 0.5  # (s) watched at least as the fingers open before a regrasp (the fake sponge relaxes in 0.08 s)
+OPEN_MAX_SECONDS = 2.0  # (s) at most, waiting for them to reach open
+OPEN_TOLERANCE_RAD = 0.05
 
 
 def _record(log, on_frame, t, frame, phase, state, m, q, force):
@@ -723,28 +734,33 @@ def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None)
     """Command the best state's fingers and log the frames while they get there (at most ``RESTORE_SECONDS``,
     never past the loop's time limit `t_end`); the last measurement, or None."""
     state.command = hand.move_fingers(command)
-    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "restore", RESTORE_SECONDS)
+    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "restore", RESTORE_SECONDS, RESTORE_SECONDS)
 
 
 def _open(camera, hand, state, log, on_frame, click, t0, t_end=None):
-    """Open the fingers before a regrasp and log the object springing back (``OPEN_SECONDS``, never past
-    `t_end`): the next grasp is chosen on the contour it relaxes to. The last measurement, or None."""
+    """Open the fingers before a regrasp and log the object springing back: at least ``OPEN_SECONDS``, then
+    until every finger is within ``OPEN_TOLERANCE_RAD`` of open (at most ``OPEN_MAX_SECONDS``, never past
+    `t_end`). The next grasp is chosen on the contour the object relaxes to. The last measurement, or None."""
     state.command = hand.move_fingers(np.zeros(state.n))
-    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "open", OPEN_SECONDS)
+    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "open", OPEN_SECONDS, OPEN_MAX_SECONDS,
+                  lambda q: bool(np.all(np.abs(q - state.command) <= OPEN_TOLERANCE_RAD)))
 
 
-def _watch(camera, hand, state, log, on_frame, click, t0, t_end, phase, seconds):
+def _watch(camera, hand, state, log, on_frame, click, t0, t_end, phase, min_s, max_s, done=lambda q: True):
+    """Log frames with the fingers on their command: `min_s` at least, then until ``done(finger_rad)``, at
+    most `max_s` and never past `t_end`; the last measurement, or None."""
     last, start = None, None
     try:
         while True:
             t, frame = camera.read()
             start = t if start is None else start
+            state.t = t
             m = state.task.measure(frame, click)
             hs = hand.read()
-            _record(log, on_frame, t - t0, frame, phase, state, m, np.asarray(hs.finger_rad, float),
-                    np.asarray(hs.force, float))
+            q = np.asarray(hs.finger_rad, float)
+            _record(log, on_frame, t - t0, frame, phase, state, m, q, np.asarray(hs.force, float))
             last, click = m, m.region.centroid
-            if t - start >= seconds or (t_end is not None and t >= t_end):
+            if (t - start >= min_s and done(q)) or t - start >= max_s or (t_end is not None and t >= t_end):
                 return last
     except (_Stop, SegmentationError, EndOfStream):
         return last
@@ -777,6 +793,7 @@ class _LoopState:
     progress_t: float = None  # when E_g last fell clearly below its best
     force_unit: str = "N"
     at_end: np.ndarray = None  # fingers that have held at the end of their travel while shaping
+    t: float = 0.0  # the last frame's time (camera clock, s)
 
     def __post_init__(self):
         self.touching = np.zeros(self.n, bool)
@@ -829,7 +846,8 @@ def _check_limit(config, state, m, force, max_force, limits):
 
 
 def _check_shape(config, state, m, q, eg0, best, t):
-    """Convergence, divergence, progress, stalls and regrasp; returns "regrasp" or None."""
+    """Convergence, divergence, progress and stalls: raises their _Stop (``may_regrasp`` where a regrasp may
+    take its place: the fingers settled, or stopped making progress, with the shape still short), or None."""
     lagging = (state.command - q) > config.stall_rad
     state.stalled = state.stalled + 1 if lagging.any() else 0
     if state.stalled >= config.stall_frames:
@@ -851,25 +869,22 @@ def _check_shape(config, state, m, q, eg0, best, t):
     if state.settled < config.settle_frames:
         if t - state.progress_t < config.progress_s:
             return None
-        if state.regrasps < config.max_regrasps and m.global_mse > config.regrasp_above * eg0:
-            return "regrasp"  # (a shape already below regrasp_above of its start is kept)
         raise _Stop(StopReason.NO_PROGRESS, f"the global error has not fallen {100 * config.progress_fraction:g}% "
                                             f"below its best ({best['mse']:.1f} px^2, start {eg0:.1f}) for "
-                                            f"{config.progress_s:g} s")
+                                            f"{config.progress_s:g} s",
+                    may_regrasp=m.global_mse > config.regrasp_above * eg0)  # (a shape below it is kept)
     # the absolute allowance (for pixel noise) is at most the margin's share of the start: on a small error it
     # would otherwise let the shape double from its best and still converge
     near_best = m.global_mse <= best["mse"] * (1 + config.converge_margin) + min(config.margin_px2,
                                                                                   config.converge_margin * eg0)
-    if m.global_mse < eg0 and near_best and m.global_mse <= config.regrasp_above * eg0:
-        raise _Stop(StopReason.CONVERGED, f"every |E| stayed under {config.tolerance_px:g} px for {state.settled} "
-                                          f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2")
-    if state.regrasps < config.max_regrasps:
-        return "regrasp"
+    short = m.global_mse > config.regrasp_above * eg0  # a regrasp may try for more
     if m.global_mse < eg0 and near_best:
         raise _Stop(StopReason.CONVERGED, f"every |E| stayed under {config.tolerance_px:g} px for {state.settled} "
-                                          f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2")
+                                          f"frames; global error {eg0:.1f} -> {m.global_mse:.1f} px^2",
+                    may_regrasp=short)
     raise _Stop(StopReason.SHAPE_NOT_REACHED, f"every finger reached its target, but the global error is "
-                                              f"{m.global_mse:.1f} px^2 (start {eg0:.1f}, best {best['mse']:.1f})")
+                                              f"{m.global_mse:.1f} px^2 (start {eg0:.1f}, best {best['mse']:.1f})",
+                may_regrasp=True)
 
 
 def _regrasp(state, hand, config, regrasp, contour, m, task):

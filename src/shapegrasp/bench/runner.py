@@ -112,8 +112,9 @@ def _flag(name, value):
 
 def _check_settings(results, records, settings):
     """Refuse to resume stored trials under other settings (a dict of :data:`SETTINGS`)."""
-    for name in SETTINGS:
-        values = {r.get(name, BEFORE_RECORDED.get(name)) for r in records}
+    for name in SETTINGS:  # (a worker that died left a record without the later settings: it ran with the others')
+        values = {r.get(name, BEFORE_RECORDED.get(name)) for r in records
+                  if name in r or name in BEFORE_RECORDED or r.get("stop_reason") != "crashed"}
         if None in values:
             raise InvalidInput(f"'{results}' holds trials that do not record their {name} (an older shapegrasp "
                                f"wrote them), so they cannot be resumed: choose another --out")

@@ -69,7 +69,7 @@ def check_loop_options(max_regrasps, regrasp_on):
     """``(max_regrasps, regrasp_on)`` checked, ``regrasp_on`` as the records keep it (comma-separated);
     InvalidInput names what is wrong."""
     from ..errors import InvalidInput
-    from ..shaping import LoopConfig
+    from ..shaping import REGRASP_STOPS, LoopConfig
 
     if isinstance(max_regrasps, bool) or not isinstance(max_regrasps, (int, np.integer)) or not (
             0 <= max_regrasps <= MAX_MAX_REGRASPS):
@@ -79,7 +79,7 @@ def check_loop_options(max_regrasps, regrasp_on):
         config = LoopConfig(regrasp_on=tuple(n.strip() for n in names))
     except (TypeError, AttributeError):
         raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
-    return int(max_regrasps), ",".join(config.regrasp_on)
+    return int(max_regrasps), ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on)  # one order: a set
 
 
 def _wrap(angle_deg):
@@ -337,7 +337,7 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S, max_reg
     fields = SUMMARY_FIELDS
     try:
         loop = check_loop_options(max_regrasps, regrasp_on)
-        record["regrasp_on"] = loop[1]
+        record["max_regrasps"], record["regrasp_on"] = loop
         out = _trial(task, method, seed, backend, duration, loop)
         record.update({k: out.get(k) for k in fields})
         record.update({k: v for k, v in out.items() if k.startswith(("oracle_", "sweep_"))})
