@@ -55,12 +55,17 @@ progress, or when a grasp stops for a reason listed in ``regrasp_on``
 (``diverging`` by default, after its fingers went back to its best state;
 ``limit``, ``force_limit``, ``rotated`` and ``finger_stall`` when listed, if
 that grasp's best ``E_g`` is still above ``regrasp_above`` of the start),
-the fingers open and the loop watches the object spring back for
-``OPEN_SECONDS`` (logged as phase ``open``); then ``regrasp(contour,
+the fingers open and the loop watches the object spring back (at least
+``OPEN_SECONDS``, then until the fingers are open, at most
+``OPEN_MAX_SECONDS``; logged as phase ``open``); then ``regrasp(contour,
 desired)`` (given by the caller) selects a new grasp on that relaxed
 contour, and the loop closes again; each grasp diverges from its own best.
 Every grasp is logged. (The simulation's regrasp picks a configuration it
-has not tried yet.)
+has not tried yet.) No regrasp starts with less than ``OPEN_SECONDS`` of
+the time limit left: the stop stands, and its message says so. A regrasp
+that finds no grasp (the caller raises NoValidGrasp before the hand
+turns) sends the fingers back to the grasp's best state and stops
+(``shape_not_reached``).
 
 Whatever the reason, the fingers are then held and every frame's log is
 returned.
