@@ -148,3 +148,13 @@ def test_fine_grid_tolerance_is_exclusive():
         bins = np.array(sorted([f3, f2, (n - 1000 - off) % n]))
         found = hand.find_grasps(bins, np.ones(3), n, tolerance_deg=2.0, min_spread_deg=90.0)
         assert found.count == ok
+
+
+def test_config_distance_knows_when_a_hand_looks_the_same_turned():
+    from shapegrasp import hands
+
+    jaw, barrett = hands.load("parallel-jaw"), hands.load("barrett")
+    assert jaw.config_distance({"yaw_deg": 90.0}, {"yaw_deg": -90.0}) == 0.0  # pads A and B swapped
+    assert jaw.config_distance({"yaw_deg": 0.0}, {"yaw_deg": 100.0}) == 80.0
+    assert barrett.config_distance({"yaw_deg": 90.0, "spread_deg": 0.0}, {"yaw_deg": -90.0, "spread_deg": 0.0}) == 180.0
+    assert barrett.config_distance({"yaw_deg": 175.0, "spread_deg": 10.0}, {"yaw_deg": -175.0, "spread_deg": 40.0}) == 30.0

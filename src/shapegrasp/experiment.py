@@ -489,11 +489,10 @@ REGRASP_NEW_DEG = 30.0  # a regrasp's configuration differs from every tried one
 REGRASP_RANKED = 200  # grasps a regrasp's ranking keeps: far enough down to hold configurations that far apart
 
 
-def _untried(grasp, tried):
+def _untried(grasp, tried, model):
     """The best-ranked configuration of `grasp`'s ranking that is not one already tried, or None."""
     def new(config):
-        return all(max(abs((config[k] - t[k] + 180.0) % 360.0 - 180.0) for k in config) >= REGRASP_NEW_DEG
-                   for t in tried)
+        return all(model.config_distance(config, t) >= REGRASP_NEW_DEG for t in tried)
 
     if new(grasp.config):
         return grasp.config
@@ -524,7 +523,7 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
     grasp = select_grasp(contour, carried, center=center, hand=model, method="reach", px_per_mm=scene.px_per_mm,
                          palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
                          min_spread_deg=selection["min_spread_deg"], max_grasps=REGRASP_RANKED)
-    config = _untried(grasp, tried)
+    config = _untried(grasp, tried, model)
     if config is None:
         raise NoValidGrasp("every reachable configuration near the ranking's best has been tried", "unreachable")
     if config is not grasp.config:

@@ -162,6 +162,19 @@ class HandModel:
     contact_width_mm = 10.0  # (mm) width of a finger's contact patch
     pad = None  # the fingertip's end in the top view (a Pad, mm); None: a point contact on the finger's line
     periodic = ()  # configuration parameters that wrap at 360 deg
+    same_after = {}  # periodic parameters whose grasp repeats sooner: name -> period (deg; a jaw turned 180 deg)
+
+    def config_distance(self, a, b):
+        """The largest difference (deg) between two configurations' parameters (dicts), a periodic one taken
+        round its period (360 deg, or ``same_after``'s)."""
+        out = 0.0
+        for name in self.config_names:
+            d = float(a[name]) - float(b[name])
+            if name in self.periodic:
+                period = float(self.same_after.get(name, 360.0))
+                d = (d + period / 2) % period - period / 2
+            out = max(out, abs(d))
+        return out
 
     def config_bounds(self, min_spread_deg=0.0):
         """Each configuration parameter's range: dict of name to (lo, hi)."""

@@ -24,6 +24,7 @@ class ParallelJaw(HandModel):
     finger_names = ("A", "B")
     config_names = ("yaw_deg",)
     periodic = ("yaw_deg",)
+    same_after = {"yaw_deg": 180.0}  # turned half a turn, pads A and B swap: the same grasp
     contact_width_mm = 20.0  # (mm) pad width
     TRAVEL_MM = (2.0, 40.0)  # (mm) pad surface from the palm centre: closed .. open
 
