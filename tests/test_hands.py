@@ -151,10 +151,9 @@ def test_fine_grid_tolerance_is_exclusive():
 
 
 def test_config_distance_knows_when_a_hand_looks_the_same_turned():
-    from shapegrasp import hands
-
-    jaw, barrett = hands.load("parallel-jaw"), hands.load("barrett")
+    jaw, hand = hands.load("parallel-jaw"), hands.load("barrett")
     assert jaw.config_distance({"yaw_deg": 90.0}, {"yaw_deg": -90.0}) == 0.0  # pads A and B swapped
     assert jaw.config_distance({"yaw_deg": 0.0}, {"yaw_deg": 100.0}) == 80.0
-    assert barrett.config_distance({"yaw_deg": 90.0, "spread_deg": 0.0}, {"yaw_deg": -90.0, "spread_deg": 0.0}) == 180.0
-    assert barrett.config_distance({"yaw_deg": 175.0, "spread_deg": 10.0}, {"yaw_deg": -175.0, "spread_deg": 40.0}) == 30.0
+    assert hand.config_distance({"yaw_deg": 90.0, "spread_deg": 0.0}, {"yaw_deg": -90.0, "spread_deg": 0.0}) == 180.0
+    assert hand.config_distance({"yaw_deg": 175.0, "spread_deg": 10.0},
+                                {"yaw_deg": -175.0, "spread_deg": 40.0}) == 30.0  # yaw round 360, spread not
