@@ -263,9 +263,9 @@ def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--max-regrasps", "11"], "max_regrasps must be an integer in [0, 10], got 11"),
-    (["--regrasp-on", "converged"], "regrasp_on must be a tuple of stop reasons from diverging"),
-    (["--regrasp-on", ""], "regrasp_on must be a tuple of stop reasons"),
+    (["--max-regrasps", "11"], "max_regrasps (--max-regrasps) must be an integer in [0, 10], got 11"),
+    (["--regrasp-on", "converged"], "must list stop reasons a regrasp may follow, from diverging"),
+    (["--regrasp-on", ""], "regrasp_on (--regrasp-on) must list stop reasons"),
 ])
 def test_bad_loop_options_are_one_line_and_nothing_is_written(tmp_path, capsys, argv, message):
     assert _bench(tmp_path / "run", *argv) == 2

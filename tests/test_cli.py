@@ -66,7 +66,7 @@ def test_select_writes_figures(capsys, scene):
         (["select", "{scene}", "--point", "160,150", "--target", "{target}", "--step-deg", "120"], "step_deg must be in (0, 5]"),
         (["simulate", "--backend", "fake", "--seed", "-1"], "--seed must be an integer >= 0"),
         (["simulate", "--backend", "fake", "--alignment", "paper"], "applies to --method paper only"),
-        (["simulate", "--backend", "fake", "--regrasp-on", "limit,magic"], "regrasp_on must be a tuple of stop"),
+        (["simulate", "--backend", "fake", "--regrasp-on", "limit,magic"], "--regrasp-on) must list stop reasons"),
         (["frobnicate"], "invalid choice"),
     ],
 )

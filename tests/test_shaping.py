@@ -331,9 +331,17 @@ def test_a_stop_listed_in_regrasp_on_opens_the_fingers_and_regrasps_on_the_relax
         "stop_reason"] == "limit"
 
 
+def test_regrasp_on_keeps_each_stop_once_and_max_regrasps_is_bounded():
+    assert LoopConfig(regrasp_on=("limit", "diverging", "limit")).regrasp_on == ("limit", "diverging")
+    assert LoopConfig(max_regrasps=10).max_regrasps == 10
+    for bad in (-1, 11, 1.0, True):
+        with pytest.raises(InvalidInput, match=r"max_regrasps \(--max-regrasps\) must be an integer in \[0, 10\]"):
+            LoopConfig(max_regrasps=bad)
+
+
 @pytest.mark.parametrize("bad", ["limit", ("limit", "converged"), 3, ("time_limit",)])
 def test_regrasp_on_takes_only_stops_a_regrasp_can_follow(bad):
-    with pytest.raises(InvalidInput, match="regrasp_on must be a tuple of stop reasons from diverging"):
+    with pytest.raises(InvalidInput, match="must list stop reasons a regrasp may follow, from diverging"):
         LoopConfig(regrasp_on=bad)
 
 

@@ -260,6 +260,8 @@ def cmd_simulate(args):
 
         raise InvalidInput(f"--alignment {args.alignment} applies to --method paper only (a reach grasp is on the "
                            "real finger lines already)")
+    if args.regrasp_on != "diverging" and not args.max_regrasps:
+        warnings.warn("--regrasp-on has no effect without --max-regrasps (0 regrasps allowed)")
     material = {k: getattr(args, k) for k in ("young", "poisson", "friction", "damping")
                 if getattr(args, k) is not None}
     setup = None
@@ -283,6 +285,10 @@ def cmd_simulate(args):
               + (f"; the finger paths miss the paper's contacts by "
                  + ", ".join(f"{k} {v:.1f}" for k, v in summary['alignment']['miss_mm'].items()) + " mm"
                  if "miss_mm" in summary["alignment"] else ""))
+        grasps = summary.get("grasps") or []
+        if len(grasps) > 1:
+            print(f"regrasps: {len(grasps) - 1}; the grasps' configurations: "
+                  + "; ".join(", ".join(f"{k} {v:.1f}" for k, v in g["config"].items()) for g in grasps))
         print(f"stop: {summary['stop_reason']} ({summary['stop_message']}) after {summary['sim_seconds']:.2f} s")
         errs = ", ".join(f"{k} {v:+.2f}" for k, v in summary["final_finger_errors"].items())
         print(f"global MSE {summary['initial_global_mse']:.1f} -> {summary['final_global_mse']:.1f} px^2 "

@@ -91,12 +91,13 @@ from .segmentation import extract_object, track_object
 from .tracking import Tracker
 
 __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", "StopReason", "shape",
-           "CONTROLLERS", "REGRASP_STOPS"]
+           "CONTROLLERS", "REGRASP_STOPS", "MAX_REGRASPS"]
 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
 TRAVEL_ENDS = ("hold", "stop")
 REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
+MAX_REGRASPS = 10  # regrasps a loop may be allowed
 
 
 class StopReason(str, Enum):
@@ -302,9 +303,10 @@ class LoopConfig:
                                + ", ".join(f"'{c}'" for c in TRAVEL_ENDS))
         on = self.regrasp_on
         if isinstance(on, str) or not isinstance(on, (tuple, list)) or any(r not in REGRASP_STOPS for r in on):
-            raise InvalidInput(f"regrasp_on must be a tuple of stop reasons from {', '.join(REGRASP_STOPS)}, "
-                               f"got {on!r}")
-        object.__setattr__(self, "regrasp_on", tuple(on))
+            shown = ",".join(map(str, on)) if isinstance(on, (tuple, list)) else on
+            raise InvalidInput(f"regrasp_on (--regrasp-on) must list stop reasons a regrasp may follow, from "
+                               f"{', '.join(REGRASP_STOPS)}; got {shown!r}")
+        object.__setattr__(self, "regrasp_on", tuple(dict.fromkeys(on)))  # each once, in the order given
         if self.restore not in RESTORES:
             raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
                                + ", ".join(f"'{c}'" for c in RESTORES))
@@ -312,8 +314,10 @@ class LoopConfig:
             value = getattr(self, name)
             if not isinstance(value, int) or value < 1:
                 raise InvalidInput(f"{name} must be a positive integer, got {value!r}")
-        if not isinstance(self.max_regrasps, int) or self.max_regrasps < 0:
-            raise InvalidInput(f"max_regrasps must be an integer >= 0, got {self.max_regrasps!r}")
+        if isinstance(self.max_regrasps, bool) or not isinstance(self.max_regrasps, int) or not (
+                0 <= self.max_regrasps <= MAX_REGRASPS):
+            raise InvalidInput(f"max_regrasps (--max-regrasps) must be an integer in [0, {MAX_REGRASPS}], got "
+                               f"{self.max_regrasps!r}")
 
     def to_dict(self):
         d = asdict(self)

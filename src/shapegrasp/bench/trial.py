@@ -55,7 +55,6 @@ RANDOM_DRAWS = 50
 DURATION_S = 10.0
 MAX_REGRASPS = 1  # each trial's loop may regrasp once (shapegrasp.shaping: regrasp_above, no progress, diverging)
 REGRASP_ON = "diverging"  # the stops a regrasp may follow, comma-separated (LoopConfig.regrasp_on)
-MAX_MAX_REGRASPS = 10
 SWEEP_VALIDATE_EVERY = 30  # frames between checks of the projected camera against the rendered one
 TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_seconds")
 
@@ -66,20 +65,19 @@ def trial_key(task_id, method, seed):
 
 
 def check_loop_options(max_regrasps, regrasp_on):
-    """``(max_regrasps, regrasp_on)`` checked, ``regrasp_on`` as the records keep it (comma-separated);
-    InvalidInput names what is wrong."""
+    """``(max_regrasps, regrasp_on)`` checked as :class:`shapegrasp.shaping.LoopConfig` checks them,
+    ``regrasp_on`` as the records keep it (comma-separated, in ``REGRASP_STOPS``' order: a set)."""
     from ..errors import InvalidInput
     from ..shaping import REGRASP_STOPS, LoopConfig
 
-    if isinstance(max_regrasps, bool) or not isinstance(max_regrasps, (int, np.integer)) or not (
-            0 <= max_regrasps <= MAX_MAX_REGRASPS):
-        raise InvalidInput(f"max_regrasps must be an integer in [0, {MAX_MAX_REGRASPS}], got {max_regrasps!r}")
+    if isinstance(max_regrasps, np.integer):
+        max_regrasps = int(max_regrasps)
     names = regrasp_on.split(",") if isinstance(regrasp_on, str) else regrasp_on
     try:
-        config = LoopConfig(regrasp_on=tuple(n.strip() for n in names))
+        config = LoopConfig(max_regrasps=max_regrasps, regrasp_on=tuple(n.strip() for n in names))
     except (TypeError, AttributeError):
         raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
-    return int(max_regrasps), ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on)  # one order: a set
+    return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on)
 
 
 def _wrap(angle_deg):
