@@ -270,3 +270,20 @@ def test_regrasp_opens_only_clear_of_the_object_and_closes_to_the_new_ready_pose
     assert (q > 0.8).all()  # nowhere near flat (0); a contact of the 35 mm sponge is at 1.19-1.4 rad
     assert (q[:2] > clear_angles(35.0)[:2]).all()  # F1 and F2 closer than the pose the turn needed
     assert not (scene.hand.read().force > scene.hand.contact_threshold).any()  # not touching yet
+
+
+def test_a_barrett_regrasp_opens_the_fingers_and_watches_before_choosing(tmp_path):
+    # MuJoCo's BH-262 opens flat (Barrett's 0) before the next grasp is chosen on the relaxed sponge; measured:
+    # 2 grasps, 17 frames of phase 'open', 67.6 -> 37.7 px^2 on the default mesh (coarse here)
+    s = run_simulation(target="circle:scale=0.85", duration=14.0, max_regrasps=1, out=tmp_path, **FAST)
+    assert len(s["grasps"]) == 2, s["stop_message"]
+    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
+    phase = np.array([r[header.index("phase")] for r in rows])
+    index = np.array([int(r[header.index("grasp_index")]) for r in rows])
+    q = np.array([[r[header.index(f"finger_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    opening = np.flatnonzero(phase == "open")
+    assert opening.size >= 10 and (index[opening] == 0).all()
+    assert np.abs(q[opening[-1]]).max() <= 0.05 or opening.size >= 55  # open, or the 2 s cap
+    assert (index[opening[-1] + 1:] == 1).all()
+    assert s["best_global_mse"] < s["initial_global_mse"]
