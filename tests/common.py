@@ -69,3 +69,15 @@ def heptagon(center, seed=1, radius=50.0, n=7):
     t = np.deg2rad(np.arange(n) * 360.0 / n + 10.0)
     r = radius + rng.uniform(-4, 4, n)
     return [(float(center[0] + ri * np.cos(ti)), float(center[1] + ri * np.sin(ti))) for ri, ti in zip(r, t)]
+
+
+def log_columns(path):
+    """A run's ``log.csv`` as columns: name -> array (``phase`` as text, every other column as float)."""
+    header = Path(path).read_text().splitlines()[0].split(",")
+    rows = np.genfromtxt(path, delimiter=",", skip_header=1, dtype=None, encoding=None)
+    return {name: np.array([r[i] for r in rows], str if name == "phase" else float) for i, name in enumerate(header)}
+
+
+def finger_columns(log, prefix, names=("F1", "F2", "F3")):
+    """``(frames, fingers)`` of one per-finger quantity of :func:`log_columns` (``command_rad``, ...)."""
+    return np.column_stack([log[f"{prefix}_{f}"] for f in names])

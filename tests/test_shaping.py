@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from common import dented, pixel_disk, rotate
+from common import dented, finger_columns, log_columns, pixel_disk, rotate
 from shapegrasp.errors import EndOfStream, InvalidInput, SimulationUnstable
 from shapegrasp.experiment import REGRASP_NEW_DEG, replay, run_simulation
 from shapegrasp.recording import read_log
@@ -102,11 +102,8 @@ def test_a_shape_that_gets_worse_is_diverging_and_the_fingers_go_back_to_the_bes
     s = fake(duration=8.0, out=tmp_path, wrap_camera=lambda cam, scene: Wrapped(cam, 2.0, swell),
              loop=LoopConfig(diverge_frames=10))
     assert s["stop_reason"] == "diverging"
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    phase = np.array([r[header.index("phase")] for r in rows])
-    mse = np.array([r[header.index("global_mse")] for r in rows], float)
-    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    log = log_columns(tmp_path / "log.csv")
+    phase, mse, cmd = log["phase"], log["global_mse"], finger_columns(log, "command_rad")
     assert (phase == "restore").any()
     shaping = np.flatnonzero(phase == "shape")
     best = shaping[np.argmin(mse[shaping])]
@@ -156,11 +153,9 @@ def test_diverging_with_a_regrasp_left_goes_back_then_tries_another_grasp(tmp_pa
     assert len(s["grasps"]) == 2, s["stop_reason"]
     first, second = (g["config"] for g in s["grasps"])
     assert max(abs(first[k] - second[k]) for k in first) >= REGRASP_NEW_DEG == 30.0  # not the grasp that diverged
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    phase = [r[header.index("phase")] for r in rows]
-    index = [int(r[header.index("grasp_index")]) for r in rows]
-    restore = phase.index("restore")
+    log = log_columns(tmp_path / "log.csv")
+    index = log["grasp_index"]
+    restore = np.flatnonzero(log["phase"] == "restore")[0]
     assert index[restore] == 0 and 1 in index[restore:]  # back to the best state, then the second grasp
 
 
@@ -235,12 +230,8 @@ def test_a_finger_path_measures_on_the_line_through_its_pads_touch():
 
 
 def _phases(tmp_path):
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    phase = np.array([r[header.index("phase")] for r in rows])
-    t = np.array([r[header.index("t")] for r in rows], float)
-    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
-    return phase, t, cmd
+    log = log_columns(tmp_path / "log.csv")
+    return log["phase"], log["t"], finger_columns(log, "command_rad")
 
 
 def test_once_below_hold_below_a_rise_stops_after_hold_frames_not_diverge_frames(tmp_path):
@@ -318,11 +309,8 @@ def test_a_stop_listed_in_regrasp_on_opens_the_fingers_and_regrasps_on_the_relax
     assert len(s["grasps"]) == 2, s["stop_message"]
     assert s["thresholds"]["regrasp_on"] == ["diverging", "limit"] and s["settings"]["loop"]["regrasp_on"] == [
         "diverging", "limit"]
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    phase = np.array([r[header.index("phase")] for r in rows])
-    index = np.array([int(r[header.index("grasp_index")]) for r in rows])
-    cmd = np.array([[r[header.index(f"command_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    log = log_columns(tmp_path / "log.csv")
+    phase, index, cmd = log["phase"], log["grasp_index"], finger_columns(log, "command_rad")
     opening = np.flatnonzero(phase == "open")
     assert opening.size >= 10 and (index[opening] == 0).all() and (cmd[opening] == 0).all()  # open, then watched
     assert (index[opening[-1] + 1:] == 1).all()  # the second grasp comes after the object has sprung back
@@ -366,9 +354,8 @@ def test_no_regrasp_starts_without_the_time_to_open_choose_and_close(tmp_path):
     deep = "dent:at=30/150/270,depth=60,width=20"
     loop = LoopConfig(regrasp_on=("diverging", "limit"), regrasp_above=0.05)
     fake(target=deep, duration=8.0, max_regrasps=1, loop=loop, out=tmp_path)
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    t_open = min(float(r[header.index("t")]) for r in rows if r[header.index("phase")] == "open")
+    phase, t, _ = _phases(tmp_path)
+    t_open = t[phase == "open"].min()
     late = fake(target=deep, duration=t_open + 0.2, max_regrasps=1, loop=loop)  # the same stop, 0.2 s from the end
     assert late["stop_reason"] == "limit" and late["stop_message"].endswith("(no time left for a regrasp)")
     assert len(late["grasps"]) == 1

@@ -5,6 +5,7 @@ import json
 import numpy as np
 import pytest
 
+from common import finger_columns, log_columns
 from shapegrasp import soft_objects
 from shapegrasp.errors import InvalidInput, NoValidGrasp, SimulationUnstable
 from shapegrasp.experiment import run_simulation
@@ -277,11 +278,8 @@ def test_a_barrett_regrasp_opens_the_fingers_and_watches_before_choosing(tmp_pat
     # 2 grasps, 17 frames of phase 'open', 67.6 -> 37.7 px^2 on the default mesh (coarse here)
     s = run_simulation(target="circle:scale=0.85", duration=14.0, max_regrasps=1, out=tmp_path, **FAST)
     assert len(s["grasps"]) == 2, s["stop_message"]
-    header = (tmp_path / "log.csv").read_text().splitlines()[0].split(",")
-    rows = np.genfromtxt(tmp_path / "log.csv", delimiter=",", skip_header=1, dtype=None, encoding=None)
-    phase = np.array([r[header.index("phase")] for r in rows])
-    index = np.array([int(r[header.index("grasp_index")]) for r in rows])
-    q = np.array([[r[header.index(f"finger_rad_{f}")] for f in ("F1", "F2", "F3")] for r in rows], float)
+    log = log_columns(tmp_path / "log.csv")
+    phase, index, q = log["phase"], log["grasp_index"], finger_columns(log, "finger_rad")
     opening = np.flatnonzero(phase == "open")
     assert opening.size >= 10 and (index[opening] == 0).all()
     assert np.abs(q[opening[-1]]).max() <= 0.05 or opening.size >= 55  # open, or the 2 s cap

@@ -197,12 +197,12 @@ def _loop_config(args):
     from dataclasses import replace
 
     from .control import PIDGains
-    from .shaping import LoopConfig
+    from .shaping import LoopConfig, regrasp_stops
 
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,
-                      regrasp_on=tuple(n.strip() for n in getattr(args, "regrasp_on", "diverging").split(",")))
+                      regrasp_on=regrasp_stops(getattr(args, "regrasp_on", "diverging")))
 
 
 def _add_simulation_options(p, duration=10.0):

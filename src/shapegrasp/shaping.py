@@ -91,13 +91,19 @@ from .segmentation import extract_object, track_object
 from .tracking import Tracker
 
 __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", "StopReason", "shape",
-           "CONTROLLERS", "REGRASP_STOPS", "MAX_REGRASPS"]
+           "CONTROLLERS", "REGRASP_STOPS", "MAX_REGRASPS", "regrasp_stops"]
 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
 TRAVEL_ENDS = ("hold", "stop")
 REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
 MAX_REGRASPS = 10  # regrasps a loop may be allowed
+
+
+def regrasp_stops(text):
+    """The stop names of a comma-separated ``regrasp_on`` (``"diverging, limit"``), for :class:`LoopConfig`
+    to check."""
+    return tuple(name.strip() for name in text.split(","))
 
 
 class StopReason(str, Enum):
@@ -239,9 +245,9 @@ class LoopConfig:
         The stops a regrasp may follow (while ``max_regrasps`` lasts),
         from ``REGRASP_STOPS``: ``diverging`` (the default), ``limit``,
         ``force_limit``, ``rotated``, ``finger_stall``. Any other stop ends
-        the run. On the fake benchmark (``reach``, one regrasp) adding
-        ``limit`` and ``force_limit`` halved 57 of seed 0's 100 tasks, as
-        the default did; with three regrasps, 57 too.
+        the run. On the fake benchmark (``reach``, seed 0's 100 tasks) adding
+        ``limit`` and ``force_limit`` with three regrasps and 25 s halved
+        61, against 56 with the defaults at 10 s or 25 s (README).
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -609,7 +615,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                                                   "progress_fraction", "max_rotation_deg",
                                                   "max_drift_px", "stall_rad", "stall_frames", "max_regrasps",
                                                   "regrasp_above", "hold_below", "hold_fraction", "hold_frames",
-                                                  "travel_end", "regrasp_on")}
+                                                  "travel_end")}
     thresholds |= {"contact_force": contact_force, "max_force": max_force,
                    "force_unit": getattr(hand, "force_unit", "N"), "regrasp_on": list(config.regrasp_on)}
     try:

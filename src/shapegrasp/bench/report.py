@@ -86,8 +86,8 @@ class RunSettings:
     seeds: tuple
     backends: tuple
     durations: tuple
-    max_regrasps: tuple = (1,)
-    regrasp_on: tuple = ("diverging",)
+    max_regrasps: tuple = (MAX_REGRASPS,)
+    regrasp_on: tuple = (REGRASP_ON,)
 
     def mixed(self):
         """The names of the settings with more than one value."""
@@ -105,7 +105,7 @@ def run_settings(records):
     return RunSettings(tasks=len({r["task"] for r in records}), methods=tuple(_methods(records)),
                        seeds=_distinct(records, "seed"), backends=_distinct(records, "backend"),
                        durations=_distinct(records, "duration"), max_regrasps=_distinct(records, "max_regrasps"),
-                       regrasp_on=_distinct(records, "regrasp_on", "diverging"))
+                       regrasp_on=_distinct(records, "regrasp_on", REGRASP_ON))  # (unrecorded: the only rule then)
 
 
 def _values(values):

@@ -68,13 +68,13 @@ def check_loop_options(max_regrasps, regrasp_on):
     """``(max_regrasps, regrasp_on)`` checked as :class:`shapegrasp.shaping.LoopConfig` checks them,
     ``regrasp_on`` as the records keep it (comma-separated, in ``REGRASP_STOPS``' order: a set)."""
     from ..errors import InvalidInput
-    from ..shaping import REGRASP_STOPS, LoopConfig
+    from ..shaping import REGRASP_STOPS, LoopConfig, regrasp_stops
 
     if isinstance(max_regrasps, np.integer):
         max_regrasps = int(max_regrasps)
-    names = regrasp_on.split(",") if isinstance(regrasp_on, str) else regrasp_on
     try:
-        config = LoopConfig(max_regrasps=max_regrasps, regrasp_on=tuple(n.strip() for n in names))
+        names = regrasp_stops(regrasp_on) if isinstance(regrasp_on, str) else tuple(n.strip() for n in regrasp_on)
+        config = LoopConfig(max_regrasps=max_regrasps, regrasp_on=names)
     except (TypeError, AttributeError):
         raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
     return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on)
@@ -207,7 +207,7 @@ def _once(task, method, config, backend, duration, loop):
     """One run of the project's simulation entry point (``sweep``: MuJoCo with the projected camera)."""
     from ..errors import NoValidGrasp
     from ..experiment import run_simulation
-    from ..shaping import LoopConfig
+    from ..shaping import LoopConfig, regrasp_stops
 
     obj, scene_backend = _scene_inputs(task, backend)
     max_regrasps, regrasp_on = loop
@@ -230,7 +230,7 @@ def _once(task, method, config, backend, duration, loop):
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
-                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=tuple(regrasp_on.split(","))),
+                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=regrasp_stops(regrasp_on)),
                                  **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
