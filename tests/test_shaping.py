@@ -291,10 +291,11 @@ def test_a_diverging_grasp_whose_best_state_holds_a_good_shape_is_kept_not_regra
 
 
 def test_a_finger_at_the_end_of_its_travel_stops_the_loop_or_holds_there_as_configured():
-    deep = "dent:at=30/150/270,depth=60,width=20"  # F1's target lies beyond its closed end
-    stopped = fake(target=deep, duration=8.0)
+    deep = "dent:at=30/150/270,depth=60,width=20"  # F1's target on its line lies beyond its closed end
+    on_line = LoopConfig(error_window_mm=0.0)  # (the window also sends F2 there: its dent's flanks are deep too)
+    stopped = fake(target=deep, duration=8.0, loop=on_line)
     assert stopped["stop_reason"] == "limit" and stopped["stop_message"] == "F1 reached the end of its travel"
-    held = fake(target=deep, duration=8.0, loop=LoopConfig(travel_end="hold"))
+    held = fake(target=deep, duration=8.0, loop=replace(on_line, travel_end="hold"))
     assert held["stop_reason"] != "limit"
     assert held["stop_message"].endswith("(F1 held at the end of travel)")
     assert held["thresholds"]["travel_end"] == "hold"
@@ -359,3 +360,30 @@ def test_no_regrasp_starts_without_the_time_to_open_choose_and_close(tmp_path):
     late = fake(target=deep, duration=t_open + 0.2, max_regrasps=1, loop=loop)  # the same stop, 0.2 s from the end
     assert late["stop_reason"] == "limit" and late["stop_message"].endswith("(no time left for a regrasp)")
     assert len(late["grasps"]) == 1
+
+
+def test_the_error_window_pushes_each_finger_to_the_depth_that_fits_the_profile_around_it(tmp_path):
+    # A uniform shrink: the contour on both sides of each finger is as far out as on its line. A finger that
+    # stops where its own line meets the target leaves its flanks out; the window's least-squares depth of the
+    # finger's dent over the profile around it is deeper, and the global error ends lower (0.47 against 0.52
+    # of the start, measured).
+    runs = {}
+    for window in (0.0, 10.0):
+        out = tmp_path / f"w{window:g}"
+        s = fake("circle:scale=0.85", duration=8.0, out=out, loop=LoopConfig(error_window_mm=window))
+        runs[window] = (s, log_columns(out / "log.csv"))
+    (path, path_log), (win, win_log) = runs[0.0], runs[10.0]
+    assert win["settings"]["loop"]["error_window_mm"] == 10.0 and win["settings"]["loop"]["px_per_mm"] == 3.0
+    # the first frame, before any push: each finger's windowed error exceeds its error on the path
+    assert np.all(finger_columns(win_log, "error_px")[0] > finger_columns(path_log, "error_px")[0] + 0.5)
+    # so the fingers close further, and the shape comes nearer the target
+    assert finger_columns(win_log, "command_rad").max(axis=0).sum() > finger_columns(path_log,
+                                                                                      "command_rad").max(axis=0).sum()
+    assert win["final_global_mse"] < 0.95 * path["final_global_mse"]
+    assert win["final_global_mse"] <= 0.5 * win["initial_global_mse"] < path["final_global_mse"]
+
+
+@pytest.mark.parametrize("name", ["error_window_mm", "px_per_mm"])
+def test_the_error_window_and_its_scale_must_be_numbers_at_least_zero(name):
+    with pytest.raises(InvalidInput, match=f"{name} must be a number >= 0"):
+        LoopConfig(**{name: -1.0})

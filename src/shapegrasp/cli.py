@@ -7,6 +7,7 @@ unsaved, 1 an internal error (a bug: please report).
 
 import argparse
 import json
+import math
 import re
 import sys
 import warnings
@@ -191,6 +192,10 @@ def _add_loop_options(p):
     p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
                    help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
     p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
+    p.add_argument("--error-window", type=float, default=0.0, metavar="MM",
+                   help="read each finger's error as the least-squares depth of its dent over the profile error "
+                        "around its touch, a Gaussian of this arc width (sigma, mm); 0 reads it on the finger's "
+                        "path, as the paper does (default 0)")
 
 
 def _loop_config(args):
@@ -199,10 +204,15 @@ def _loop_config(args):
     from .control import PIDGains
     from .shaping import LoopConfig, regrasp_stops
 
+    window = getattr(args, "error_window", 0.0)
+    if not (math.isfinite(window) and window >= 0):
+        from .errors import InvalidInput
+
+        raise InvalidInput(f"--error-window must be an arc width in mm >= 0 (0: on the finger's path), got {window:g}")
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,
-                      regrasp_on=regrasp_stops(getattr(args, "regrasp_on", "diverging")))
+                      error_window_mm=window, regrasp_on=regrasp_stops(getattr(args, "regrasp_on", "diverging")))
 
 
 def _add_simulation_options(p, duration=10.0):

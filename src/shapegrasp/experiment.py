@@ -324,6 +324,8 @@ def run_simulation(
         early = _touching(scene.hand)
         if scene.px_per_mm and loop.px_per_rad == 0:
             loop = replace(loop, px_per_rad=PX_PER_RAD_MM * scene.px_per_mm)
+        if scene.px_per_mm and loop.px_per_mm == 0:  # the error window's scale, whichever method chose
+            loop = replace(loop, px_per_mm=scene.px_per_mm)
         record = RunRecord(
             object={"name": soft.name, "young_pa": soft.young, "poisson": soft.poisson, "damping": soft.damping,
                     "friction": soft.friction, "thickness_m": soft.thickness,

@@ -248,6 +248,24 @@ class LoopConfig:
         the run. On the fake benchmark (``reach``, seed 0's 100 tasks) adding
         ``limit`` and ``force_limit`` with three regrasps and 25 s halved
         61, against 56 with the defaults at 10 s or 25 s (README).
+    error_window_mm : float
+        0 (the default) reads each finger's error ``E`` on its path, as the
+        paper does. Above 0, ``E`` is read from the whole profile error
+        around the finger's touch instead: the least-squares depth of a
+        Gaussian dent of this arc width (sigma, mm, at the object's mean
+        radius) centred where the finger touched the object, fitted to the
+        global profile error ``D`` there (``sum(k D) / sum(k^2)``). A
+        finger then settles where the residual around it balances: past its
+        own line's target where the contour on both sides is still outside
+        the desired one (the depth that minimises the global error it can
+        reach), at the same place where pushes made the target. On the fake
+        benchmark (``reach``, 260 unseen tasks) 10 mm halved 157 against
+        148 on the path; on MuJoCo it is mixed (one sponge of ten was pushed
+        out of the hand, 0.56 -> 2.24 of its start), so it is not the
+        default (README).
+    px_per_mm : float
+        The image scale for `error_window_mm`; 0 takes the grasp's own
+        (``Grasp.settings["px_per_mm"]``, set by the ``reach`` method).
     segmentation : dict
         Keyword arguments for :func:`shapegrasp.extract_object`.
     """
@@ -283,6 +301,8 @@ class LoopConfig:
     torque_gain: float = 1.0
     travel_end: str = "stop"
     regrasp_on: tuple = ("diverging",)
+    error_window_mm: float = 0.0
+    px_per_mm: float = 0.0
     segmentation: dict = field(default_factory=dict)
 
     def __post_init__(self):
@@ -296,7 +316,7 @@ class LoopConfig:
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
         for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px",
-                     "hold_below", "hold_fraction", "torque_gain"):
+                     "hold_below", "hold_fraction", "torque_gain", "error_window_mm", "px_per_mm"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
                 raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
@@ -442,8 +462,9 @@ class _Measurement:
 class _Task:
     """What the loop measures against: the grasp's paths and the desired contour, carried with the object."""
 
-    def __init__(self, grasp, paths, initial_contour, desired_contour, seg):
+    def __init__(self, grasp, paths, initial_contour, desired_contour, seg, window_px=0.0):
         self.grasp = grasp
+        self.window_px = window_px
         self.paths = list(paths)
         self.anchor = np.array([p.measured_anchor() for p in self.paths], float)  # on the line each error is read
         self.direction = np.array([p.direction for p in self.paths], float)
@@ -462,6 +483,7 @@ class _Task:
         n = len(grasp.desired.r)
         self.sample_bins = np.round(np.linspace(0, n, PROFILE_SAMPLES, endpoint=False)).astype(int) % n
         self.step = step
+        self.window = _window_weights(grasp, self.center, window_px) if window_px > 0 else None
 
     def measure(self, frame, click):
         with warnings.catch_warnings():
@@ -499,9 +521,28 @@ class _Task:
         if missed:
             raise _Stop(StopReason.OBJECT_LOST, f"{', '.join(missed)}'s path no longer meets the object")
         s_goal = np.where(np.isfinite(s_goal), s_goal, s_now)  # a path that misses Cd: nothing to push
-        error = s_now - s_goal
+        error = s_now - s_goal if self.window is None else self.window @ d
         return _Measurement(region, pose, error, eg, eg_fixed, iou(contour, carried), chamfer(contour, carried),
                             d[self.sample_bins])
+
+
+def _window_px(config, grasp):
+    """`error_window_mm` in image px (0: errors on the paths)."""
+    scale = config.px_per_mm or (getattr(grasp, "settings", None) or {}).get("px_per_mm") or 0.0
+    return float(config.error_window_mm) * float(scale)
+
+
+def _window_weights(grasp, center, window_px):
+    """``(F, n)`` weights over the profile's bins: row ``f`` times ``D`` is finger ``f``'s least-squares dent
+    depth, for a Gaussian dent of sigma `window_px` (arc length at the mean radius, cut at 3 sigma) centred on
+    the angle of its touch about `center`."""
+    n = len(grasp.desired.r)
+    sigma_deg = np.rad2deg(window_px / max(float(np.mean(grasp.initial.r)), 1e-9))
+    touch = np.array([f.contact for f in grasp.fingers], float) - center
+    theta_f = np.rad2deg(np.arctan2(touch[:, 1], touch[:, 0]))
+    diff = (np.arange(n)[None, :] * grasp.desired.step_deg - theta_f[:, None] + 180.0) % 360.0 - 180.0
+    k = np.where(np.abs(diff) <= 3.0 * sigma_deg, np.exp(-0.5 * (diff / sigma_deg) ** 2), 0.0)
+    return k / np.maximum(np.sum(k**2, axis=1, keepdims=True), 1e-12)
 
 
 def _hold_terms(task, pose, gain):
@@ -595,7 +636,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     desired_contour = grasp.desired.points() if desired_contour is None else np.asarray(desired_contour, float)
     if paths is None:
         paths = _default_paths(grasp)
-    task = _Task(grasp, paths, initial_contour, desired_contour, dict(config.segmentation))
+    task = _Task(grasp, paths, initial_contour, desired_contour, dict(config.segmentation),
+                 _window_px(config, grasp))
     n = len(grasp.fingers)
     contact_force, max_force = _thresholds(config, hand)
     lo, hi = getattr(hand, "FINGER_RANGE", (0.0, np.inf))
@@ -914,7 +956,7 @@ def _regrasp(state, hand, config, regrasp, contour, m, task):
         raise _Stop(StopReason.SHAPE_NOT_REACHED, f"regrasp {state.regrasps} found no grasp: {exc}") from None
     state.grasps.append(grasp)
     state.command = np.asarray(hand.read().finger_rad, float).copy()  # approach from where regrasp() left them
-    new = _Task(grasp, paths, contour, carried, task.seg)
+    new = _Task(grasp, paths, contour, carried, task.seg, task.window_px)
     state.task = new
     state.controller = _Controller(config, new, state.n)
     state.phase = "approach"
