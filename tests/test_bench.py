@@ -220,8 +220,9 @@ def test_report_command_comes_from_the_records(tmp_path):
     records = run_bench(make_tasks(1, seed=0), ["spaced"], tmp_path / "a", duration=0.5, progress=False)
     assert bench_command(records, "a") == ("shapegrasp bench --tasks 1 --methods spaced --seed 0 --backend fake "
                                            "--duration 0.5 --out a")
-    more = [{**r, "max_regrasps": 3, "regrasp_on": "diverging,limit"} for r in records]
-    assert bench_command(more, "a").endswith("--duration 0.5 --max-regrasps 3 --regrasp-on diverging,limit --out a")
+    more = [{**r, "max_regrasps": 3, "regrasp_on": "diverging,limit", "error_window_mm": 10.0} for r in records]
+    assert bench_command(more, "a").endswith("--duration 0.5 --max-regrasps 3 --regrasp-on diverging,limit "
+                                             "--error-window-mm 10 --out a")
     mixed = records + [{**records[0], "method": "random", "key": "x", "duration": 20.0}]
     text = write_report(mixed, tmp_path / "a", command=bench_command(mixed, "a"), plots=False).read_text()
     assert "--duration 0.5|20" in text and "different settings (duration 0.5|20)" in text
@@ -260,12 +261,17 @@ def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
     assert r["max_regrasps"] == 3 and r["regrasp_on"] == "diverging,limit"
     r = run_trial(tasks[0], "reach", seed=0, duration=DURATION, max_regrasps=np.int64(2), regrasp_on="limit,diverging")
     assert r["regrasp_on"] == "diverging,limit" and type(r["max_regrasps"]) is int  # a set, in one order
+    assert r["error_window_mm"] == 0.0 and seen["loop"].error_window_mm == 0.0  # on the finger's path
+    r = run_trial(tasks[0], "reach", seed=0, duration=DURATION, error_window_mm=10)
+    assert r["error_window_mm"] == 10.0 and seen["loop"].error_window_mm == 10.0
 
 
 @pytest.mark.parametrize("argv, message", [
     (["--max-regrasps", "11"], "max_regrasps (--max-regrasps) must be an integer in [0, 10], got 11"),
     (["--regrasp-on", "converged"], "must list stop reasons a regrasp may follow, from diverging"),
     (["--regrasp-on", ""], "regrasp_on (--regrasp-on) must list stop reasons"),
+    (["--error-window-mm", "-2"], "error_window_mm (--error-window-mm) must be an arc width in mm >= 0"),
+    (["--error-window-mm", "inf"], "error_window_mm (--error-window-mm) must be an arc width in mm >= 0"),
 ])
 def test_bad_loop_options_are_one_line_and_nothing_is_written(tmp_path, capsys, argv, message):
     assert _bench(tmp_path / "run", *argv) == 2
@@ -284,3 +290,15 @@ def test_trials_written_before_regrasp_on_was_recorded_resume_as_diverging(tmp_p
     with pytest.raises(InvalidInput, match="--regrasp-on diverging, not --regrasp-on limit"):
         run_bench(make_tasks(1, seed=0), ["spaced"], out, resume=True, duration=0.5, regrasp_on="limit",
                   progress=False)
+
+
+def test_trials_resume_only_under_their_error_window(tmp_path):
+    out = tmp_path / "w"
+    first = run_bench(make_tasks(1, seed=0), ["spaced"], out, duration=0.5, error_window_mm=10, progress=False)
+    assert first[0]["error_window_mm"] == 10.0
+    with pytest.raises(InvalidInput, match="--error-window-mm 10, not --error-window-mm 0"):
+        run_bench(make_tasks(1, seed=0), ["spaced"], out, resume=True, duration=0.5, progress=False)
+    old = [{k: v for k, v in r.items() if k != "error_window_mm"} for r in first]  # before it was recorded: 0
+    (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in old))
+    again = run_bench(make_tasks(1, seed=0), ["spaced", "random"], out, resume=True, duration=0.5, progress=False)
+    assert len(again) == 2 and again[1]["error_window_mm"] == 0.0

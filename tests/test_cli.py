@@ -67,8 +67,8 @@ def test_select_writes_figures(capsys, scene):
         (["simulate", "--backend", "fake", "--seed", "-1"], "--seed must be an integer >= 0"),
         (["simulate", "--backend", "fake", "--alignment", "paper"], "applies to --method paper only"),
         (["simulate", "--backend", "fake", "--regrasp-on", "limit,magic"], "--regrasp-on) must list stop reasons"),
-        (["simulate", "--backend", "fake", "--error-window", "-1"], "--error-window must be an arc width in mm >= 0"),
-        (["simulate", "--backend", "fake", "--error-window", "nan"], "--error-window must be"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "-1"], "--error-window-mm must be an arc width in mm"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "nan"], "--error-window-mm must be"),
         (["frobnicate"], "invalid choice"),
     ],
 )

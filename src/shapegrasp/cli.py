@@ -170,6 +170,9 @@ def build_parser():
     p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
                    help="the stops a regrasp may follow, comma-separated, from diverging, limit, force_limit, "
                         "rotated, finger_stall (default diverging)")
+    p.add_argument("--error-window-mm", type=float, default=0.0, metavar="MM",
+                   help="each trial's loop reads a finger's error over the profile around its touch, a Gaussian of "
+                        "this arc width (sigma, mm); 0 on its path (default 0)")
     p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -192,7 +195,7 @@ def _add_loop_options(p):
     p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
                    help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
     p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
-    p.add_argument("--error-window", type=float, default=0.0, metavar="MM",
+    p.add_argument("--error-window-mm", type=float, default=0.0, metavar="MM",
                    help="read each finger's error as the least-squares depth of its dent over the profile error "
                         "around its touch, a Gaussian of this arc width (sigma, mm); 0 reads it on the finger's "
                         "path, as the paper does (default 0)")
@@ -204,11 +207,11 @@ def _loop_config(args):
     from .control import PIDGains
     from .shaping import LoopConfig, regrasp_stops
 
-    window = getattr(args, "error_window", 0.0)
+    window = getattr(args, "error_window_mm", 0.0)
     if not (math.isfinite(window) and window >= 0):
         from .errors import InvalidInput
 
-        raise InvalidInput(f"--error-window must be an arc width in mm >= 0 (0: on the finger's path), got {window:g}")
+        raise InvalidInput(f"--error-window-mm must be an arc width in mm >= 0 (0: on the finger's path), got {window:g}")
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,
@@ -440,7 +443,8 @@ def cmd_bench(args):
     tasks = make_tasks(args.tasks, seed=args.seed)
     records = run_bench(tasks, methods, args.out, seed=args.seed, backend=args.backend, executor=executor,
                         workers=workers, scheduler=args.scheduler, resume=args.resume, duration=args.duration,
-                        max_regrasps=args.max_regrasps, regrasp_on=args.regrasp_on, progress=not args.no_progress)
+                        max_regrasps=args.max_regrasps, regrasp_on=args.regrasp_on,
+                        error_window_mm=args.error_window_mm, progress=not args.no_progress)
     where = f"--scheduler {shlex.quote(args.scheduler)}" if args.scheduler else "--dask" if args.dask else ""
     # the trials' settings from their records; the executor (wall times only) is this invocation's
     command = bench_command(records, args.out, " ".join(filter(None, [f"--workers {workers}", where,

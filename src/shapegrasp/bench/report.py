@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .._files import atomic_path
-from .trial import FOUND_TOLERANCE_DEG, MAX_REGRASPS, METHODS, REGRASP_ON, SUCCESS_RATIO
+from .trial import ERROR_WINDOW_MM, FOUND_TOLERANCE_DEG, MAX_REGRASPS, METHODS, REGRASP_ON, SUCCESS_RATIO
 
 __all__ = ["aggregate", "write_report", "markdown_table", "run_settings", "bench_command", "RunSettings"]
 
@@ -88,10 +88,11 @@ class RunSettings:
     durations: tuple
     max_regrasps: tuple = (MAX_REGRASPS,)
     regrasp_on: tuple = (REGRASP_ON,)
+    error_window_mm: tuple = (ERROR_WINDOW_MM,)
 
     def mixed(self):
         """The names of the settings with more than one value."""
-        return [name for name in ("seeds", "backends", "durations", "max_regrasps", "regrasp_on")
+        return [name for name in ("seeds", "backends", "durations", "max_regrasps", "regrasp_on", "error_window_mm")
                 if len(getattr(self, name)) > 1]
 
 
@@ -105,7 +106,8 @@ def run_settings(records):
     return RunSettings(tasks=len({r["task"] for r in records}), methods=tuple(_methods(records)),
                        seeds=_distinct(records, "seed"), backends=_distinct(records, "backend"),
                        durations=_distinct(records, "duration"), max_regrasps=_distinct(records, "max_regrasps"),
-                       regrasp_on=_distinct(records, "regrasp_on", REGRASP_ON))  # (unrecorded: the only rule then)
+                       regrasp_on=_distinct(records, "regrasp_on", REGRASP_ON),  # (unrecorded: the only rule then)
+                       error_window_mm=_distinct(records, "error_window_mm", ERROR_WINDOW_MM))
 
 
 def _values(values):
@@ -120,7 +122,8 @@ def bench_command(records, out, options=""):
         f"shapegrasp bench --tasks {s.tasks} --methods {','.join(s.methods)} --seed {_values(s.seeds)}",
         f"--backend {_values(s.backends)} --duration {_values(s.durations)}",
         "" if s.max_regrasps == (MAX_REGRASPS,) else f"--max-regrasps {_values(s.max_regrasps)}",
-        "" if s.regrasp_on == (REGRASP_ON,) else f"--regrasp-on {_values(s.regrasp_on)}", options,
+        "" if s.regrasp_on == (REGRASP_ON,) else f"--regrasp-on {_values(s.regrasp_on)}",
+        "" if s.error_window_mm == (ERROR_WINDOW_MM,) else f"--error-window-mm {_values(s.error_window_mm)}", options,
         f"--out {shlex.quote(str(out))}"]))
 
 

@@ -8,8 +8,8 @@ anything is appended), and runs only the trials whose key
 (``task|method|seed``) is not there yet. The task set is written first to
 ``OUT/tasks.json``; a resumed run must have the same one, and the settings
 its stored trials record (:data:`SETTINGS`: ``seed``, ``backend``,
-``duration``, ``max_regrasps``, ``regrasp_on``; trials written before they
-recorded ``regrasp_on`` ran with ``diverging``) and every stored method: it may add methods, whose trials
+``duration``, ``max_regrasps``, ``regrasp_on``, ``error_window_mm``; trials written before they
+recorded ``regrasp_on`` ran with ``diverging``, before ``error_window_mm`` with 0) and every stored method: it may add methods, whose trials
 then run under the same settings. A results file whose trials do not
 record their duration (written before records carried it) cannot be
 resumed.
@@ -31,7 +31,8 @@ from pathlib import Path
 from .._files import atomic_path
 from ..errors import InvalidInput, MissingDependency, ShapeGraspError
 from .tasks import Task
-from .trial import DURATION_S, MAX_REGRASPS, METHODS, REGRASP_ON, check_loop_options, run_trial, trial_key
+from .trial import (DURATION_S, ERROR_WINDOW_MM, MAX_REGRASPS, METHODS, REGRASP_ON, check_loop_options, run_trial,
+                    trial_key)
 
 __all__ = ["run_bench", "read_results", "EXECUTORS"]
 
@@ -39,9 +40,9 @@ EXECUTORS = ("process", "dask", "scheduler")
 BACKENDS = ("fake", "mujoco", "sweep")
 RESULTS = "results.jsonl"
 TASKS = "tasks.json"
-SETTINGS = ("seed", "backend", "duration", "max_regrasps", "regrasp_on")  # recorded by every trial; with task and
+SETTINGS = ("seed", "backend", "duration", "max_regrasps", "regrasp_on", "error_window_mm")  # recorded by every trial; with task and
 # method they fix its outcome
-BEFORE_RECORDED = {"regrasp_on": "diverging"}  # what trials that do not record a setting ran with
+BEFORE_RECORDED = {"regrasp_on": "diverging", "error_window_mm": 0.0}  # what trials that do not record a setting ran with
 
 
 def read_results(path, repair=False):
@@ -171,8 +172,8 @@ def _progress(total, initial, enabled):
 
 
 def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process", workers=1, scheduler=None,
-              resume=False, duration=DURATION_S, max_regrasps=MAX_REGRASPS, regrasp_on=REGRASP_ON, progress=True,
-              trial_fn=run_trial):
+              resume=False, duration=DURATION_S, max_regrasps=MAX_REGRASPS, regrasp_on=REGRASP_ON,
+              error_window_mm=ERROR_WINDOW_MM, progress=True, trial_fn=run_trial):
     """Run every (task, method) trial not yet in ``OUT/results.jsonl``.
 
     Parameters
@@ -196,10 +197,14 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     regrasp_on : str or sequence of str
         The stops a regrasp may follow (comma-separated;
         :attr:`shapegrasp.shaping.LoopConfig.regrasp_on`).
+    error_window_mm : float
+        :attr:`shapegrasp.shaping.LoopConfig.error_window_mm` of each
+        trial's loop (0: each finger's error on its path).
     progress : bool
         A progress bar on stderr (tqdm).
     trial_fn : callable
-        ``trial_fn(task_dict, method, seed, backend, duration, max_regrasps=, regrasp_on=) -> record``
+        ``trial_fn(task_dict, method, seed, backend, duration, max_regrasps=, regrasp_on=, error_window_mm=)
+        -> record``
         (importable by the workers); the record has ``key``, ``method``
         and the :data:`SETTINGS` it ran with.
 
@@ -213,10 +218,9 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     if backend not in BACKENDS:
         raise InvalidInput(f"{backend!r} is not a back end, must be one of {', '.join(BACKENDS)}")
     tasks = [t if isinstance(t, Task) else Task.from_dict(t) for t in tasks]
-    max_regrasps, regrasp_on = check_loop_options(max_regrasps, regrasp_on)
-    settings = {"seed": seed, "backend": backend, "duration": float(duration), "max_regrasps": max_regrasps,
-                "regrasp_on": regrasp_on}
-    loop = {"max_regrasps": max_regrasps, "regrasp_on": regrasp_on}
+    max_regrasps, regrasp_on, window = check_loop_options(max_regrasps, regrasp_on, error_window_mm)
+    loop = {"max_regrasps": max_regrasps, "regrasp_on": regrasp_on, "error_window_mm": window}
+    settings = {"seed": seed, "backend": backend, "duration": float(duration), **loop}
     results, done = _prepare(out, tasks, resume, methods, settings)
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
     total = len(tasks) * len(methods)

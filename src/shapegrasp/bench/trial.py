@@ -45,7 +45,7 @@ import numpy as np
 from .tasks import Task, seed_of, load_object
 
 __all__ = ["METHODS", "run_trial", "trial_key", "found_hidden", "check_loop_options", "TIMING_FIELDS",
-           "SUCCESS_RATIO", "FOUND_TOLERANCE_DEG", "ORACLE_TOP_K", "MAX_REGRASPS", "REGRASP_ON"]
+           "SUCCESS_RATIO", "FOUND_TOLERANCE_DEG", "ORACLE_TOP_K", "MAX_REGRASPS", "REGRASP_ON", "ERROR_WINDOW_MM"]
 
 METHODS = ("paper", "reach", "random", "spaced", "oracle")
 SUCCESS_RATIO = 0.5  # success: final global MSE <= SUCCESS_RATIO * initial
@@ -55,6 +55,7 @@ RANDOM_DRAWS = 50
 DURATION_S = 10.0
 MAX_REGRASPS = 1  # each trial's loop may regrasp once (shapegrasp.shaping: regrasp_above, no progress, diverging)
 REGRASP_ON = "diverging"  # the stops a regrasp may follow, comma-separated (LoopConfig.regrasp_on)
+ERROR_WINDOW_MM = 0.0  # each finger's error on its path (LoopConfig.error_window_mm)
 SWEEP_VALIDATE_EVERY = 30  # frames between checks of the projected camera against the rendered one
 TIMING_FIELDS = ("selection_ms", "wall_seconds", "real_time_factor", "loop_wall_seconds")
 
@@ -64,9 +65,9 @@ def trial_key(task_id, method, seed):
     return f"{task_id}|{method}|{seed}"
 
 
-def check_loop_options(max_regrasps, regrasp_on):
-    """``(max_regrasps, regrasp_on)`` checked as :class:`shapegrasp.shaping.LoopConfig` checks them,
-    ``regrasp_on`` as the records keep it (comma-separated, in ``REGRASP_STOPS``' order: a set)."""
+def check_loop_options(max_regrasps, regrasp_on, error_window_mm=ERROR_WINDOW_MM):
+    """``(max_regrasps, regrasp_on, error_window_mm)`` checked as :class:`shapegrasp.shaping.LoopConfig` checks
+    them, ``regrasp_on`` as the records keep it (comma-separated, in ``REGRASP_STOPS``' order: a set)."""
     from ..errors import InvalidInput
     from ..shaping import REGRASP_STOPS, LoopConfig, regrasp_stops
 
@@ -77,7 +78,12 @@ def check_loop_options(max_regrasps, regrasp_on):
         config = LoopConfig(max_regrasps=max_regrasps, regrasp_on=names)
     except (TypeError, AttributeError):
         raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
-    return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on)
+    if isinstance(error_window_mm, bool) or not isinstance(error_window_mm, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(error_window_mm) or error_window_mm < 0:
+        raise InvalidInput(f"error_window_mm (--error-window-mm) must be an arc width in mm >= 0 (0: on the "
+                           f"finger's path), got {error_window_mm!r}")
+    window = float(error_window_mm)
+    return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on), window
 
 
 def _wrap(angle_deg):
@@ -210,7 +216,7 @@ def _once(task, method, config, backend, duration, loop):
     from ..shaping import LoopConfig, regrasp_stops
 
     obj, scene_backend = _scene_inputs(task, backend)
-    max_regrasps, regrasp_on = loop
+    max_regrasps, regrasp_on, window = loop
     extra, cams = {}, []
     if backend == "sweep":
         from .sweep import ProjectedCamera
@@ -230,7 +236,7 @@ def _once(task, method, config, backend, duration, loop):
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
-                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=regrasp_stops(regrasp_on)),
+                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=regrasp_stops(regrasp_on), error_window_mm=window),
                                  **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
@@ -297,7 +303,7 @@ def _trial(task, method, seed, backend, duration, loop):
 
 
 def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S, max_regrasps=MAX_REGRASPS,
-              regrasp_on=REGRASP_ON):
+              regrasp_on=REGRASP_ON, error_window_mm=ERROR_WINDOW_MM):
     """Run one trial; never raises (see the module docstring).
 
     Parameters
@@ -317,6 +323,9 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S, max_reg
     regrasp_on : str or sequence of str
         The stops a regrasp may follow (comma-separated, or a sequence;
         :attr:`shapegrasp.shaping.LoopConfig.regrasp_on`).
+    error_window_mm : float
+        :attr:`shapegrasp.shaping.LoopConfig.error_window_mm` (0: each
+        finger's error on its path).
 
     Returns
     -------
@@ -331,11 +340,11 @@ def run_trial(task, method, seed=0, backend="fake", duration=DURATION_S, max_reg
     record = {"key": trial_key(task.id, method, seed), "task": task.id, "method": method, "seed": seed,
               "backend": backend, "duration": float(duration), "object": task.object,
               "object_family": task.object_family, "target_family": task.target_family, "scene_seed": task.scene_seed,
-              "max_regrasps": max_regrasps, "regrasp_on": regrasp_on}
+              "max_regrasps": max_regrasps, "regrasp_on": regrasp_on, "error_window_mm": error_window_mm}
     fields = SUMMARY_FIELDS
     try:
-        loop = check_loop_options(max_regrasps, regrasp_on)
-        record["max_regrasps"], record["regrasp_on"] = loop
+        loop = check_loop_options(max_regrasps, regrasp_on, error_window_mm)
+        record["max_regrasps"], record["regrasp_on"], record["error_window_mm"] = loop
         out = _trial(task, method, seed, backend, duration, loop)
         record.update({k: out.get(k) for k in fields})
         record.update({k: v for k, v in out.items() if k.startswith(("oracle_", "sweep_"))})
