@@ -387,3 +387,19 @@ def test_the_error_window_pushes_each_finger_to_the_depth_that_fits_the_profile_
 def test_the_error_window_and_its_scale_must_be_numbers_at_least_zero(name):
     with pytest.raises(InvalidInput, match=f"{name} must be a number >= 0"):
         LoopConfig(**{name: -1.0})
+
+
+def test_a_regrasp_on_an_object_slid_off_the_palm_centre_finds_no_grasp_instead_of_crashing():
+    # MuJoCo, 24 benchmark tasks: 3 trials crashed with InvalidInput from the regrasp's selection
+    # ("palm_center ... is not inside the object's contour") after the object slid off the palm
+    from shapegrasp import hands, soft_objects
+    from shapegrasp.errors import NoValidGrasp
+    from shapegrasp.experiment import DEFAULT_TARGET, _first_view, _regrasp_in_scene, make_scene, parse_target
+    from shapegrasp.fakesim import FakeConfig
+
+    scene = make_scene("fake", soft_objects.load("sponge-disk"), FakeConfig(), 0)
+    _, region = _first_view(scene, {})
+    slid = region.contour + np.array([160.0, 0.0])  # the palm centre is left of it now
+    desired = parse_target(DEFAULT_TARGET, slid, slid.mean(axis=0))
+    with pytest.raises(NoValidGrasp, match="slid off the palm centre"):
+        _regrasp_in_scene(scene, hands.load("barrett"), slid, desired, {"step_deg": None, "min_spread_deg": 90.0})

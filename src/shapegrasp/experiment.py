@@ -26,6 +26,7 @@ import numpy as np
 
 from . import hands, soft_objects
 from ._files import atomic_path
+from .contours import contains
 from .errors import InvalidInput, NoValidGrasp
 from .reach import ReachSettings
 from .segmentation import extract_object
@@ -512,6 +513,9 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
     new grasp's :func:`ready_angles`, as before the first approach: the
     loop's approach then starts 6 mm outside the contacts, not from flat.
     """
+    if not contains(contour, scene.palm_center_px):  # the hand's grasps all assume the object on its palm centre
+        raise NoValidGrasp("the object has slid off the palm centre: no grasp of the hand's reaches it from here",
+                           "unreachable")
     center, _ = principal_pose(contour)  # the area centroid (a mean of the vertices is biased by their spacing)
     reach_px = np.hypot(*(np.asarray(contour) - scene.palm_center_px).T).max()
     if preshape:
