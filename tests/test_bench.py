@@ -270,8 +270,6 @@ def test_a_trial_allows_one_regrasp_and_records_it(tasks, monkeypatch):
     (["--max-regrasps", "11"], "max_regrasps (--max-regrasps) must be an integer in [0, 10], got 11"),
     (["--regrasp-on", "converged"], "must list stop reasons a regrasp may follow, from diverging"),
     (["--regrasp-on", ""], "regrasp_on (--regrasp-on) must list stop reasons"),
-    (["--error-window-mm", "-2"], "error_window_mm (--error-window-mm) must be an arc width in mm >= 0"),
-    (["--error-window-mm", "inf"], "error_window_mm (--error-window-mm) must be an arc width in mm >= 0"),
 ])
 def test_bad_loop_options_are_one_line_and_nothing_is_written(tmp_path, capsys, argv, message):
     assert _bench(tmp_path / "run", *argv) == 2
@@ -302,3 +300,22 @@ def test_trials_resume_only_under_their_error_window(tmp_path):
     (out / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in old))
     again = run_bench(make_tasks(1, seed=0), ["spaced", "random"], out, resume=True, duration=0.5, progress=False)
     assert len(again) == 2 and again[1]["error_window_mm"] == 0.0
+
+
+def test_the_trials_error_window_is_checked_as_the_loop_checks_it():
+    from shapegrasp.bench.trial import check_loop_options
+
+    assert check_loop_options(1, "diverging", np.int64(10)) == (1, "diverging", 10.0)
+    for bad in (0.5, 31.0, True, "10"):
+        with pytest.raises(InvalidInput, match=r"error_window_mm \(--error-window-mm\)"):
+            check_loop_options(1, "diverging", bad)
+
+
+@pytest.mark.parametrize("value", ["-2", "1e308", "abc"])
+def test_a_bad_error_window_is_one_argparse_line_and_nothing_is_written(tmp_path, capsys, value):
+    with pytest.raises(SystemExit) as exit_:
+        _bench(tmp_path / "run", "--error-window-mm", value)
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert "--error-window-mm must be 0 (on the fingers' paths) or an arc sigma in [1, 30] mm" in err
+    assert not (tmp_path / "run").exists()

@@ -67,8 +67,12 @@ def test_select_writes_figures(capsys, scene):
         (["simulate", "--backend", "fake", "--seed", "-1"], "--seed must be an integer >= 0"),
         (["simulate", "--backend", "fake", "--alignment", "paper"], "applies to --method paper only"),
         (["simulate", "--backend", "fake", "--regrasp-on", "limit,magic"], "--regrasp-on) must list stop reasons"),
-        (["simulate", "--backend", "fake", "--error-window-mm", "-1"], "--error-window-mm must be an arc width in mm"),
-        (["simulate", "--backend", "fake", "--error-window-mm", "nan"], "--error-window-mm must be"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "-1"], "--error-window-mm must be 0 (on the fingers' "
+                                                                        "paths) or an arc sigma in [1, 30] mm"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "nan"], "--error-window-mm must be 0"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "abc"], "--error-window-mm must be 0"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "0.01"], "an arc sigma in [1, 30] mm, got '0.01'"),
+        (["simulate", "--backend", "fake", "--error-window-mm", "1000"], "an arc sigma in [1, 30] mm, got '1000'"),
         (["frobnicate"], "invalid choice"),
     ],
 )

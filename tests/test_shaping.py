@@ -385,8 +385,29 @@ def test_the_error_window_pushes_each_finger_to_the_depth_that_fits_the_profile_
 
 @pytest.mark.parametrize("name", ["error_window_mm", "px_per_mm"])
 def test_the_error_window_and_its_scale_must_be_numbers_at_least_zero(name):
-    with pytest.raises(InvalidInput, match=f"{name} must be a number >= 0"):
-        LoopConfig(**{name: -1.0})
+    for bad in (-1.0, True, float("nan"), "3"):
+        with pytest.raises(InvalidInput, match=f"{name} must be a number >= 0"):
+            LoopConfig(**{name: bad})
+    assert LoopConfig(**{name: np.int64(3)}).to_dict()[name] == 3.0 and type(LoopConfig(**{name: 3}).px_per_mm) is float
+
+
+@pytest.mark.parametrize("window", [0.01, 0.99, 30.5, 1e308])
+def test_an_error_window_narrower_than_a_touch_or_wider_than_the_object_is_refused(window):
+    # 0.01 mm was narrower than a profile bin: every error read 0 and the run "converged" without pushing;
+    # 1000 mm gave every finger the mean residual of the whole outline
+    with pytest.raises(InvalidInput, match=r"error_window_mm must be 0 .* or an arc sigma in \[1, 30\] mm"):
+        LoopConfig(error_window_mm=window)
+
+
+def test_an_error_window_without_an_image_scale_warns_and_reads_the_paths():
+    from shapegrasp.shaping import _window_px
+
+    class Unscaled:  # a grasp chosen without px_per_mm (the paper's method at a click, no scale)
+        settings = {}
+
+    with pytest.warns(UserWarning, match="needs the image scale"):
+        assert _window_px(LoopConfig(error_window_mm=10.0), Unscaled()) == 0.0
+    assert _window_px(LoopConfig(error_window_mm=10.0, px_per_mm=3.0), Unscaled()) == 30.0
 
 
 def test_a_regrasp_on_an_object_slid_off_the_palm_centre_finds_no_grasp_instead_of_crashing():

@@ -7,7 +7,6 @@ unsaved, 1 an internal error (a bug: please report).
 
 import argparse
 import json
-import math
 import re
 import sys
 import warnings
@@ -49,6 +48,20 @@ def _seed(text):
         value = -1
     if value < 0:
         raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got '{text}'")
+    return value
+
+
+def _window_mm(text):
+    from .shaping import ERROR_WINDOW_RANGE_MM
+
+    lo, hi = ERROR_WINDOW_RANGE_MM
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (value == 0 or lo <= value <= hi):
+        raise argparse.ArgumentTypeError(f"--error-window-mm must be 0 (on the fingers' paths) or an arc sigma in "
+                                         f"[{lo:g}, {hi:g}] mm, got '{text}'")
     return value
 
 
@@ -170,9 +183,9 @@ def build_parser():
     p.add_argument("--regrasp-on", default="diverging", metavar="STOPS",
                    help="the stops a regrasp may follow, comma-separated, from diverging, limit, force_limit, "
                         "rotated, finger_stall (default diverging)")
-    p.add_argument("--error-window-mm", type=float, default=0.0, metavar="MM",
-                   help="each trial's loop reads a finger's error over the profile around its touch, a Gaussian of "
-                        "this arc width (sigma, mm); 0 on its path (default 0)")
+    p.add_argument("--error-window-mm", type=_window_mm, default=0.0, metavar="MM",
+                   help="each trial's loop reads a finger's error over the profile around its touch: a Gaussian of "
+                        "this arc sigma (1-30 mm); 0 on its path (default 0)")
     p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
@@ -195,10 +208,10 @@ def _add_loop_options(p):
     p.add_argument("--gains", type=_gains, metavar="KP,KI,KD",
                    help=f"PID gains per finger, (rad/s) per px (default {g.kp:g},{g.ki:g},{g.kd:g})")
     p.add_argument("--tolerance-px", type=float, default=1.5, help="convergence bound on every |E| (default 1.5 px)")
-    p.add_argument("--error-window-mm", type=float, default=0.0, metavar="MM",
+    p.add_argument("--error-window-mm", type=_window_mm, default=0.0, metavar="MM",
                    help="read each finger's error as the least-squares depth of its dent over the profile error "
-                        "around its touch, a Gaussian of this arc width (sigma, mm); 0 reads it on the finger's "
-                        "path, as the paper does (default 0)")
+                        "around its touch: a Gaussian of this arc sigma (1-30 mm, cut at 3 sigma); 0 reads it on "
+                        "the finger's path, as the paper does (default 0)")
 
 
 def _loop_config(args):
@@ -208,10 +221,6 @@ def _loop_config(args):
     from .shaping import LoopConfig, regrasp_stops
 
     window = getattr(args, "error_window_mm", 0.0)
-    if not (math.isfinite(window) and window >= 0):
-        from .errors import InvalidInput
-
-        raise InvalidInput(f"--error-window-mm must be an arc width in mm >= 0 (0: on the finger's path), got {window:g}")
     gains = PIDGains() if args.gains is None else replace(PIDGains(), kp=args.gains[0], ki=args.gains[1],
                                                           kd=args.gains[2])
     return LoopConfig(gains=gains, duration=args.duration, tolerance_px=args.tolerance_px,

@@ -74,6 +74,7 @@ The camera needs ``read() -> (t, bgr_frame)``; the hand the
 :class:`shapegrasp.drivers.base.Hand` interface.
 """
 
+import numbers
 import time
 import warnings
 from dataclasses import asdict, dataclass, field, fields
@@ -96,6 +97,12 @@ __all__ = ["LoopConfig", "LogRow", "ShapingLog", "ShapingResult", "FingerPath", 
 CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
 TRAVEL_ENDS = ("hold", "stop")
+ERROR_WINDOW_RANGE_MM = (1.0, 30.0)  # below: narrower than a pad's touch; above: the whole of a hand-sized outline
+
+
+def _real(value):
+    """A real number, not a bool (numpy's included)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
 MAX_REGRASPS = 10  # regrasps a loop may be allowed
 
@@ -262,7 +269,10 @@ class LoopConfig:
         benchmark (``reach``, 260 unseen tasks) 10 mm halved 157 against
         148 on the path; on MuJoCo it is mixed (one sponge of ten was pushed
         out of the hand, 0.56 -> 2.24 of its start), so it is not the
-        default (README).
+        default (README). Allowed: 0 or ``ERROR_WINDOW_RANGE_MM`` (1-30 mm);
+        the dent is cut at 3 sigma and is never narrower than one profile
+        bin. It needs the image scale (`px_per_mm`); without one the errors
+        are read on the paths, with a warning.
     px_per_mm : float
         The image scale for `error_window_mm`; 0 takes the grasp's own
         (``Grasp.settings["px_per_mm"]``, set by the ``reach`` method).
@@ -313,13 +323,19 @@ class LoopConfig:
                     "diverge_fraction", "progress_s", "progress_fraction")
         for name in positive:
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+            if not (_real(value) and np.isfinite(value) and value > 0):
                 raise InvalidInput(f"{name} must be a positive number, got {value!r}")
+            object.__setattr__(self, name, float(value))
         for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px",
                      "hold_below", "hold_fraction", "torque_gain", "error_window_mm", "px_per_mm"):
             value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
+            if not (_real(value) and np.isfinite(value) and value >= 0):
                 raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        lo, hi = ERROR_WINDOW_RANGE_MM
+        if self.error_window_mm and not lo <= self.error_window_mm <= hi:
+            raise InvalidInput(f"error_window_mm must be 0 (errors on the fingers' paths) or an arc sigma in "
+                               f"[{lo:g}, {hi:g}] mm, got {self.error_window_mm:g}")
         for name in ("max_force", "contact_force"):
             value = getattr(self, name)
             if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
@@ -529,6 +545,9 @@ class _Task:
 def _window_px(config, grasp):
     """`error_window_mm` in image px (0: errors on the paths)."""
     scale = config.px_per_mm or (getattr(grasp, "settings", None) or {}).get("px_per_mm") or 0.0
+    if config.error_window_mm and not scale:
+        warnings.warn(f"error_window_mm={config.error_window_mm:g} needs the image scale (LoopConfig.px_per_mm, or "
+                      "a grasp chosen with px_per_mm): the fingers' errors are read on their paths")
     return float(config.error_window_mm) * float(scale)
 
 
@@ -537,7 +556,7 @@ def _window_weights(grasp, center, window_px):
     depth, for a Gaussian dent of sigma `window_px` (arc length at the mean radius, cut at 3 sigma) centred on
     the angle of its touch about `center`."""
     n = len(grasp.desired.r)
-    sigma_deg = np.rad2deg(window_px / max(float(np.mean(grasp.initial.r)), 1e-9))
+    sigma_deg = max(np.rad2deg(window_px / max(float(np.mean(grasp.initial.r)), 1e-9)), grasp.desired.step_deg)
     touch = np.array([f.contact for f in grasp.fingers], float) - center
     theta_f = np.rad2deg(np.arctan2(touch[:, 1], touch[:, 0]))
     diff = (np.arange(n)[None, :] * grasp.desired.step_deg - theta_f[:, None] + 180.0) % 360.0 - 180.0

@@ -78,11 +78,10 @@ def check_loop_options(max_regrasps, regrasp_on, error_window_mm=ERROR_WINDOW_MM
         config = LoopConfig(max_regrasps=max_regrasps, regrasp_on=names)
     except (TypeError, AttributeError):
         raise InvalidInput(f"regrasp_on must be stop reasons separated by commas, got {regrasp_on!r}") from None
-    if isinstance(error_window_mm, bool) or not isinstance(error_window_mm, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(error_window_mm) or error_window_mm < 0:
-        raise InvalidInput(f"error_window_mm (--error-window-mm) must be an arc width in mm >= 0 (0: on the "
-                           f"finger's path), got {error_window_mm!r}")
-    window = float(error_window_mm)
+    try:
+        window = LoopConfig(error_window_mm=error_window_mm).error_window_mm
+    except InvalidInput as exc:
+        raise InvalidInput(str(exc).replace("error_window_mm", "error_window_mm (--error-window-mm)", 1)) from None
     return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on), window
 
 
