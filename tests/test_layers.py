@@ -13,7 +13,8 @@ LAYERS = [  # bottom first
     {"simulation", "fakesim", "drivers", "cameras", "recording"},
     {"shaping", "tracking", "metrics", "control"},
     {"experiment", "robot", "tasksetup", "runrecord"},
-    {"cli", "__main__", "setup_gui", "setup_session", "bench", "plotting", "__init__"},  # __init__: the package's face, exports the API
+    # __init__: the package's face, exports the API
+    {"cli", "__main__", "setup_gui", "setup_session", "bench", "plotting", "__init__"},
 ]
 RANK = {name: i for i, layer in enumerate(LAYERS) for name in layer}
 # plotting draws any record: the task runners (a layer below it) may call it

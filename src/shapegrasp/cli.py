@@ -52,17 +52,15 @@ def _seed(text):
 
 
 def _window_mm(text):
-    from .shaping import ERROR_WINDOW_RANGE_MM
+    from .errors import InvalidInput
+    from .shaping import ERROR_WINDOW_RANGE_MM, LoopConfig
 
-    lo, hi = ERROR_WINDOW_RANGE_MM
     try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not (value == 0 or lo <= value <= hi):
+        return LoopConfig(error_window_mm=float(text)).error_window_mm  # the loop's own rule
+    except (ValueError, InvalidInput):
+        lo, hi = ERROR_WINDOW_RANGE_MM
         raise argparse.ArgumentTypeError(f"--error-window-mm must be 0 (on the fingers' paths) or an arc sigma in "
-                                         f"[{lo:g}, {hi:g}] mm, got '{text}'")
-    return value
+                                         f"[{lo:g}, {hi:g}] mm, got '{text}'") from None
 
 
 def _roi(text):

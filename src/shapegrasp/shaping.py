@@ -98,13 +98,13 @@ CONTROLLERS = ("pid", "jacobian")
 RESTORES = ("best", "hold")
 TRAVEL_ENDS = ("hold", "stop")
 ERROR_WINDOW_RANGE_MM = (1.0, 30.0)  # below: narrower than a pad's touch; above: the whole of a hand-sized outline
+REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
+MAX_REGRASPS = 10  # regrasps a loop may be allowed
 
 
 def _real(value):
     """A real number, not a bool (numpy's included)."""
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
-REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
-MAX_REGRASPS = 10  # regrasps a loop may be allowed
 
 
 def regrasp_stops(text):
@@ -544,7 +544,7 @@ class _Task:
 
 def _window_px(config, grasp):
     """`error_window_mm` in image px (0: errors on the paths)."""
-    scale = config.px_per_mm or (getattr(grasp, "settings", None) or {}).get("px_per_mm") or 0.0
+    scale = config.px_per_mm or grasp.settings.get("px_per_mm") or 0.0
     if config.error_window_mm and not scale:
         warnings.warn(f"error_window_mm={config.error_window_mm:g} needs the image scale (LoopConfig.px_per_mm, or "
                       "a grasp chosen with px_per_mm): the fingers' errors are read on their paths")

@@ -8,8 +8,9 @@ anything is appended), and runs only the trials whose key
 (``task|method|seed``) is not there yet. The task set is written first to
 ``OUT/tasks.json``; a resumed run must have the same one, and the settings
 its stored trials record (:data:`SETTINGS`: ``seed``, ``backend``,
-``duration``, ``max_regrasps``, ``regrasp_on``, ``error_window_mm``; trials written before they
-recorded ``regrasp_on`` ran with ``diverging``, before ``error_window_mm`` with 0) and every stored method: it may add methods, whose trials
+``duration``, ``max_regrasps``, ``regrasp_on``, ``error_window_mm``; trials
+written before they recorded ``regrasp_on`` ran with ``diverging``, before
+``error_window_mm`` with 0) and every stored method: it may add methods, whose trials
 then run under the same settings. A results file whose trials do not
 record their duration (written before records carried it) cannot be
 resumed.
@@ -40,9 +41,9 @@ EXECUTORS = ("process", "dask", "scheduler")
 BACKENDS = ("fake", "mujoco", "sweep")
 RESULTS = "results.jsonl"
 TASKS = "tasks.json"
-SETTINGS = ("seed", "backend", "duration", "max_regrasps", "regrasp_on", "error_window_mm")  # recorded by every trial; with task and
-# method they fix its outcome
-BEFORE_RECORDED = {"regrasp_on": "diverging", "error_window_mm": 0.0}  # what trials that do not record a setting ran with
+# recorded by every trial; with task and method they fix its outcome
+SETTINGS = ("seed", "backend", "duration", "max_regrasps", "regrasp_on", "error_window_mm")
+BEFORE_RECORDED = {"regrasp_on": "diverging", "error_window_mm": 0.0}  # what trials not recording a setting ran with
 
 
 def read_results(path, repair=False):

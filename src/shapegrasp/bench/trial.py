@@ -235,7 +235,8 @@ def _once(task, method, config, backend, duration, loop):
     try:
         summary = run_simulation(obj, task.target_array(), method=method, config=config, backend=scene_backend,
                                  seed=task.scene_seed, duration=duration, out=None, video=False, progress=False,
-                                 max_regrasps=max_regrasps, loop=LoopConfig(regrasp_on=regrasp_stops(regrasp_on), error_window_mm=window),
+                                 max_regrasps=max_regrasps,
+                                 loop=LoopConfig(regrasp_on=regrasp_stops(regrasp_on), error_window_mm=window),
                                  **extra)
     except NoValidGrasp as exc:
         view = _first_view(task, backend)
