@@ -620,6 +620,36 @@ def _thresholds(config, hand):
     return float(contact), float(overload)
 
 
+@dataclass
+class _Run:
+    """What one call of :func:`shape` works with besides the loop's state: the camera, the hand, the settings,
+    the log and its callback, and the camera time of the first frame (``t0``, None before it)."""
+
+    camera: object
+    hand: object
+    config: LoopConfig
+    log: ShapingLog
+    on_frame: object = None
+    t0: float = None
+
+    @property
+    def t_end(self):
+        """The loop's time limit on the camera clock (None before the first frame)."""
+        return None if self.t0 is None else self.t0 + self.config.duration
+
+    def record(self, t, frame, phase, state, m, q, force):
+        """Log one frame (camera time `t`) and pass it to ``on_frame``."""
+        row = LogRow(t=t - self.t0, phase=phase, grasp_index=len(state.grasps) - 1, error_px=m.error.tolist(),
+                     global_mse=m.global_mse, global_mse_fixed=m.global_mse_fixed, iou=m.iou,
+                     chamfer_px=m.chamfer_px, finger_rad=q.tolist(),
+                     command_rad=np.asarray(state.command, float).tolist(), force=force.tolist(),
+                     drift_px=[m.pose.dx, m.pose.dy], rotation_deg=m.pose.angle_deg,
+                     centroid_px=list(m.region.centroid))
+        self.log.append(row)
+        if self.on_frame is not None:
+            self.on_frame(row.t, frame, m.region.contour, row.to_dict())
+
+
 def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_contour=None, desired_contour=None,
           regrasp=None, on_frame=None, health_check=None, clock=time.perf_counter):
     """Approach, then shape the object; see the module docstring.
@@ -663,13 +693,14 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     state = _LoopState(task=task, controller=_Controller(config, task, n), grasps=[grasp],
                        command=np.asarray(hand.read().finger_rad, float).copy(), n=n,
                        force_unit=getattr(hand, "force_unit", "N"))
-    log = ShapingLog()
+    run = _Run(camera, hand, config, ShapingLog(), on_frame)
+    log = run.log
     timings = {"perception": 0.0, "camera": 0.0, "control": 0.0}
     eg0 = float(np.mean(grasp.difference**2))
     best = {"mse": eg0, "command": state.command.copy()}  # this grasp's best state
     best_mse = eg0  # the best of every grasp
     click = tuple(task.center)
-    last_t = t0 = None
+    last_t = None
     reason, message, contour = StopReason.TIME_LIMIT, "", None
     thresholds = {k: getattr(config, k) for k in ("tolerance_px", "settle_frames", "converge_margin", "margin_px2",
                                                   "diverge_fraction", "diverge_frames", "progress_s",
@@ -685,11 +716,11 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             t, frame = camera.read()
             c1 = clock()
             timings["camera"] += c1 - c0
-            t0 = t if t0 is None else t0
+            run.t0 = t if run.t0 is None else run.t0
             state.t = t
             dt = (t - last_t) if last_t is not None else 0.0
             last_t = t
-            m = task.measure(frame, click)
+            m = state.task.measure(frame, click)
             c2 = clock()
             timings["perception"] += c2 - c1
             contour = m.region.contour
@@ -702,7 +733,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 command = np.clip(_next_command(state, config, m, q, force, contact_force, dt), lo, hi)
                 state.command = hand.move_fingers(command)
             timings["control"] += clock() - c2
-            _record(log, on_frame, t - t0, frame, phase, state, m, q, force)
+            run.record(t, frame, phase, state, m, q, force)
             if health_check is not None:
                 health_check()
             if phase == "shape" and (state.progress_t is None
@@ -717,51 +748,20 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
                 if phase == "shape":
                     _check_shape(config, state, m, q, eg0, best, t)
             except _Stop as stop:
-                if regrasp is None or state.regrasps >= config.max_regrasps or not (
-                        stop.may_regrasp or stop.reason.value in config.regrasp_on):
-                    raise
-                if stop.reason is StopReason.DIVERGING:
-                    # back to this grasp's best state; a good shape there is kept
-                    m = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
-                                 t0, t0 + config.duration) or m
-                    contour, click = m.region.contour, m.region.centroid
-                    stop.restored = True
-                    if m.global_mse <= config.regrasp_above * eg0:
-                        stop.message += f" (there, the global error is {m.global_mse:.1f} px^2: kept, no regrasp)"
-                        raise
-                    stop.message += f" (there, the global error is {m.global_mse:.1f} px^2)"
-                elif not stop.may_regrasp and best["mse"] <= config.regrasp_above * eg0:
-                    raise  # this grasp has shaped well: no regrasp
-                if state.t - t0 > config.duration - OPEN_SECONDS:  # no time left to open, choose and close again
-                    stop.message += " (no time left for a regrasp)"
-                    raise
-                m = _open(camera, hand, state, log, on_frame, click, t0, t0 + config.duration) or m
+                m, end = _regrasp_or_end(run, state, stop, m, best, eg0, regrasp)
                 contour, click = m.region.contour, m.region.centroid
-                try:
-                    task = _regrasp(state, hand, config, regrasp, contour, m, task)
-                except _Stop as none:  # no grasp to take (the hand has not turned): back to this one's best state
-                    none.message = f"{stop.message}; then {none.message}"
-                    if np.isfinite(best["mse"]):
-                        restored = _restore(camera, hand, state, best["command"], log, on_frame, click, t0,
-                                            t0 + config.duration)
-                        if restored is not None:
-                            contour = restored.region.contour
-                            none.message += (f" (the fingers went back to this grasp's best state: global error "
-                                             f"{restored.global_mse:.1f} px^2)")
-                    else:
-                        none.message += " (this grasp never shaped the object: the fingers stay open)"
-                    raise none from None
+                if end is not None:
+                    raise end from None
                 best = {"mse": np.inf, "command": np.zeros(n)}  # each grasp diverges from its own best
                 last_t = None  # the regrasp's time is no approach step (it would jump the fingers in)
                 continue
-            if t - t0 >= config.duration:
+            if t - run.t0 >= config.duration:
                 raise _Stop(StopReason.TIME_LIMIT, f"reached the {config.duration:g} s time limit")
     except _Stop as stop:
         reason, message = stop.reason, stop.message
         if reason is StopReason.DIVERGING and not stop.restored:  # back to the best state
             # seen (or held), and watch it settle
-            restored = _restore(camera, hand, state, _restore_target(config, state, best), log, on_frame, click,
-                                t0, t0 + config.duration if t0 is not None else None)
+            restored = _restore(run, state, _restore_target(config, state, best), click)
             if restored is not None:
                 contour = restored.region.contour
                 message += f" (there, the global error is {restored.global_mse:.1f} px^2)"
@@ -783,22 +783,58 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     return ShapingResult(reason, message, log, contour, state.grasps, eg0, best_mse, thresholds, timings)
 
 
+def _regrasp_or_end(run, state, stop, m, best, eg0, regrasp):
+    """What follows `stop`: a regrasp, or the end of the run.
+
+    A regrasp follows when one is given and allowed (``max_regrasps``), and
+    the stop may be replaced by one (``may_regrasp``, or its reason is in
+    ``regrasp_on``). A ``diverging`` stop first goes back to this grasp's
+    best state, and a shape there at or below ``regrasp_above`` of the start
+    is kept; so is any other shape that was, at its best. The fingers then
+    open, and a new grasp is chosen on the contour the object relaxed to.
+
+    Returns ``(measurement, end)``: the last frame measured, and None when
+    the new grasp's approach begins, or the stop that ends the run (`stop`
+    itself, or the regrasp's own when it found no grasp).
+    """
+    config = run.config
+    if regrasp is None or state.regrasps >= config.max_regrasps or not (
+            stop.may_regrasp or stop.reason.value in config.regrasp_on):
+        return m, stop
+    if stop.reason is StopReason.DIVERGING:
+        # back to this grasp's best state; a good shape there is kept
+        m = _restore(run, state, _restore_target(config, state, best), m.region.centroid) or m
+        stop.restored = True
+        if m.global_mse <= config.regrasp_above * eg0:
+            stop.message += f" (there, the global error is {m.global_mse:.1f} px^2: kept, no regrasp)"
+            return m, stop
+        stop.message += f" (there, the global error is {m.global_mse:.1f} px^2)"
+    elif not stop.may_regrasp and best["mse"] <= config.regrasp_above * eg0:
+        return m, stop  # this grasp has shaped well: no regrasp
+    if state.t - run.t0 > config.duration - OPEN_SECONDS:  # no time left to open, choose and close again
+        stop.message += " (no time left for a regrasp)"
+        return m, stop
+    m = _open(run, state, m.region.centroid) or m
+    try:
+        _regrasp(state, run.hand, config, regrasp, m.region.contour, m)
+    except _Stop as none:  # no grasp to take (the hand has not turned): back to this one's best state
+        none.message = f"{stop.message}; then {none.message}"
+        if np.isfinite(best["mse"]):
+            restored = _restore(run, state, best["command"], m.region.centroid)
+            if restored is not None:
+                m = restored
+                none.message += (f" (the fingers went back to this grasp's best state: global error "
+                                 f"{restored.global_mse:.1f} px^2)")
+        else:
+            none.message += " (this grasp never shaped the object: the fingers stay open)"
+        return m, none
+    return m, None
+
+
 RESTORE_SECONDS = 1.0  # (s) watched after going back to the best state
 OPEN_SECONDS = 0.5  # (s) watched at least as the fingers open before a regrasp (the fake sponge relaxes in 0.08 s)
 OPEN_MAX_SECONDS = 2.0  # (s) at most, waiting for them to reach open
 OPEN_TOLERANCE_RAD = 0.05
-
-
-def _record(log, on_frame, t, frame, phase, state, m, q, force):
-    row = LogRow(t=t, phase=phase, grasp_index=len(state.grasps) - 1, error_px=m.error.tolist(),
-                 global_mse=m.global_mse, global_mse_fixed=m.global_mse_fixed, iou=m.iou,
-                 chamfer_px=m.chamfer_px, finger_rad=q.tolist(),
-                 command_rad=np.asarray(state.command, float).tolist(), force=force.tolist(),
-                 drift_px=[m.pose.dx, m.pose.dy], rotation_deg=m.pose.angle_deg,
-                 centroid_px=list(m.region.centroid))
-    log.append(row)
-    if on_frame is not None:
-        on_frame(t, frame, m.region.contour, row.to_dict())
 
 
 def _restore_target(config, state, best):
@@ -806,35 +842,37 @@ def _restore_target(config, state, best):
     return best["command"] if config.restore == "best" else np.asarray(state.command, float).copy()
 
 
-def _restore(camera, hand, state, command, log, on_frame, click, t0, t_end=None):
+def _restore(run, state, command, click):
     """Command the best state's fingers and log the frames while they get there (at most ``RESTORE_SECONDS``,
-    never past the loop's time limit `t_end`); the last measurement, or None."""
-    state.command = hand.move_fingers(command)
-    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "restore", RESTORE_SECONDS, RESTORE_SECONDS)
+    never past the loop's time limit); the last measurement, or None."""
+    state.command = run.hand.move_fingers(command)
+    return _watch(run, state, click, "restore", RESTORE_SECONDS, RESTORE_SECONDS)
 
 
-def _open(camera, hand, state, log, on_frame, click, t0, t_end=None):
+def _open(run, state, click):
     """Open the fingers before a regrasp and log the object springing back: at least ``OPEN_SECONDS``, then
     until every finger is within ``OPEN_TOLERANCE_RAD`` of open (at most ``OPEN_MAX_SECONDS``, never past
-    `t_end`). The next grasp is chosen on the contour the object relaxes to. The last measurement, or None."""
-    state.command = hand.move_fingers(np.zeros(state.n))
-    return _watch(camera, hand, state, log, on_frame, click, t0, t_end, "open", OPEN_SECONDS, OPEN_MAX_SECONDS,
+    the loop's time limit). The next grasp is chosen on the contour the object relaxes to. The last measurement,
+    or None."""
+    state.command = run.hand.move_fingers(np.zeros(state.n))
+    return _watch(run, state, click, "open", OPEN_SECONDS, OPEN_MAX_SECONDS,
                   lambda q: bool(np.all(np.abs(q - state.command) <= OPEN_TOLERANCE_RAD)))
 
 
-def _watch(camera, hand, state, log, on_frame, click, t0, t_end, phase, min_s, max_s, done=lambda q: True):
+def _watch(run, state, click, phase, min_s, max_s, done=lambda q: True):
     """Log frames with the fingers on their command: `min_s` at least, then until ``done(finger_rad)``, at
-    most `max_s` and never past `t_end`; the last measurement, or None."""
+    most `max_s` and never past the loop's time limit; the last measurement, or None."""
+    t_end = run.t_end
     last, start = None, None
     try:
         while True:
-            t, frame = camera.read()
+            t, frame = run.camera.read()
             start = t if start is None else start
             state.t = t
             m = state.task.measure(frame, click)
-            hs = hand.read()
+            hs = run.hand.read()
             q = np.asarray(hs.finger_rad, float)
-            _record(log, on_frame, t - t0, frame, phase, state, m, q, np.asarray(hs.force, float))
+            run.record(t, frame, phase, state, m, q, np.asarray(hs.force, float))
             last, click = m, m.region.centroid
             if (t - start >= min_s and done(q)) or t - start >= max_s or (t_end is not None and t >= t_end):
                 return last
@@ -963,11 +1001,13 @@ def _check_shape(config, state, m, q, eg0, best, t):
                 may_regrasp=True)
 
 
-def _regrasp(state, hand, config, regrasp, contour, m, task):
-    """Select again on the contour the object has relaxed to (the fingers open), then close again."""
+def _regrasp(state, hand, config, regrasp, contour, m):
+    """Select again on the contour the object has relaxed to (the fingers open), then close again: the new
+    grasp's task, controller and approach go into `state`."""
     from .errors import NoValidGrasp
 
     state.regrasps += 1
+    task = state.task
     carried = m.pose.apply(task.desired)
     try:
         grasp, paths = regrasp(contour, carried)
@@ -983,4 +1023,3 @@ def _regrasp(state, hand, config, regrasp, contour, m, task):
     state.touching = np.zeros(state.n, bool)
     state.at_end = np.zeros(state.n, bool)
     state.settled = state.stalled = state.diverging = 0
-    return new
