@@ -60,3 +60,29 @@ def test_bad_gains(kwargs):
 def test_bad_dt():
     with pytest.raises(InvalidInput, match="dt"):
         PID().update(1.0, 0.0)
+
+
+def _servo(gains, steps=300, noise_px=0.7, seed=0):
+    """Run the Jacobian controller on a noisy linear plant ``y = y0 + J q`` whose fingers lag the commands
+    (first order, 0.1 s) as a position-controlled hand's do; the final ``|y|`` of the finger rows."""
+    from shapegrasp.control import JacobianController
+
+    rng = np.random.default_rng(seed)
+    true = -np.array([[350.0, 40.0, 0.0], [30.0, 420.0, 20.0], [0.0, 50.0, 300.0]])
+    y0 = np.array([7.0, 6.0, 9.0])
+    jc = JacobianController(-300.0 * np.eye(3), gains)  # the model's guess, not the plant's own
+    command = q = np.zeros(3)
+    for _ in range(steps):
+        y = y0 + true @ q + rng.normal(0.0, noise_px, 3)
+        command = command + jc.speeds(y, q, DT) * DT
+        q = q + (command - q) * DT / 0.1
+    return np.abs(y0 + true @ q)
+
+
+def test_jacobian_servo_reaches_the_target_under_pixel_noise():
+    from shapegrasp.control import JacobianGains
+
+    # its updates wait for the fingers to move min_step: over one frame pixel noise would be most of dy
+    assert _servo(JacobianGains()).max() < 1.0
+    # updating on every frame's sub-pixel move (the old min_step) shrinks J until its damped steps stop the fingers
+    assert _servo(JacobianGains(min_step=1e-4)).max() > 2.0

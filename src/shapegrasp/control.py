@@ -117,14 +117,17 @@ class JacobianGains:
     output_limit, open_fraction : float
         Closing and opening speed limits, as for the PID (rad/s).
     min_step : float
-        Smallest command change that updates the Jacobian (rad).
+        How far the commands must have moved since the last update before
+        the Jacobian is updated again (rad; about 3 px of fingertip travel).
+        On the fake benchmark (``reach``, seed 0's 100 tasks) 0.005-0.02
+        halved 51-53; updating every frame (the old 1e-4) halved 28.
     """
 
     gain: float = 1.5
     damping: float = 20.0
     output_limit: float = 0.12
     open_fraction: float = 0.5
-    min_step: float = 1e-4
+    min_step: float = 0.01
 
     def __post_init__(self):
         for name, value in asdict(self).items():
@@ -143,9 +146,13 @@ class JacobianController:
     The error vector ``y`` (the fingers' errors and the global contour error
     sampled around the object, px) is modelled as linear in the finger
     commands ``q`` (rad): ``dy = J dq``. ``J`` starts from a model (each
-    finger moves the contour where it touches) and is corrected every frame
-    by Broyden's rank-one update ``J += (dy - J dq) dq^T / (dq^T dq)``, as in
-    visual servoing of deformable objects. The command moves along the
+    finger moves the contour where it touches) and is corrected by Broyden's
+    rank-one update ``J += (dy - J dq) dq^T / (dq^T dq)``, as in visual
+    servoing of deformable objects, each time the commands have moved by
+    more than ``min_step`` since the last update (``dq`` and ``dy`` are
+    taken over that whole move: over a single frame the fingers move a
+    fraction of a pixel, the error's pixel noise is most of ``dy``, and the
+    updates shrank ``J`` until its damped steps stopped the fingers). The command moves along the
     damped Gauss-Newton step ``-(J^T J + damping^2 I)^-1 J^T y``, a fraction
     ``gain`` of it per second, within the speed limits.
 
@@ -170,14 +177,16 @@ class JacobianController:
         g = self.gains
         y = np.asarray(y, float)
         q = np.asarray(q, float)
-        if self._last is not None:
+        if self._last is None:
+            self._last = (y, q)
+        else:
             dq = q - self._last[1]
             if float(dq @ dq) > g.min_step**2:
                 dy = y - self._last[0]
                 j = self.jacobian
                 self.jacobian = j + np.outer(dy - j @ dq, dq) / float(dq @ dq)
                 self.updates += 1
-        self._last = (y, q)
+                self._last = (y, q)
         j = self.jacobian
         step = -np.linalg.solve(j.T @ j + g.damping**2 * np.eye(j.shape[1]), j.T @ y)
         return np.clip(g.gain * step, -g.open_fraction * g.output_limit, g.output_limit)
