@@ -193,3 +193,13 @@ def test_the_kernel_cache_is_found_after_a_call():
 
     kernels.polygon_area(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]))
     assert kernels.cached() is True
+
+
+@pytest.mark.parametrize("argv", [["simulate", "--backend", "fake", "--controller", "foo"], ["simulate", "--seed", "abc"],
+                                  ["select", "x.png", "--point", "1"]])
+def test_a_usage_error_with_json_is_also_a_json_object(capsys, argv):
+    code, out, err = run(capsys, *argv, "--json")
+    assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert json.loads(out) == {"error": err.strip().split(": error: ", 1)[1], "exit": 2}
+    code, out, err = run(capsys, *argv)  # without --json, stdout stays empty
+    assert code == 2 and out == "" and err.count("\n") == 1

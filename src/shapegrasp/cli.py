@@ -20,11 +20,21 @@ EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
 COMPILING_COMMANDS = ("select", "setup", "simulate", "run", "demo", "bench")  # they call the compiled kernels
 
 
+class _UsageExit(SystemExit):
+    """argparse's usage error (exit code ``EXIT_BAD_INPUT``); its one `line` has gone to stderr."""
+
+    def __init__(self, line):
+        super().__init__(EXIT_BAD_INPUT)
+        self.line = line
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors on one line."""
 
     def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+        line = f"{self.prog}: error: {message} (see '{self.prog} --help')"
+        self._print_message(line + "\n", sys.stderr)
+        raise _UsageExit(line)
 
 
 def _pair(text, name, count):
@@ -553,9 +563,15 @@ def main(argv=None):
     # MuJoCo's solver notes go to the summary ("mujoco_warnings"), not the terminal
     logging.getLogger("shapegrasp.mujoco").setLevel(logging.ERROR)
     parser = build_parser()
-    args = parser.parse_args(_join_negative_lists(sys.argv[1:] if argv is None else list(argv)))
-    if getattr(args, "out", None) is not None and not str(args.out).strip():
-        parser.error("--out must name a folder, got ''")
+    argv = _join_negative_lists(sys.argv[1:] if argv is None else list(argv))
+    try:
+        args = parser.parse_args(argv)
+        if getattr(args, "out", None) is not None and not str(args.out).strip():
+            parser.error("--out must name a folder, got ''")
+    except _UsageExit as exc:
+        if "--json" in argv:  # a script reading --json gets an object for a usage error too
+            print(json.dumps({"error": exc.line.split(": error: ", 1)[-1], "exit": exc.code}))
+        raise
     message = None
     if args.command in COMPILING_COMMANDS and not kernels.cached():  # a fresh install: say why nothing shows
         print("shapegrasp: compiling the selection's kernels for this machine, once (15-20 s)...", file=sys.stderr)

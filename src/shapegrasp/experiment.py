@@ -95,8 +95,8 @@ def make_scene(backend, soft, sim_config, seed, hand_pose=None, hand="barrett"):
         return MujocoScene(soft, sim_config, rng=seed, hand_pose=hand_pose, hand=hand)
     if backend == "fake":
         if hand != "barrett":
-            raise InvalidInput(f"the fake backend models the Barrett hand only; use backend='mujoco' with "
-                               f"hand={hand!r}")
+            raise InvalidInput(f"the fake back end models the Barrett hand only: the {hand} hand needs the MuJoCo "
+                               f"one (backend='mujoco', --backend mujoco)")
         from .fakesim import FakeScene
 
         return FakeScene(soft, sim_config, rng=seed, hand_pose=hand_pose)

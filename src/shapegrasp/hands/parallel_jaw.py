@@ -29,8 +29,8 @@ class ParallelJaw(HandModel):
     TRAVEL_MM = (2.0, 40.0)  # (mm) pad surface from the palm centre: closed .. open
 
     def find_grasps(self, peak_bins, peak_delta_r, n_bins, *, tolerance_deg, min_spread_deg, max_grasps):
-        raise InvalidInput("the paper's method is defined for the Barrett hand; use method='reach' with "
-                           "hand='parallel-jaw'")
+        raise InvalidInput("the paper's method is defined for the Barrett hand; with the parallel-jaw hand use "
+                           "method='reach' (--method reach)")
 
     def config_bounds(self, min_spread_deg=0.0):
         return {"yaw_deg": (-180.0, 180.0)}
