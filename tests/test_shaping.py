@@ -424,3 +424,9 @@ def test_a_regrasp_on_an_object_slid_off_the_palm_centre_finds_no_grasp_instead_
     desired = parse_target(DEFAULT_TARGET, slid, slid.mean(axis=0))
     with pytest.raises(NoValidGrasp, match="slid off the palm centre"):
         _regrasp_in_scene(scene, hands.load("barrett"), slid, desired, {"step_deg": None, "min_spread_deg": 90.0})
+    # MuJoCo, task seed 23, t015 (Jacobian controller): the desired contour, carried with the object's tracked
+    # pose, no longer surrounded the object's centre ("the centre ... is not inside the desired contour")
+    desired = parse_target(DEFAULT_TARGET, region.contour, region.centroid)
+    with pytest.raises(NoValidGrasp, match="no longer surrounds the object's centre"):
+        _regrasp_in_scene(scene, hands.load("barrett"), region.contour, desired + np.array([200.0, 0.0]),
+                          {"step_deg": None, "min_spread_deg": 90.0})

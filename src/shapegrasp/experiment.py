@@ -517,6 +517,9 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
         raise NoValidGrasp("the object has slid off the palm centre: no grasp of the hand's reaches it from here",
                            "unreachable")
     center, _ = principal_pose(contour)  # the area centroid (a mean of the vertices is biased by their spacing)
+    if not contains(np.asarray(carried, float), center):  # the polar profiles need their origin inside both
+        raise NoValidGrasp("the desired contour, carried with the object, no longer surrounds the object's centre: "
+                           "no grasp can be chosen from here", "unreachable")
     reach_px = np.hypot(*(np.asarray(contour) - scene.palm_center_px).T).max()
     if preshape:
         scene.hand.move_fingers(clear_angles(reach_px / scene.px_per_mm))
