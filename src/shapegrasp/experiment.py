@@ -529,15 +529,18 @@ def _regrasp_in_scene(scene, model, contour, carried, selection, tried=(), presh
         if reach_px >= clear_px:
             raise NoValidGrasp("the object reaches past the open fingers: turning the hand would sweep them through "
                                "it", "unreachable")
-    grasp = select_grasp(contour, carried, center=center, hand=model, method="reach", px_per_mm=scene.px_per_mm,
-                         palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
-                         min_spread_deg=selection["min_spread_deg"], max_grasps=REGRASP_RANKED)
-    config = _untried(grasp, tried, model)
-    if config is None:
-        raise NoValidGrasp("every reachable configuration near the ranking's best has been tried", "unreachable")
-    if config is not grasp.config:
-        grasp = grasp_at(contour, carried, center=center, config=config, hand=model, px_per_mm=scene.px_per_mm,
-                         palm_center=scene.palm_center_px)
+    try:  # the contours are the scene's, not a user's: one the selection refuses leaves no grasp to take
+        grasp = select_grasp(contour, carried, center=center, hand=model, method="reach", px_per_mm=scene.px_per_mm,
+                             palm_center=scene.palm_center_px, step_deg=selection["step_deg"],
+                             min_spread_deg=selection["min_spread_deg"], max_grasps=REGRASP_RANKED)
+        config = _untried(grasp, tried, model)
+        if config is None:
+            raise NoValidGrasp("every reachable configuration near the ranking's best has been tried", "unreachable")
+        if config is not grasp.config:
+            grasp = grasp_at(contour, carried, center=center, config=config, hand=model, px_per_mm=scene.px_per_mm,
+                             palm_center=scene.palm_center_px)
+    except InvalidInput as exc:
+        raise NoValidGrasp(f"no grasp can be chosen on the object's current contour: {exc}", "unreachable") from None
     scene.settle(REGRASP_OPEN_SECONDS)
     yaw, spread = _world_pose(grasp.config)
     scene.hand.set_yaw(yaw)
