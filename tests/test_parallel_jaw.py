@@ -82,7 +82,7 @@ def test_jaw_interface_and_bad_input():
                    hand="parallel-jaw")
     with pytest.raises(InvalidInput, match="Barrett hand only"):
         run_simulation(hand="parallel-jaw", method="paper", duration=0.5, material=COARSE, video=False)
-    with pytest.raises(InvalidInput, match="fake backend"):
+    with pytest.raises(InvalidInput, match="fake back end models the Barrett hand only"):
         run_simulation(hand="parallel-jaw", backend="fake", duration=0.5, material=COARSE, video=False)
 
 
