@@ -25,7 +25,10 @@ Two bounds are printed, per target family:
 
 A task is "halvable" when its bound is at most half its initial error. With
 a benchmark's ``results.jsonl`` (``shapegrasp bench --out DIR``) the script
-also counts how many of the halvable tasks that run halved.
+also counts how many of the halvable tasks that run halved, and how many it
+halved in all: a run can halve a task the bound calls unhalvable, because
+the model's Gaussian dents are not the scene's own (on task seed 0, 3 of
+the 56 that ``reach`` halves; README).
 
 Run: .venv/bin/python benchmarks/bench_bound.py [N_TASKS] [TASK_SEED] [RESULTS_JSONL]
 (defaults 100 tasks, task seed 0, as ``shapegrasp bench``; about 1 min).
@@ -146,14 +149,14 @@ def main(n_tasks=100, task_seed=0, results=None):
     for row in rows:
         families[row[1]].append(row)
     print("| family | tasks | halvable anywhere | halvable at the BH-262's touches |" +
-          (" of those, halved by the run |" if done else ""))
-    print("| --- | --- | --- | --- |" + (" --- |" if done else ""))
+          (" of those, halved by the run | halved by the run, all |" if done else ""))
+    print("| --- | --- | --- | --- |" + (" --- | --- |" if done else ""))
     for name in sorted(families) + ["all"]:
         group = rows if name == "all" else families[name]
         hand_ok = [r for r in group if r[3] <= 0.5]
         line = f"| {name} | {len(group)} | {sum(r[2] <= 0.5 for r in group)} | {len(hand_ok)} |"
         if done:
-            line += f" {sum(bool(r[4]) for r in hand_ok)} |"
+            line += f" {sum(bool(r[4]) for r in hand_ok)} | {sum(bool(r[4]) for r in group)} |"
         print(line)
 
 
