@@ -285,3 +285,16 @@ def test_a_barrett_regrasp_opens_the_fingers_and_watches_before_choosing(tmp_pat
     assert np.abs(q[opening[-1]]).max() <= 0.05 or opening.size >= 55  # open, or the 2 s cap
     assert (index[opening[-1] + 1:] == 1).all()
     assert s["best_global_mse"] < s["initial_global_mse"]
+
+
+def test_the_slabs_support_height_is_a_setting():
+    from shapegrasp.simulation import TIP_ABOVE_MIDPLANE, SimConfig, build_scene
+
+    obj = soft_objects.load("sponge-disk", **COARSE)
+    default = build_scene(obj, SimConfig(), rng=0)[1]
+    lower = build_scene(obj, SimConfig(tip_above_midplane=TIP_ABOVE_MIDPLANE + 0.004), rng=0)[1]
+    assert default["mid_z"] - lower["mid_z"] == pytest.approx(0.004)  # the blocks 4 mm lower
+    assert default["top_z"] - lower["top_z"] == pytest.approx(0.004)
+    for bad in (-0.001, 0.05, "0.01", True):
+        with pytest.raises(InvalidInput, match=r"tip_above_midplane must be in \[0, 0.03\] m"):
+            SimConfig(tip_above_midplane=bad)

@@ -18,7 +18,7 @@ fingers and pedestal.
 
 The support height (the paper's blocks) comes from the real kinematics
 (:mod:`shapegrasp.kinematics.bh8`): the slab's mid-plane is
-``TIP_ABOVE_MIDPLANE`` below the fingertip of the contact pose, the
+``SimConfig.tip_above_midplane`` (``TIP_ABOVE_MIDPLANE``, 11 mm) below the fingertip of the contact pose, the
 proximal angle ``bh8.CONTACT_ANGLE_DEG`` (68 deg) at which the bent
 fingertip (Barrett's frame kT) is 35 mm from its anchor. F1 and F2, whose
 lines pass off the palm centre, meet the side further in and lower (about
@@ -91,6 +91,13 @@ class SimConfig:
         Standard deviation of the camera's sensor noise (grey levels).
     placement_jitter : float
         Random offset of the object's initial position, each axis (m).
+    tip_above_midplane : float
+        How far the slab's mid-plane sits below the contact pose's fingertip
+        (m, 0-0.03; the height of the paper's blocks under the object). At
+        the default 11 mm F3 touches 4-9 mm above the mid-plane and F1 and F2
+        2-3 mm; on MuJoCo benchmark tasks they slide below it as they push
+        and wedge the sponge up, and 13-17 mm halved more tasks but moves
+        F3 to a 20 mm slab's top edge (README).
     """
 
     timestep: float = 0.005
@@ -104,6 +111,7 @@ class SimConfig:
     solver_iterations: int = None
     pixel_noise: float = 2.0
     placement_jitter: float = 0.001
+    tip_above_midplane: float = TIP_ABOVE_MIDPLANE
 
     def __post_init__(self):
         if not 0.0005 <= self.timestep <= 0.01:
@@ -112,6 +120,8 @@ class SimConfig:
             raise InvalidInput(f"frame_rate must be in [1, 120] Hz, got {self.frame_rate!r}")
         if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
             raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
+        if not (isinstance(self.tip_above_midplane, (int, float)) and 0.0 <= self.tip_above_midplane <= 0.03):
+            raise InvalidInput(f"tip_above_midplane must be in [0, 0.03] m, got {self.tip_above_midplane!r}")
         if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
             raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
 
@@ -173,7 +183,7 @@ def build_scene(obj, config=SimConfig(), rng=None, hand="barrett"):
         raise InvalidInput(f"misalign_deg turns the BH-262's F1, F2, F3; it must be (0, 0, 0) with the {hand} hand, "
                            f"got {tuple(config.misalign_deg)!r}")
     root = ET.parse(rig.xml).getroot()
-    mid_z = _tip_height(CONTACT_ANGLE) - TIP_ABOVE_MIDPLANE
+    mid_z = _tip_height(CONTACT_ANGLE) - config.tip_above_midplane
     top_z = mid_z + obj.thickness / 2
     camera_z = top_z + config.camera_height
     offset = rng.uniform(-1.0, 1.0, 2) * config.placement_jitter
