@@ -97,7 +97,10 @@ class SimConfig:
         the default 11 mm F3 touches 4-9 mm above the mid-plane and F1 and F2
         2-3 mm; on MuJoCo benchmark tasks they slide below it as they push
         and wedge the sponge up, and 13-17 mm halved more tasks but moves
-        F3 to a 20 mm slab's top edge (README).
+        F3 to a 20 mm slab's top edge (README). MuJoCo only: the fake back
+        end (:mod:`shapegrasp.fakesim`) is a top view with no heights, and
+        takes only the camera's, the noise's, the placement's and the
+        misalignment's settings from a ``SimConfig``.
     """
 
     timestep: float = 0.005
