@@ -34,6 +34,7 @@ Run: .venv/bin/python benchmarks/bench_bound.py [N_TASKS] [TASK_SEED] [RESULTS_J
 (defaults 100 tasks, task seed 0, as ``shapegrasp bench``; about 1 min).
 """
 
+import argparse
 import collections
 import itertools
 import json
@@ -45,6 +46,7 @@ from scipy.optimize import lsq_linear
 
 from shapegrasp import hands
 from shapegrasp.bench.tasks import load_object, make_tasks
+from shapegrasp.errors import InvalidInput
 from shapegrasp.experiment import SETTLE_SECONDS, make_scene, parse_target
 from shapegrasp.fakesim import FakeConfig
 from shapegrasp.polar import polar_profile
@@ -119,16 +121,41 @@ def bound_hand(D, sigma_deg, contour, center, palm, px_per_mm, model):
     return best
 
 
+def read_results(path, tasks, task_seed):
+    """``{task id: success}`` of one method's trials in a bench run's ``results.jsonl``, checked against the
+    task set (the same seed, every task, one method); raises ValueError naming what does not match."""
+    records = []
+    with open(path) as fh:
+        lines = fh.read().splitlines()
+    for number, line in enumerate(lines, 1):
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            if number == len(lines):  # a torn last line (a killed run), as `shapegrasp bench --resume` drops it
+                continue
+            raise ValueError(f"{path}: line {number} is not a JSON record") from None
+    if not records or not all(isinstance(r, dict) and {"task", "seed", "method", "success"} <= set(r)
+                              for r in records):
+        raise ValueError(f"{path} is not a `shapegrasp bench` results.jsonl (no trial records)")
+    seeds, methods = {r["seed"] for r in records}, {r["method"] for r in records}
+    if seeds != {task_seed}:
+        raise ValueError(f"{path} holds trials of task seed {sorted(seeds)}, not {task_seed}")
+    if len(methods) != 1:
+        raise ValueError(f"{path} holds the methods {sorted(methods)}: run the bound against one method's trials")
+    done = {r["task"]: bool(r["success"]) for r in records}
+    missing = [t.id for t in tasks if t.id not in done]
+    if missing:
+        raise ValueError(f"{path} has no trial of {len(missing)} of the {len(tasks)} tasks (first: {missing[0]}); "
+                         f"pass the N_TASKS the run was made with")
+    return done
+
+
 def main(n_tasks=100, task_seed=0, results=None):
     model = hands.load("barrett")
-    done = {}
-    if results:
-        with open(results) as fh:
-            done = {r["task"]: r["success"] for r in map(json.loads, fh)}
+    tasks = [t for t in make_tasks(n_tasks, task_seed) if not t.scene_overrides]
+    done = read_results(results, tasks, task_seed) if results else {}
     rows = []
-    for task in make_tasks(n_tasks, task_seed):
-        if task.scene_overrides:  # fake-scene settings the bound does not model
-            continue
+    for task in tasks:
         scene = make_scene("fake", load_object(task.object), FakeConfig(), task.scene_seed)
         scene.settle(SETTLE_SECONDS)
         contour = np.asarray(scene.contour_px(), float)
@@ -160,6 +187,25 @@ def main(n_tasks=100, task_seed=0, results=None):
         print(line)
 
 
+def _count(text):
+    if not text.isdigit() or int(text) < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got '{text}'")
+    return int(text)
+
+
+def _seed(text):
+    if not text.isdigit():
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got '{text}'")
+    return int(text)
+
+
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    main(int(args[0]) if args else 100, int(args[1]) if len(args) > 1 else 0, args[2] if len(args) > 2 else None)
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("n_tasks", nargs="?", type=_count, default=100, help="tasks (as `shapegrasp bench --tasks`)")
+    parser.add_argument("task_seed", nargs="?", type=_seed, default=0, help="task seed (as `--seed`)")
+    parser.add_argument("results", nargs="?", help="a bench run's results.jsonl of one method on those tasks")
+    args = parser.parse_args()
+    try:
+        main(args.n_tasks, args.task_seed, args.results)
+    except (OSError, ValueError, InvalidInput) as exc:
+        sys.exit(f"bench_bound.py: error: {exc}")

@@ -569,7 +569,8 @@ def main(argv=None):
         if getattr(args, "out", None) is not None and not str(args.out).strip():
             parser.error("--out must name a folder, got ''")
     except _UsageExit as exc:
-        if "--json" in argv:  # a script reading --json gets an object for a usage error too
+        if any(len(a) > 3 and "--json".startswith(a) for a in argv):  # --json (or argparse's --js, --jso): a
+            # script reading --json gets an object for a usage error too
             print(json.dumps({"error": exc.line.split(": error: ", 1)[-1], "exit": exc.code}))
         raise
     message = None

@@ -263,6 +263,9 @@ def run_simulation(
         paper's contacts (:func:`shapegrasp.kinematics.bh8.align`).
     loop : LoopConfig, optional
     sim_config : SimConfig, optional
+        The MuJoCo scene's settings. The fake back end takes only the
+        camera's, the noise's, the placement's and the misalignment's from
+        it (it has no heights: ``tip_above_midplane`` does not apply).
     step_deg, tolerance_deg, min_spread_deg : float
         Selection settings.
     max_regrasps : int
@@ -338,7 +341,8 @@ def run_simulation(
             alignment=alignment_info | {"misalign_deg": list(sim_config.misalign_deg)},
             px_per_mm=scene.px_per_mm, palm_center_px=list(scene.palm_center_px),
             settings={"loop": loop.to_dict(), "timestep": sim_config.timestep, "frame_rate": sim_config.frame_rate,
-                      "frame_size": list(scene.frame_size)},
+                      "frame_size": list(scene.frame_size),
+                      **({"tip_above_midplane": sim_config.tip_above_midplane} if backend == "mujoco" else {})},
             selection={"step_deg": grasp.settings.get("step_deg"), "tolerance_deg": tolerance_deg,
                        "min_spread_deg": min_spread_deg, "hand": grasp.hand, "method": grasp.method,
                        "px_per_mm": scene.px_per_mm, "palm_center": list(scene.palm_center_px),

@@ -37,6 +37,7 @@ along world x and image y along world -y, so an image angle
 
 import contextlib
 import logging
+import numbers
 import os
 import time
 import xml.etree.ElementTree as ET
@@ -123,8 +124,12 @@ class SimConfig:
             raise InvalidInput(f"frame_rate must be in [1, 120] Hz, got {self.frame_rate!r}")
         if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
             raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
-        if not (isinstance(self.tip_above_midplane, (int, float)) and 0.0 <= self.tip_above_midplane <= 0.03):
-            raise InvalidInput(f"tip_above_midplane must be in [0, 0.03] m, got {self.tip_above_midplane!r}")
+        tip = self.tip_above_midplane
+        if not (isinstance(tip, numbers.Real) and not isinstance(tip, bool)):
+            raise InvalidInput(f"tip_above_midplane must be a number of metres in [0, 0.03], got {tip!r}")
+        if not 0.0 <= tip <= 0.03:
+            raise InvalidInput(f"tip_above_midplane must be in [0, 0.03] m, got {tip!r}")
+        object.__setattr__(self, "tip_above_midplane", float(tip))
         if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
             raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
 
