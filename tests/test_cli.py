@@ -195,8 +195,8 @@ def test_the_kernel_cache_is_found_after_a_call():
     assert kernels.cached() is True
 
 
-@pytest.mark.parametrize("argv", [["simulate", "--backend", "fake", "--controller", "foo"], ["simulate", "--seed", "abc"],
-                                  ["select", "x.png", "--point", "1"]])
+@pytest.mark.parametrize("argv", [["simulate", "--backend", "fake", "--controller", "foo"],
+                                  ["simulate", "--seed", "abc"], ["select", "x.png", "--point", "1"]])
 def test_a_usage_error_with_json_is_also_a_json_object(capsys, argv):
     code, out, err = run(capsys, *argv, "--json")
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err

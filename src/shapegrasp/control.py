@@ -152,8 +152,8 @@ class JacobianController:
     more than ``min_step`` since the last update (``dq`` and ``dy`` are
     taken over that whole move: over a single frame the fingers move a
     fraction of a pixel, the error's pixel noise is most of ``dy``, and the
-    updates shrank ``J`` until its damped steps stopped the fingers). The command moves along the
-    damped Gauss-Newton step ``-(J^T J + damping^2 I)^-1 J^T y``, a fraction
+    updates shrank ``J`` until its damped steps stopped the fingers). The
+    command moves along the damped Gauss-Newton step ``-(J^T J + damping^2 I)^-1 J^T y``, a fraction
     ``gain`` of it per second, within the speed limits.
 
     Parameters

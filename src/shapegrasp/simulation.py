@@ -18,9 +18,10 @@ fingers and pedestal.
 
 The support height (the paper's blocks) comes from the real kinematics
 (:mod:`shapegrasp.kinematics.bh8`): the slab's mid-plane is
-``SimConfig.tip_above_midplane`` (``TIP_ABOVE_MIDPLANE``, 11 mm) below the fingertip of the contact pose, the
-proximal angle ``bh8.CONTACT_ANGLE_DEG`` (68 deg) at which the bent
-fingertip (Barrett's frame kT) is 35 mm from its anchor. F1 and F2, whose
+``SimConfig.tip_above_midplane`` (``TIP_ABOVE_MIDPLANE``, 11 mm) below the
+fingertip of the contact pose, the proximal angle ``bh8.CONTACT_ANGLE_DEG``
+(68 deg) at which the bent fingertip (Barrett's frame kT) is 35 mm from its
+anchor. F1 and F2, whose
 lines pass off the palm centre, meet the side further in and lower (about
 88 mm above the knuckle plane at 18 mm from the pivot). The mid-plane sits
 11 mm below F3's kT, so that the rounded fingertips (whose contact with a
