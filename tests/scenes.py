@@ -229,3 +229,99 @@ def make_shaded_scene(rng=None, size=(240, 320)):
     k = rng.integers(len(xs))
     de = float(np.linalg.norm(_bgr_to_lab(obj) - _bgr_to_lab(table)))
     return Scene(image, truth.astype(bool), (int(xs[k]), int(ys[k])), "shaded", shape, de, float(noise))
+
+
+def make_cluttered_scene(rng=None, size=(240, 320)):
+    """A round, shaded object in front of clutter: the photos' fruit, generated (``Scene.kind`` ``"cluttered"``).
+
+    The object is star-shaped about its centre: a disk, an ellipse or a lobed blob (a few harmonics, like an
+    apple's bumps). It is shaded as a dome lit from one side (as ``make_shaded_scene``'s), with a grey flare,
+    on a background of two dim, textured colours (a wall above a table) with a cast shadow beside its dark
+    side. One to three strips (a pencil, a card) lie behind it, partly hidden, some of the object's own hue.
+    The image is blurred (sigma 0.7-2 px, the optics) before sensor noise (sigma 1-4). The click is on the lit
+    side, away from the edge; the truth is the silhouette, holes filled.
+    """
+    rng = np.random.default_rng(rng)
+    h, w = size
+    scale = 4
+    shape = ("disk", "ellipse", "blob")[rng.integers(3)]
+    while True:
+        obj = rng.integers(40, 256, 3).astype(float)
+        if np.ptp(obj) > 80:
+            break
+    obj_lab = _bgr_to_lab(obj)
+
+    def dim_colour():
+        while True:
+            lab = np.array([rng.uniform(15, 60), rng.uniform(-25, 25), rng.uniform(-25, 25)], np.float32)
+            bgr = _lab_to_bgr(lab)
+            if bgr is not None:
+                return bgr
+
+    wall, table = dim_colour(), dim_colour()
+    horizon = rng.uniform(0.45, 0.8) * h
+    ty, tx = np.mgrid[0:h, 0:w]
+    img = np.where((ty < horizon)[..., None], wall, table).astype(np.float64)
+    texture = cv2.GaussianBlur(rng.normal(0, 1, (h, w)).astype(np.float32), (0, 0), rng.uniform(2, 6))
+    img += (texture / max(float(texture.std()), 1e-6) * rng.uniform(0, 6))[..., None]
+    c = np.array([rng.uniform(0.4, 0.6) * w, rng.uniform(0.4, 0.6) * h])
+    r = rng.uniform(0.2, 0.3) * min(h, w)
+    az, el = rng.uniform(0, 2 * np.pi), np.radians(rng.uniform(20, 70))
+    for _ in range(rng.integers(1, 4)):  # strips behind the object: pencils, cards
+        if rng.random() < 0.4:  # the object's own hue, another lightness
+            lab = obj_lab * np.array([rng.uniform(0.6, 1.2), 1.0, 1.0])
+            col = _lab_to_bgr(lab.astype(np.float32))
+            col = obj * rng.uniform(0.6, 1.0) if col is None else col
+        else:
+            col = rng.integers(0, 256, 3).astype(float)
+        length, width = rng.uniform(0.8, 2.0) * r, rng.uniform(0.08, 0.35) * r
+        at = c + rng.uniform(0.7, 1.2) * r * np.array([np.cos(a := rng.uniform(0, 2 * np.pi)), np.sin(a)])
+        box = cv2.boxPoints(((float(at[0]), float(at[1])), (float(length), float(width)),
+                             float(rng.uniform(0, 180))))
+        cv2.fillPoly(img, [np.round(box).astype(np.int32)], col.tolist())
+    shadow = np.zeros((h, w), np.float32)  # cast on the side away from the light
+    sc = c - 0.35 * r * np.array([np.cos(az), np.sin(az)])
+    cv2.ellipse(shadow, (int(sc[0]), int(sc[1])), (int(1.1 * r), int(1.0 * r)), 0, 0, 360, 1.0, -1)
+    shadow = cv2.GaussianBlur(shadow, (0, 0), 0.15 * r)
+    img *= (1.0 - rng.uniform(0.3, 0.7) * shadow)[..., None]
+
+    yy, xx = np.mgrid[0 : h * scale, 0 : w * scale]
+    u, v = (xx + 0.5) / scale - c[0], (yy + 0.5) / scale - c[1]
+    ang, rad = np.arctan2(v, u), np.hypot(u, v)
+    if shape == "disk":
+        edge = np.full_like(ang, r)
+    elif shape == "ellipse":
+        ratio, tilt = rng.uniform(0.65, 0.9), rng.uniform(0, np.pi)
+        edge = r * ratio / np.sqrt((ratio * np.cos(ang - tilt)) ** 2 + np.sin(ang - tilt) ** 2)
+    else:
+        edge = r * (1.0 + sum(rng.uniform(-0.06, 0.06) * np.cos(k * ang + rng.uniform(0, 2 * np.pi))
+                              for k in range(2, 6)))
+    inside = rad < edge
+    rho = np.clip(rad / edge, 0.0, 1.0)
+    nxy = rho * np.stack([np.cos(ang), np.sin(ang)])
+    nz = np.sqrt(np.clip(1.0 - rho**2, 0.0, 1.0))
+    light = np.array([np.cos(az) * np.cos(el), np.sin(az) * np.cos(el), np.sin(el)])
+    ambient = rng.uniform(0.05, 0.3)
+    shade = ambient + (1.0 - ambient) * np.clip(nxy[0] * light[0] + nxy[1] * light[1] + nz * light[2], 0.0, 1.0)
+    cover = cv2.resize(inside.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+    colour = cv2.resize((shade * inside)[..., None].astype(np.float32) * obj.astype(np.float32), (w, h),
+                        interpolation=cv2.INTER_AREA)
+    shade_s = cv2.resize((shade * inside).astype(np.float32), (w, h), interpolation=cv2.INTER_AREA)
+    img = img * (1.0 - cover[..., None]) + colour
+    img = cv2.GaussianBlur(img.astype(np.float32), (0, 0), rng.uniform(0.7, 2.0)).astype(np.float64)
+    img += rng.uniform(5, 35)
+    noise = rng.uniform(1.0, 4.0)
+    img += rng.normal(0.0, noise, img.shape)
+    image = np.clip(np.round(img), 0, 255).astype(np.uint8)
+    found, _ = cv2.findContours((cover >= 0.5).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    truth = np.zeros((h, w), np.uint8)
+    cv2.drawContours(truth, found, -1, 1, thickness=cv2.FILLED)
+    inner = cv2.erode(truth * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (13, 13)))
+    ys, xs = np.nonzero((inner > 0) & (shade_s > 0.7 * cover.clip(1e-6)))
+    if len(xs) == 0:  # a light from low behind: the most lit interior pixel
+        ys, xs = np.nonzero(inner > 0)
+        k = int(np.argmax(shade_s[ys, xs]))
+    else:
+        k = rng.integers(len(xs))
+    de = float(np.linalg.norm(obj_lab - _bgr_to_lab(table)))
+    return Scene(image, truth.astype(bool), (int(xs[k]), int(ys[k])), "cluttered", shape, de, float(noise))

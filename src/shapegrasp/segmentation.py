@@ -9,7 +9,9 @@ filled, its rim is redrawn at half coverage (a pixel at the edge is object
 when its colour is at least halfway from the local background colour to the
 local object colour), and its outer contour and centroid are returned. Fixed HSV
 tolerances (``hue_tol``, ``sat_tol``, ``val_tol``) override the adaptive
-rule when given; an optional GrabCut pass refines the edge.
+rule when given; an optional GrabCut pass refines the edge, and an optional
+star-shaped outline (:mod:`shapegrasp.outline`) follows the strongest edges
+round a shaded object whose dark side the colour rule misses.
 
 A region that fills most of the frame (or ROI), or touches all four of its
 borders, is not an object: it is a :class:`SegmentationError` naming the
@@ -33,6 +35,7 @@ import cv2
 import numpy as np
 
 from .errors import InvalidInput, RegionTouchesBorder, SegmentationError
+from .outline import star_outline
 
 __all__ = ["ObjectRegion", "extract_object", "track_object", "read_image"]
 
@@ -160,10 +163,11 @@ class _Options:
     max_fill: float
     refine: bool
     shading: bool
+    star: bool
 
 
 def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight, min_area,
-             max_fill, refine, shading=False):
+             max_fill, refine, shading=False, star=False):
     if color_order not in TO_HSV:
         raise InvalidInput(f"{color_order!r} is not a valid color_order, must be one of 'bgr', 'rgb'")
     given = {"hue_tol": hue_tol, "sat_tol": sat_tol, "val_tol": val_tol}
@@ -176,7 +180,7 @@ def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, sm
     if isinstance(neighbourhood, bool) or not isinstance(neighbourhood, (int, np.integer)) \
             or not 1 <= neighbourhood <= 101 or neighbourhood % 2 == 0:
         raise InvalidInput(f"neighbourhood must be a positive odd integer up to 101, got {neighbourhood!r}")
-    for name, value in (("refine", refine), ("shading", shading)):
+    for name, value in (("refine", refine), ("shading", shading), ("star", star)):
         if not isinstance(value, (bool, np.bool_)):
             raise InvalidInput(f"{name} must be True or False, got {value!r}")
     return _Options(
@@ -190,6 +194,7 @@ def _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, sm
         max_fill=_check_number("max_fill", max_fill, 0.01, 1.0),
         refine=bool(refine),
         shading=bool(shading),
+        star=bool(star),
     )
 
 
@@ -659,6 +664,7 @@ def extract_object(
     max_fill=0.85,
     refine=False,
     shading=False,
+    star=False,
 ):
     """Segment the object under `point` by colour.
 
@@ -702,6 +708,13 @@ def extract_object(
         so the shaded side of a round, coloured object matches its lit side.
         Then a background of the same hue, however dull or dark, matches
         too: use it for shaded objects on differently coloured backgrounds.
+    star : bool
+        Replace the colour region by the star-shaped outline of strongest
+        colour edges around it (:mod:`shapegrasp.outline`; a few ms): for
+        one round, shaded object (a fruit lit from one side) whose dark side
+        the colour rule misses. Not for objects touching others, whose edges
+        the outline can follow instead. The outline keeps 6 px inside the
+        image or ROI, and must contain `point`.
 
     Returns
     -------
@@ -714,7 +727,8 @@ def extract_object(
     SegmentationError
         No region matches at the point, it is smaller than `min_area`, or it
         fills more than `max_fill` of the image (ROI) or touches all four of
-        its borders (the background, not an object).
+        its borders (the background, not an object); with `star`, the outline
+        does not contain `point`.
 
     Warns
     -----
@@ -738,7 +752,7 @@ def extract_object(
     """
     _check_image(image)
     opts = _options(color_order, hue_tol, sat_tol, val_tol, neighbourhood, close_px, smooth_px, l_weight,
-                    min_area, max_fill, refine, shading)
+                    min_area, max_fill, refine, shading, star)
     x0, y0, rw, rh = _check_roi(roi, image.shape)
     where = "the image" if roi is None else f"the roi {(x0, y0, rw, rh)}"
     px, py = _check_point(point, x0, y0, rw, rh, where)
@@ -757,7 +771,27 @@ def extract_object(
     if found is not None and why is None and opts.tolerances is None:
         found = _half_cover(crop, found, cx, cy, opts)
         why = too_large(found)
+    if found is not None and why is None and opts.star:
+        found = _star(crop, found, cx, cy, opts, (px, py))
+        why = too_large(found)
     return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
+
+
+def _star(crop, found, cx, cy, opts, point, allowed=None):
+    """The region replaced by its star-shaped edge outline (within `allowed`, a uint8 crop mask, if given)."""
+    bx, by, bw, bh = found.bbox
+    region = np.zeros(crop.shape[:2], np.uint8)
+    region[by : by + bh, bx : bx + bw] = found.filled
+    outline = star_outline(crop, region, to_lab=TO_LAB[opts.color_order])
+    if outline is not None and allowed is not None:
+        outline = cv2.bitwise_and(outline, allowed)
+    if outline is None or not outline[cy, cx]:
+        raise SegmentationError(
+            f"the star outline round the region at point ({point[0]:g}, {point[1]:g}) does not contain the "
+            "point: use star=False, or give a roi around the object"
+        )
+    _, labels = cv2.connectedComponents(outline, connectivity=4)
+    return _fill((labels == labels[cy, cx]).astype(np.uint8))
 
 
 def _coarse_to_fine(crop, cx, cy, opts, rect):
@@ -773,7 +807,7 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     need = np.sqrt(rw * rh / COARSE_PX)
     factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
     sw, sh = rw // factor, rh // factor
-    if factor < 2 or opts.tolerances is not None or opts.refine or min(sw, sh) < 32:
+    if factor < 2 or opts.tolerances is not None or opts.refine or opts.star or min(sw, sh) < 32:
         return None
     half, pad = opts.neighbourhood // 2, opts.neighbourhood // 2 + opts.smooth_px
     px0, py0 = max(cx - pad, 0), max(cy - pad, 0)
@@ -973,10 +1007,14 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         cy, cx = np.unravel_index(int(np.argmax(core)), core.shape)  # any core pixel: only the HSV reference uses it
     lab_ref = _lab_8bit(previous.reference_lab)
     rect = (fx, fy, fw, fh)
-    found, _, lab_ref, threshold, why = _segment(
-        crop, int(cx), int(cy), opts, lambda f: _too_large(f, (x0, y0), rect, opts.max_fill, scale, size),
-        prior=prior, lab_ref=lab_ref, hsv_ref=previous.reference_hsv,
-    )
+    def too_large(f):
+        return _too_large(f, (x0, y0), rect, opts.max_fill, scale, size)
+
+    found, _, lab_ref, threshold, why = _segment(crop, int(cx), int(cy), opts, too_large, prior=prior,
+                                                 lab_ref=lab_ref, hsv_ref=previous.reference_hsv)
+    if found is not None and why is None and opts.star:
+        found = _star(crop, found, int(cx), int(cy), opts, previous.centroid, allowed=allowed)
+        why = too_large(found)
     if found is not None and scale < 1.0:
         found = _upscale(found, scale, size)
     where = "the frame" if roi is None else f"the roi {rect}"
@@ -992,6 +1030,6 @@ def _lab_8bit(ref):
 _SEG_DEFAULTS = {
     "color_order": "bgr", "hue_tol": None, "sat_tol": None, "val_tol": None, "neighbourhood": 5, "close_px": 1,
     "smooth_px": 1, "l_weight": 0.5, "min_area": 50.0, "max_fill": 0.85, "refine": False,
-    "shading": False,
+    "shading": False, "star": False,
 }
 _SEG_KEYS = set(_SEG_DEFAULTS)

@@ -47,7 +47,7 @@ READABLE_VERSIONS = (1, 2)
 GRASP_KEYS = ("rank", "theta_c_deg", "phi_deg", "finger_theta_deg", "total_delta_r")
 GRASP_OPTIONAL_KEYS = ("method", "config", "score")
 SEGMENTATION_KEYS = {"hue_tol", "sat_tol", "val_tol", "neighbourhood", "close_px", "min_area", "refine",
-                     "smooth_px", "l_weight", "max_fill", "shading"}
+                     "smooth_px", "l_weight", "max_fill", "shading", "star"}
 SELECTION_KEYS = {"step_deg", "tolerance_deg", "min_spread_deg", "method", "hand", "px_per_mm"}
 
 

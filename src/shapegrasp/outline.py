@@ -1,0 +1,141 @@
+"""A star-shaped outline along the strongest colour edges around a region (``extract_object(star=True)``).
+
+For a round, shaded object (a fruit, a ball of dough lit from one side) the colour rule keeps the lit side
+and loses the dark side, whose colour is nearer the background's than the clicked one. No per-pixel rule
+tells them apart, but the object's silhouette is still an edge almost all the way round, and it is
+star-shaped about the object's centre: every ray from the centre crosses it once. So:
+
+1. The image, lightly blurred, is sampled in polar coordinates about a centre (``cv2.remap``): one row per
+   ray, a ray every ``STEP_PX`` along the outline, out to ``REACH`` times the region's farthest pixel.
+2. Each sample's edge strength is the CIE Lab distance between the colours ``DERIV_PX`` px out and in along
+   its ray, saturated as ``e / (e + SATURATION)`` so that a clutter edge, however strong, is worth little
+   more than a faint silhouette.
+3. The outline is the closed path of one radius per ray, moving at most ``MAX_SLOPE_PX`` px between
+   neighbouring rays, that has the most edge strength in all: dynamic programming over two turns, the
+   middle turn kept (the usual way to close such a path).
+4. This is done twice: about the region's centroid, then about the first outline's centroid.
+
+The outline stays ``MARGIN_PX`` px inside the image (or crop), where the edge is measured on both sides.
+It is only for one object standing clear of others: a neighbour touching it has edges of its own that the
+path can follow instead (the photos' touching candies: IoU 0.78-0.98 with it, 0.985-1.0 without).
+"""
+
+import cv2
+import numba
+import numpy as np
+
+__all__ = ["star_outline"]
+
+STEP_PX = 2.0  # (px) outline length between neighbouring rays
+REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
+BLUR_SIGMA = 2.0  # (px) Gaussian blur before the edges are measured
+DERIV_PX = 3  # (px) the edge compares the colours this far out and in along the ray
+SATURATION = 10.0  # (Lab units) the edge strength at which the score is half its most
+MAX_SLOPE_PX = 3  # (px) the most the outline's radius changes between neighbouring rays
+MARGIN_PX = 6  # (px) the outline keeps this far inside the image (its border may be a scanner's or a crop's)
+MIN_RAYS = 180
+PASSES = 2
+
+
+@numba.njit(cache=True, nogil=True)
+def _best_path(score, max_slope):
+    """The radius per ray (row) of the closed path with the most `score`, moving at most `max_slope` bins a row.
+
+    Dynamic programming over two turns of the rows; the middle turn is returned, which is closed in practice
+    (a path's start matters only for its first few rows).
+    """
+    n, nr = score.shape
+    total = 2 * n
+    acc = score[0].copy()
+    nxt = np.empty(nr)
+    back = np.zeros((total, nr), np.int8)
+    for t in range(1, total):
+        row = score[t % n]
+        for r in range(nr):
+            best, arg = -np.inf, 0
+            for s in range(-max_slope, max_slope + 1):
+                q = r - s
+                if 0 <= q < nr and acc[q] > best:
+                    best, arg = acc[q], s
+            nxt[r] = best + row[r]
+            back[t, r] = arg
+        acc[:] = nxt
+    path = np.empty(total, np.int64)
+    path[total - 1] = np.argmax(acc)
+    for t in range(total - 1, 0, -1):
+        path[t - 1] = path[t] - back[t, path[t]]
+    out = np.empty(n, np.int64)
+    half = n // 2
+    for t in range(half, half + n):
+        out[t % n] = path[t]
+    return out
+
+
+def _polar(image, cx, cy, n_rays, n_radii, interpolation):
+    theta = np.arange(n_rays) * (2.0 * np.pi / n_rays)
+    radii = np.arange(n_radii, dtype=np.float64)
+    map_x = (cx + np.cos(theta)[:, None] * radii[None, :]).astype(np.float32)
+    map_y = (cy + np.sin(theta)[:, None] * radii[None, :]).astype(np.float32)
+    return cv2.remap(image, map_x, map_y, interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def _one_pass(lab, inside, region, centre):
+    """The filled outline about `centre` (a ``uint8`` mask), or None if the region is empty."""
+    cx, cy = centre
+    ys, xs = np.nonzero(region)
+    if len(xs) == 0:
+        return None
+    far = float(np.hypot(xs - cx, ys - cy).max()) + 1.0
+    n_radii = int(np.ceil(REACH * far)) + 2 * DERIV_PX + 1
+    n_rays = max(MIN_RAYS, int(round(2.0 * np.pi * far / STEP_PX)))
+    colours = _polar(lab, cx, cy, n_rays, n_radii, cv2.INTER_LINEAR)
+    valid = _polar(inside, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
+    d = DERIV_PX
+    edge = np.zeros((n_rays, n_radii))
+    edge[:, d:-d] = np.sqrt(((colours[:, 2 * d :] - colours[:, : -2 * d]) ** 2).sum(axis=-1))
+    measured = np.zeros_like(valid)
+    measured[:, d:-d] = valid[:, 2 * d :] & valid[:, : -2 * d]
+    edge[~measured] = 0.0
+    radius = _best_path(edge / (edge + SATURATION), MAX_SLOPE_PX)
+    theta = np.arange(n_rays) * (2.0 * np.pi / n_rays)
+    points = np.column_stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta)])
+    out = np.zeros(region.shape, np.uint8)
+    cv2.fillPoly(out, [np.round(points).astype(np.int32)], 1)
+    return out
+
+
+def _centroid(mask):
+    m = cv2.moments(mask, binaryImage=True)
+    return (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else None
+
+
+def star_outline(image, region, *, to_lab=cv2.COLOR_BGR2Lab):
+    """The filled star-shaped outline of strongest edges around `region` (see the module's notes).
+
+    Parameters
+    ----------
+    image : (H, W, 3) uint8 ndarray
+    region : (H, W) uint8 or bool ndarray
+        The colour region (nonzero is object); its centroid is the first centre.
+    to_lab : int
+        The OpenCV conversion code from `image`'s channel order to Lab.
+
+    Returns
+    -------
+    (H, W) uint8 ndarray or None
+        1 inside the outline (filled); None when `region` is empty.
+    """
+    h, w = region.shape
+    lab = cv2.cvtColor(cv2.GaussianBlur(image, (0, 0), BLUR_SIGMA), to_lab).astype(np.float32)
+    inside = np.zeros((h, w), np.uint8)
+    inside[MARGIN_PX : h - MARGIN_PX, MARGIN_PX : w - MARGIN_PX] = 255
+    mask = region.astype(np.uint8)
+    for _ in range(PASSES):
+        centre = _centroid(mask)
+        if centre is None:
+            return None
+        found = _one_pass(lab, inside, mask, centre)
+        if found is None or not found.any():
+            return None
+        mask = found
+    return mask
