@@ -35,10 +35,13 @@ MAX_SLOPE_PX = 3  # (px) the most the outline's radius changes between neighbour
 MARGIN_PX = 6  # (px) the outline keeps this far inside the image (its border may be a scanner's or a crop's)
 MIN_RAYS = 180
 PASSES = 2
+RAMP_WEIGHT = 0.5
+RAMP_FAR = 3
+SLOPE_COST = 0.1
 
 
 @numba.njit(cache=True, nogil=True)
-def _best_path(score, max_slope):
+def _best_path(score, max_slope, slope_cost):
     """The radius per ray (row) of the closed path with the most `score`, moving at most `max_slope` bins a row.
 
     Dynamic programming over two turns of the rows; the middle turn is returned, which is closed in practice
@@ -55,8 +58,8 @@ def _best_path(score, max_slope):
             best, arg = -np.inf, 0
             for s in range(-max_slope, max_slope + 1):
                 q = r - s
-                if 0 <= q < nr and acc[q] > best:
-                    best, arg = acc[q], s
+                if 0 <= q < nr and acc[q] - slope_cost * abs(s) > best:
+                    best, arg = acc[q] - slope_cost * abs(s), s
             nxt[r] = best + row[r]
             back[t, r] = arg
         acc[:] = nxt
@@ -95,8 +98,18 @@ def _one_pass(lab, inside, region, centre):
     edge[:, d:-d] = np.sqrt(((colours[:, 2 * d :] - colours[:, : -2 * d]) ** 2).sum(axis=-1))
     measured = np.zeros_like(valid)
     measured[:, d:-d] = valid[:, 2 * d :] & valid[:, : -2 * d]
+    if RAMP_WEIGHT > 0:  # a ramp (shading) keeps changing beyond +-d; a step (a silhouette) does not
+        o = RAMP_FAR * d
+        ramp = np.zeros_like(edge)
+        # beyond the edge at r: r+d .. r+o and r-o .. r-d
+        ramp[:, o:-o] = np.sqrt(((colours[:, 2 * o :] - colours[:, o + d : -(o - d)]) ** 2).sum(axis=-1)) + \
+            np.sqrt(((colours[:, o - d : -(o + d)] - colours[:, : -2 * o]) ** 2).sum(axis=-1))
+        edge = np.maximum(edge - RAMP_WEIGHT * ramp, 0.0)
+        measured[:, :o] = False
+        measured[:, -o:] = False
+        measured[:, o:-o] &= valid[:, 2 * o :] & valid[:, : -2 * o]
     edge[~measured] = 0.0
-    radius = _best_path(edge / (edge + SATURATION), MAX_SLOPE_PX)
+    radius = _best_path(edge / (edge + SATURATION), MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
     theta = np.arange(n_rays) * (2.0 * np.pi / n_rays)
     points = np.column_stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta)])
     out = np.zeros(region.shape, np.uint8)
