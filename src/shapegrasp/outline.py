@@ -110,10 +110,35 @@ def _one_pass(lab, inside, region, centre):
         measured[:, o:-o] &= valid[:, 2 * o :] & valid[:, : -2 * o]
     edge[~measured] = 0.0
     radius = _best_path(edge / (edge + SATURATION), MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
-    theta = np.arange(n_rays) * (2.0 * np.pi / n_rays)
-    points = np.column_stack([cx + radius * np.cos(theta), cy + radius * np.sin(theta)])
-    out = np.zeros(region.shape, np.uint8)
-    cv2.fillPoly(out, [np.round(points).astype(np.int32)], 1)
+    rays = np.arange(n_rays)
+    at = np.clip(radius, 1, n_radii - 2)
+    before, peak, after = edge[rays, at - 1], edge[rays, at], edge[rays, at + 1]
+    curve = before - 2.0 * peak + after
+    with np.errstate(divide="ignore", invalid="ignore"):  # the parabola's vertex through the three samples
+        offset = np.where(curve < 0, 0.5 * (before - after) / curve, 0.0)
+    radius = at + np.clip(np.nan_to_num(offset), -0.5, 0.5)
+    return _inside(region.shape, cx, cy, radius)
+
+
+def _inside(shape, cx, cy, radius):
+    """The pixels whose centres lie inside the star-shaped outline (``uint8``): nearer the centre than the
+    outline's radius at their angle, interpolated between the rays (``cv2.fillPoly`` also takes the pixels
+    its edges cross, which puts the edge 0.6 px out)."""
+    h, w = shape
+    n = len(radius)
+    reach = float(radius.max()) + 1.0
+    x0, x1 = max(int(np.floor(cx - reach)), 0), min(int(np.ceil(cx + reach)) + 1, w)
+    y0, y1 = max(int(np.floor(cy - reach)), 0), min(int(np.ceil(cy + reach)) + 1, h)
+    out = np.zeros(shape, np.uint8)
+    if x1 <= x0 or y1 <= y0:
+        return out
+    dx = np.arange(x0, x1) - cx
+    dy = (np.arange(y0, y1) - cy)[:, None]
+    ray = (np.arctan2(dy, dx) % (2.0 * np.pi)) * (n / (2.0 * np.pi))
+    k = np.floor(ray).astype(np.int64) % n
+    f = ray - np.floor(ray)
+    edge = radius[k] * (1.0 - f) + radius[(k + 1) % n] * f
+    out[y0:y1, x0:x1] = np.hypot(dx, dy) < edge
     return out
 
 
