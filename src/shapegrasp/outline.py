@@ -29,14 +29,15 @@ __all__ = ["star_outline"]
 STEP_PX = 2.0  # (px) outline length between neighbouring rays
 REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
 BLUR_SIGMA = 2.0  # (px) Gaussian blur before the edges are measured
-DERIV_PX = 3  # (px) the edge compares the colours this far out and in along the ray
+DERIV_PX = 2  # (px) the edge compares the colours this far out and in along the ray
 SATURATION = 10.0  # (Lab units) the edge strength at which the score is half its most
 MAX_SLOPE_PX = 3  # (px) the most the outline's radius changes between neighbouring rays
 MARGIN_PX = 6  # (px) the outline keeps this far inside the image (its border may be a scanner's or a crop's)
 MIN_RAYS = 180
 PASSES = 2
+CORE_RADIUS = 0.1  # the outline contains a disk this times sqrt(the region's area) round the click
 RAMP_WEIGHT = 0.5
-RAMP_FAR = 3
+RAMP_FAR = 3  
 SLOPE_COST = 0.1
 
 
@@ -82,8 +83,9 @@ def _polar(image, cx, cy, n_rays, n_radii, interpolation):
     return cv2.remap(image, map_x, map_y, interpolation, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
-def _one_pass(lab, inside, region, centre):
-    """The filled outline about `centre` (a ``uint8`` mask), or None if the region is empty."""
+def _one_pass(lab, inside, region, core, centre):
+    """The filled outline about `centre` (a ``uint8`` mask) that contains `core` along each ray from the
+    centre, or None if the region is empty."""
     cx, cy = centre
     ys, xs = np.nonzero(region)
     if len(xs) == 0:
@@ -109,7 +111,11 @@ def _one_pass(lab, inside, region, centre):
         measured[:, -o:] = False
         measured[:, o:-o] &= valid[:, 2 * o :] & valid[:, : -2 * o]
     edge[~measured] = 0.0
-    radius = _best_path(edge / (edge + SATURATION), MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
+    score = edge / (edge + SATURATION)
+    held = _polar(core, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
+    below = np.where(held.any(axis=1), n_radii - np.argmax(held[:, ::-1], axis=1), 0)  # past the core's end
+    score[np.arange(n_radii)[None, :] < below[:, None]] = -np.inf
+    radius = _best_path(score, MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
     rays = np.arange(n_rays)
     at = np.clip(radius, 1, n_radii - 2)
     before, peak, after = edge[rays, at - 1], edge[rays, at], edge[rays, at + 1]
@@ -147,7 +153,7 @@ def _centroid(mask):
     return (m["m10"] / m["m00"], m["m01"] / m["m00"]) if m["m00"] > 0 else None
 
 
-def star_outline(image, region, *, to_lab=cv2.COLOR_BGR2Lab):
+def star_outline(image, region, point, *, to_lab=cv2.COLOR_BGR2Lab):
     """The filled star-shaped outline of strongest edges around `region` (see the module's notes).
 
     Parameters
@@ -155,6 +161,10 @@ def star_outline(image, region, *, to_lab=cv2.COLOR_BGR2Lab):
     image : (H, W, 3) uint8 ndarray
     region : (H, W) uint8 or bool ndarray
         The colour region (nonzero is object); its centroid is the first centre.
+    point : (2,) int
+        ``(x, y)``, the click, inside `region`: the outline contains a disk round it (``CORE_RADIUS`` times
+        the square root of the region's area, or less if the region's edge is nearer), so that it cannot
+        shrink onto the object's own texture.
     to_lab : int
         The OpenCV conversion code from `image`'s channel order to Lab.
 
@@ -168,11 +178,15 @@ def star_outline(image, region, *, to_lab=cv2.COLOR_BGR2Lab):
     inside = np.zeros((h, w), np.uint8)
     inside[MARGIN_PX : h - MARGIN_PX, MARGIN_PX : w - MARGIN_PX] = 255
     mask = region.astype(np.uint8)
+    px, py = int(point[0]), int(point[1])
+    room = cv2.distanceTransform(mask, cv2.DIST_L2, 5)[py, px]  # to the colour region's edge
+    core = np.zeros_like(mask)
+    cv2.circle(core, (px, py), int(min(CORE_RADIUS * np.sqrt(cv2.countNonZero(mask)), room)), 1, -1)
     for _ in range(PASSES):
         centre = _centroid(mask)
         if centre is None:
             return None
-        found = _one_pass(lab, inside, mask, centre)
+        found = _one_pass(lab, inside, mask, core, centre)
         if found is None or not found.any():
             return None
         mask = found

@@ -782,7 +782,7 @@ def _star(crop, found, cx, cy, opts, point, allowed=None):
     bx, by, bw, bh = found.bbox
     region = np.zeros(crop.shape[:2], np.uint8)
     region[by : by + bh, bx : bx + bw] = found.filled
-    outline = star_outline(crop, region, to_lab=TO_LAB[opts.color_order])
+    outline = star_outline(crop, region, (cx, cy), to_lab=TO_LAB[opts.color_order])
     if outline is not None and allowed is not None:
         outline = cv2.bitwise_and(outline, allowed)
     if outline is None or not outline[cy, cx]:
