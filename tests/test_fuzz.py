@@ -125,6 +125,7 @@ options = st.fixed_dictionaries({}, optional={
     "max_fill": st.one_of(st.floats(allow_nan=True), st.just(0.0)),
     "refine": st.one_of(st.booleans(), st.just("yes")),
     "shading": st.one_of(st.booleans(), st.just(1)),
+    "star": st.one_of(st.booleans(), st.just("yes")),
     "color_order": st.sampled_from(["bgr", "rgb", "hsv", None]),
     "roi": st.one_of(st.lists(coordinate, min_size=0, max_size=5), st.just(None)),
 })

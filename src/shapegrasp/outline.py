@@ -1,23 +1,32 @@
-"""A star-shaped outline along the strongest colour edges around a region (``extract_object(star=True)``).
+"""A star-shaped outline along the strongest colour edges round a region (``extract_object(star=True)``).
 
 For a round, shaded object (a fruit, a ball of dough lit from one side) the colour rule keeps the lit side
 and loses the dark side, whose colour is nearer the background's than the clicked one. No per-pixel rule
 tells them apart, but the object's silhouette is still an edge almost all the way round, and it is
 star-shaped about the object's centre: every ray from the centre crosses it once. So:
 
-1. The image, lightly blurred, is sampled in polar coordinates about a centre (``cv2.remap``): one row per
-   ray, a ray every ``STEP_PX`` along the outline, out to ``REACH`` times the region's farthest pixel.
+1. The image, blurred (``BLUR_SIGMA``), is sampled in polar coordinates about a centre (``cv2.remap``):
+   one row per ray, a ray every ``STEP_PX`` along the outline, out to ``REACH`` times the region's farthest
+   pixel.
 2. Each sample's edge strength is the CIE Lab distance between the colours ``DERIV_PX`` px out and in along
-   its ray, saturated as ``e / (e + SATURATION)`` so that a clutter edge, however strong, is worth little
-   more than a faint silhouette.
+   its ray, less ``RAMP_WEIGHT`` times the colour change beyond those, out to ``RAMP_FAR`` times as far on
+   either side: a step (a silhouette) is flat beyond itself, a ramp (shading, a cast shadow's soft edge)
+   is not. It is saturated as ``e / (e + SATURATION)``, so that a clutter edge, however strong, is worth
+   little more than a faint silhouette.
 3. The outline is the closed path of one radius per ray, moving at most ``MAX_SLOPE_PX`` px between
-   neighbouring rays, that has the most edge strength in all: dynamic programming over two turns, the
-   middle turn kept (the usual way to close such a path).
-4. This is done twice: about the region's centroid, then about the first outline's centroid.
+   neighbouring rays at a cost of ``SLOPE_COST`` per px of radius per px along the outline, that has the
+   most edge strength in all: dynamic programming over two turns, the middle turn kept (the usual way to
+   close such a path). It must enclose a disk round the click (``CORE_RADIUS`` times the square root of
+   the region's area, within the region), so that it cannot close round the object's own texture.
+4. Each ray's radius is refined to the vertex of the parabola through the edge strengths round it, and the
+   outline is filled by pixel centres.
+5. This is done twice: about the region's centroid, then about the first outline's centroid.
 
-The outline stays ``MARGIN_PX`` px inside the image (or crop), where the edge is measured on both sides.
-It is only for one object standing clear of others: a neighbour touching it has edges of its own that the
-path can follow instead (the photos' touching candies: IoU 0.78-0.98 with it, 0.985-1.0 without).
+The edge is measured only where all its samples are in the image (``MARGIN_PX`` px from its border), so
+the outline stays 8 px inside the image or crop. It is only for one object standing clear of others: a
+neighbour touching it has edges of its own that the path can follow instead (the photos' touching candies:
+IoU 0.80-0.99 with it, 0.985-1.0 without). The settings were chosen on ``tests/scenes.make_cluttered_scene``
+0-39 only.
 """
 
 import cv2
@@ -30,15 +39,15 @@ STEP_PX = 2.0  # (px) outline length between neighbouring rays
 REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
 BLUR_SIGMA = 2.0  # (px) Gaussian blur before the edges are measured
 DERIV_PX = 2  # (px) the edge compares the colours this far out and in along the ray
+RAMP_FAR = 3  # the ramp is the change from DERIV_PX to this times DERIV_PX beyond the edge, either side
+RAMP_WEIGHT = 0.5  # the ramp's weight against the edge's
 SATURATION = 10.0  # (Lab units) the edge strength at which the score is half its most
 MAX_SLOPE_PX = 3  # (px) the most the outline's radius changes between neighbouring rays
-MARGIN_PX = 6  # (px) the outline keeps this far inside the image (its border may be a scanner's or a crop's)
+SLOPE_COST = 0.1  # score lost per px of radius change per px along the outline (a score is at most 1 a ray)
+CORE_RADIUS = 0.1  # the outline encloses a disk this times sqrt(the region's area) round the click
+MARGIN_PX = 2  # (px) the image's outer pixels are not sampled (a scanner's or a JPEG's border)
 MIN_RAYS = 180
 PASSES = 2
-CORE_RADIUS = 0.1  # the outline contains a disk this times sqrt(the region's area) round the click
-RAMP_WEIGHT = 0.5
-RAMP_FAR = 3  
-SLOPE_COST = 0.1
 
 
 @numba.njit(cache=True, nogil=True)
@@ -95,22 +104,11 @@ def _one_pass(lab, inside, region, core, centre):
     n_rays = max(MIN_RAYS, int(round(2.0 * np.pi * far / STEP_PX)))
     colours = _polar(lab, cx, cy, n_rays, n_radii, cv2.INTER_LINEAR)
     valid = _polar(inside, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
-    d = DERIV_PX
-    edge = np.zeros((n_rays, n_radii))
-    edge[:, d:-d] = np.sqrt(((colours[:, 2 * d :] - colours[:, : -2 * d]) ** 2).sum(axis=-1))
-    measured = np.zeros_like(valid)
-    measured[:, d:-d] = valid[:, 2 * d :] & valid[:, : -2 * d]
-    if RAMP_WEIGHT > 0:  # a ramp (shading) keeps changing beyond +-d; a step (a silhouette) does not
-        o = RAMP_FAR * d
-        ramp = np.zeros_like(edge)
-        # beyond the edge at r: r+d .. r+o and r-o .. r-d
-        ramp[:, o:-o] = np.sqrt(((colours[:, 2 * o :] - colours[:, o + d : -(o - d)]) ** 2).sum(axis=-1)) + \
-            np.sqrt(((colours[:, o - d : -(o + d)] - colours[:, : -2 * o]) ** 2).sum(axis=-1))
-        edge = np.maximum(edge - RAMP_WEIGHT * ramp, 0.0)
-        measured[:, :o] = False
-        measured[:, -o:] = False
-        measured[:, o:-o] &= valid[:, 2 * o :] & valid[:, : -2 * o]
-    edge[~measured] = 0.0
+    d, o = DERIV_PX, RAMP_FAR * DERIV_PX
+    edge = _change(colours, valid, d, -d)
+    # a ramp (shading) keeps changing beyond +-d; a step (a silhouette) does not
+    ramp = _change(colours, valid, o, d) + _change(colours, valid, -d, -o)
+    edge = np.nan_to_num(np.maximum(edge - RAMP_WEIGHT * ramp, 0.0))  # not measured (NaN): no edge
     score = edge / (edge + SATURATION)
     held = _polar(core, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
     below = np.where(held.any(axis=1), n_radii - np.argmax(held[:, ::-1], axis=1), 0)  # past the core's end
@@ -145,6 +143,20 @@ def _inside(shape, cx, cy, radius):
     f = ray - np.floor(ray)
     edge = radius[k] * (1.0 - f) + radius[(k + 1) % n] * f
     out[y0:y1, x0:x1] = np.hypot(dx, dy) < edge
+    return out
+
+
+def _change(colours, valid, a, b):
+    """Per ray and radius r, the Lab distance between the samples at r + a and r + b (NaN where either is off
+    the ray or outside the image)."""
+    n_rays, n_radii = valid.shape
+    out = np.full((n_rays, n_radii), np.nan)
+    lo, hi = max(0, -a, -b), n_radii - max(0, a, b)
+    if hi <= lo:
+        return out
+    ca, cb = colours[:, lo + a : hi + a], colours[:, lo + b : hi + b]
+    both = valid[:, lo + a : hi + a] & valid[:, lo + b : hi + b]
+    out[:, lo:hi] = np.where(both, np.sqrt(((ca - cb) ** 2).sum(axis=-1)), np.nan)
     return out
 
 

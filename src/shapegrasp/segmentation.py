@@ -713,7 +713,7 @@ def extract_object(
         colour edges around it (:mod:`shapegrasp.outline`; a few ms): for
         one round, shaded object (a fruit lit from one side) whose dark side
         the colour rule misses. Not for objects touching others, whose edges
-        the outline can follow instead. The outline keeps 6 px inside the
+        the outline can follow instead. The outline keeps 8 px inside the
         image or ROI, and must contain `point`.
 
     Returns
