@@ -4,6 +4,8 @@ For each frame size, one flat-coloured object of radius 0.15 * height with
 sensor noise: the adaptive Lab rule on the whole frame, the plain HSV
 tolerance rule on the whole frame (the earlier method, as the baseline),
 and ``track_object`` from the previous frame's region, all in this run.
+Then the same with ``star=True`` (the star-shaped edge outline, which is
+not the default): whole frame and tracked.
 
 Run: .venv/bin/python benchmarks/bench_segmentation.py
 """
@@ -37,6 +39,15 @@ def main():
         hsv = median_ms(lambda: extract_object(second, click, hue_tol=10), repeat)
         tracked = median_ms(lambda: track_object(second, region), repeat * 2)
         print(f"{w:>5}x{h:<4} {region.area:>10.0f} {lab:>8.2f} ms {hsv:>8.2f} ms {tracked:>6.2f} ms")
+    print(f"\nstar=True\n{'frame':>10} {'object px':>10} {'whole':>11} {'tracked':>9}")
+    for w, h in ((640, 480), (1920, 1080), (3840, 2160)):
+        repeat = 20 if w < 1000 else 5
+        first, second = frame(w, h), frame(w, h, shift=h // 100, rng=1)
+        click = (w // 2, h // 2)
+        region = extract_object(first, click, star=True)
+        whole = median_ms(lambda: extract_object(second, click, star=True), repeat)
+        tracked = median_ms(lambda: track_object(second, region, star=True), repeat)
+        print(f"{w:>5}x{h:<4} {region.area:>10.0f} {whole:>8.2f} ms {tracked:>6.2f} ms")
 
 
 if __name__ == "__main__":
