@@ -376,8 +376,8 @@ def test_refine_recovers_part_of_a_shaded_side():
 
 @pytest.mark.parametrize("name, floor", [("apple", 0.97), ("orange", 0.94)])
 def test_star_outline_on_the_shaded_fruit(name, floor):
-    # star=True follows the strongest edges round the colour region. Measured: apple 0.984 (0.88 default, 0.977
-    # refine), orange 0.946 (0.64, 0.69): its lower left, where the dark side meets its own shadow and no edge
+    # star=True follows the strongest edges round the colour region. Measured: apple 0.983 (0.88 default, 0.977
+    # refine), orange 0.947 (0.64, 0.69): its lower left, where the dark side meets its own shadow and no edge
     # shows, leaks along a card's edge; the floor there is the measurement, not the 0.97.
     img = read_image(PHOTOS / f"{name}.jpg")
     truth = cv2.imread(str(MASKS / f"{name}.png"), cv2.IMREAD_GRAYSCALE) > 0
@@ -398,7 +398,7 @@ def test_star_outline_on_the_shaded_fruit(name, floor):
 def test_star_outline_on_generated_shaded_and_cluttered_scenes():
     # Scenes the outline's settings were not chosen on (those came from make_cluttered_scene(0..39)): a shaded
     # dome on a dim table, and one before strips and its own cast shadow. Measured on these: shaded median 0.990
-    # (default 0.697), 36 of 40 at 0.97; cluttered (200 of seed family 31) median 0.977, 112 of 200 at 0.97 and
+    # (default 0.697), 35 of 40 at 0.97; cluttered (200 of seed family 31) median 0.976, 114 of 200 at 0.97 and
     # 177 at 0.9 (default 0.685: 3 and 14; refine 0.822: 25 and 72).
     shaded, cluttered, plain = [], [], []
     with warnings.catch_warnings():
@@ -428,3 +428,33 @@ def test_star_outline_takes_back_a_shaded_side_and_refuses_bad_values():
     for bad in ("yes", 1, None):
         with pytest.raises(InvalidInput, match="star must be True or False"):
             extract_object(img, (150, 100), star=bad)
+
+
+def test_star_outline_warns_near_the_border_and_follows_a_long_ellipse():
+    # the outline keeps 8 px inside the image: an object reaching nearer may be cut, and says so
+    img = np.full((240, 320, 3), 150, np.uint8)
+    cv2.circle(img, (30, 120), 40, (40, 140, 230), -1)
+    with pytest.warns(RegionTouchesBorder, match="within 8 px"):
+        assert extract_object(img, (30, 120), star=True).touches_border
+    img = np.full((240, 320, 3), 150, np.uint8)
+    cv2.circle(img, (50, 120), 40, (40, 140, 230), -1)  # 10 px clear: no warning, and whole
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RegionTouchesBorder)
+        region = extract_object(img, (50, 120), star=True)
+    assert region.area == pytest.approx(np.pi * 40**2, rel=0.02)
+    # a 4:1 ellipse (measured 0.99; longer ones are cut short where the rays graze their long sides: 0.63-0.76
+    # at 6:1, documented)
+    big = np.zeros((960, 1280), np.uint8)
+    cv2.ellipse(big, (640, 480), (300, 75), 30, 0, 360, 255, -1)
+    cover = cv2.resize(big.astype(np.float32) / 255, (320, 240), interpolation=cv2.INTER_AREA)[..., None]
+    img = np.round(150 * (1 - cover) + cover * np.array([40, 140, 230])).astype(np.uint8)
+    assert iou(extract_object(img, (160, 120), star=True).mask, cover[..., 0] >= 0.5) >= 0.95
+
+
+@pytest.mark.parametrize("size", [1, 2])
+def test_a_region_in_a_tiny_roi_fills_all_of_it_not_more(size):
+    # OpenCV's Python binding reads an array of up to 4 elements as a scalar: a 1x1 crop's colour mask came
+    # back 4x1, and the message said the region filled 400% of the roi
+    img = disk_image()
+    with pytest.raises(SegmentationError, match=r"fills 100% of the roi"):
+        extract_object(img, (160, 120), roi=(160, 120, size, size))

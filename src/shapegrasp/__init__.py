@@ -13,7 +13,7 @@ from . import hands
 from .contours import load_contour
 from .errors import InvalidInput, NoValidGrasp, RegionTouchesBorder, SegmentationError, ShapeGraspError
 from .polar import PolarProfile, polar_profile
-from .segmentation import ObjectRegion, extract_object, read_image
+from .segmentation import ObjectRegion, extract_object, read_image, track_object
 from .selection import Finger, Grasp, GraspOption, find_peaks, select_grasp
 
 __version__ = "0.1.0"
@@ -22,6 +22,7 @@ __all__ = [
     "hands",
     "load_contour",
     "extract_object",
+    "track_object",
     "read_image",
     "select_grasp",
     "find_peaks",

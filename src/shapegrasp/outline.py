@@ -23,17 +23,20 @@ star-shaped about the object's centre: every ray from the centre crosses it once
 5. This is done twice: about the region's centroid, then about the first outline's centroid.
 
 The edge is measured only where all its samples are in the image (``MARGIN_PX`` px from its border), so
-the outline stays 8 px inside the image or crop. It is only for one object standing clear of others: a
+the outline stays ``BORDER_PX`` (8) px inside the image or crop, except where the disk round the click
+reaches nearer. It is only for one object standing clear of others: a
 neighbour touching it has edges of its own that the path can follow instead (the photos' touching candies:
 IoU 0.80-0.99 with it, 0.985-1.0 without). The settings were chosen on ``tests/scenes.make_cluttered_scene``
 0-39 only.
 """
 
+import math
+
 import cv2
 import numba
 import numpy as np
 
-__all__ = ["star_outline"]
+__all__ = ["star_outline", "BORDER_PX"]
 
 STEP_PX = 2.0  # (px) outline length between neighbouring rays
 REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
@@ -47,6 +50,7 @@ SLOPE_COST = 0.1  # score lost per px of radius change per px along the outline 
 CORE_RADIUS = 0.1  # the outline encloses a disk this times sqrt(the region's area) round the click
 MARGIN_PX = 2  # (px) the image's outer pixels are not sampled (a scanner's or a JPEG's border)
 MIN_RAYS = 180
+BORDER_PX = MARGIN_PX + RAMP_FAR * DERIV_PX  # the outline keeps this far inside the image (but round the click)
 PASSES = 2
 
 
@@ -84,6 +88,45 @@ def _best_path(score, max_slope, slope_cost):
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _edges(colours, valid, d, o, ramp_weight):
+    """Per ray and radius r: the Lab distance between the samples at r + d and r - d, less `ramp_weight`
+    times the distances from r + d to r + o and from r - d to r - o, at least 0; 0 where any of those samples
+    is off the ray or not `valid` (outside the image)."""
+    n_rays, n_radii = valid.shape
+    out = np.zeros((n_rays, n_radii))
+    for i in range(n_rays):
+        for r in range(o, n_radii - o):
+            if not (valid[i, r - o] and valid[i, r - d] and valid[i, r + d] and valid[i, r + o]):
+                continue
+            step = out_in = in_in = 0.0
+            for c in range(colours.shape[2]):
+                a, b = colours[i, r + d, c], colours[i, r - d, c]
+                step += (a - b) ** 2
+                out_in += (colours[i, r + o, c] - a) ** 2
+                in_in += (b - colours[i, r - o, c]) ** 2
+            out[i, r] = max(math.sqrt(step) - ramp_weight * (math.sqrt(out_in) + math.sqrt(in_in)), 0.0)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill_star(out, x0, y0, cx, cy, radius):
+    """Set the pixels of `out` (whose corner is pixel ``(x0, y0)``) whose centres are nearer ``(cx, cy)``
+    than the outline's radius at their angle, interpolated linearly between the rays."""
+    n = radius.shape[0]
+    h, w = out.shape
+    for y in range(h):
+        dy = y + y0 - cy
+        for x in range(w):
+            dx = x + x0 - cx
+            ray = (math.atan2(dy, dx) % (2.0 * math.pi)) * (n / (2.0 * math.pi))
+            k = int(math.floor(ray))
+            f = ray - k
+            k %= n
+            edge = radius[k] * (1.0 - f) + radius[(k + 1) % n] * f
+            out[y, x] = math.hypot(dx, dy) < edge
+
+
 def _polar(image, cx, cy, n_rays, n_radii, interpolation):
     theta = np.arange(n_rays) * (2.0 * np.pi / n_rays)
     radii = np.arange(n_radii, dtype=np.float64)
@@ -104,11 +147,7 @@ def _one_pass(lab, inside, region, core, centre):
     n_rays = max(MIN_RAYS, int(round(2.0 * np.pi * far / STEP_PX)))
     colours = _polar(lab, cx, cy, n_rays, n_radii, cv2.INTER_LINEAR)
     valid = _polar(inside, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
-    d, o = DERIV_PX, RAMP_FAR * DERIV_PX
-    edge = _change(colours, valid, d, -d)
-    # a ramp (shading) keeps changing beyond +-d; a step (a silhouette) does not
-    ramp = _change(colours, valid, o, d) + _change(colours, valid, -d, -o)
-    edge = np.nan_to_num(np.maximum(edge - RAMP_WEIGHT * ramp, 0.0))  # not measured (NaN): no edge
+    edge = _edges(colours, valid, DERIV_PX, RAMP_FAR * DERIV_PX, RAMP_WEIGHT)
     score = edge / (edge + SATURATION)
     held = _polar(core, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
     below = np.where(held.any(axis=1), n_radii - np.argmax(held[:, ::-1], axis=1), 0)  # past the core's end
@@ -129,34 +168,13 @@ def _inside(shape, cx, cy, radius):
     outline's radius at their angle, interpolated between the rays (``cv2.fillPoly`` also takes the pixels
     its edges cross, which puts the edge 0.6 px out)."""
     h, w = shape
-    n = len(radius)
     reach = float(radius.max()) + 1.0
     x0, x1 = max(int(np.floor(cx - reach)), 0), min(int(np.ceil(cx + reach)) + 1, w)
     y0, y1 = max(int(np.floor(cy - reach)), 0), min(int(np.ceil(cy + reach)) + 1, h)
     out = np.zeros(shape, np.uint8)
     if x1 <= x0 or y1 <= y0:
         return out
-    dx = np.arange(x0, x1) - cx
-    dy = (np.arange(y0, y1) - cy)[:, None]
-    ray = (np.arctan2(dy, dx) % (2.0 * np.pi)) * (n / (2.0 * np.pi))
-    k = np.floor(ray).astype(np.int64) % n
-    f = ray - np.floor(ray)
-    edge = radius[k] * (1.0 - f) + radius[(k + 1) % n] * f
-    out[y0:y1, x0:x1] = np.hypot(dx, dy) < edge
-    return out
-
-
-def _change(colours, valid, a, b):
-    """Per ray and radius r, the Lab distance between the samples at r + a and r + b (NaN where either is off
-    the ray or outside the image)."""
-    n_rays, n_radii = valid.shape
-    out = np.full((n_rays, n_radii), np.nan)
-    lo, hi = max(0, -a, -b), n_radii - max(0, a, b)
-    if hi <= lo:
-        return out
-    ca, cb = colours[:, lo + a : hi + a], colours[:, lo + b : hi + b]
-    both = valid[:, lo + a : hi + a] & valid[:, lo + b : hi + b]
-    out[:, lo:hi] = np.where(both, np.sqrt(((ca - cb) ** 2).sum(axis=-1)), np.nan)
+    _fill_star(out[y0:y1, x0:x1], x0, y0, float(cx), float(cy), radius.astype(np.float64))
     return out
 
 
@@ -186,11 +204,22 @@ def star_outline(image, region, point, *, to_lab=cv2.COLOR_BGR2Lab):
         1 inside the outline (filled); None when `region` is empty.
     """
     h, w = region.shape
-    lab = cv2.cvtColor(cv2.GaussianBlur(image, (0, 0), BLUR_SIGMA), to_lab).astype(np.float32)
-    inside = np.zeros((h, w), np.uint8)
-    inside[MARGIN_PX : h - MARGIN_PX, MARGIN_PX : w - MARGIN_PX] = 255
     mask = region.astype(np.uint8)
-    px, py = int(point[0]), int(point[1])
+    centre = _centroid(mask)
+    if centre is None:
+        return None
+    ys, xs = np.nonzero(mask)
+    far = float(np.hypot(xs - centre[0], ys - centre[1]).max()) + 1.0
+    # the window the rays of both passes can reach (the second pass's centre and reach come from the first)
+    half = int(np.ceil(REACH * REACH * far)) + RAMP_FAR * DERIV_PX + int(np.ceil(3 * BLUR_SIGMA)) + 2
+    x0, y0 = max(int(centre[0]) - half, 0), max(int(centre[1]) - half, 0)
+    x1, y1 = min(int(centre[0]) + half + 1, w), min(int(centre[1]) + half + 1, h)
+    lab = cv2.cvtColor(cv2.GaussianBlur(image[y0:y1, x0:x1], (0, 0), BLUR_SIGMA), to_lab).astype(np.float32)
+    inside = np.zeros((y1 - y0, x1 - x0), np.uint8)  # the image's border pixels are not sampled
+    inside[MARGIN_PX - y0 if y0 == 0 else 0 : (y1 - y0) - (MARGIN_PX if y1 == h else 0),
+           MARGIN_PX - x0 if x0 == 0 else 0 : (x1 - x0) - (MARGIN_PX if x1 == w else 0)] = 255
+    mask = np.ascontiguousarray(mask[y0:y1, x0:x1])
+    px, py = min(max(int(point[0]) - x0, 0), x1 - x0 - 1), min(max(int(point[1]) - y0, 0), y1 - y0 - 1)
     room = cv2.distanceTransform(mask, cv2.DIST_L2, 5)[py, px]  # to the colour region's edge
     core = np.zeros_like(mask)
     cv2.circle(core, (px, py), int(min(CORE_RADIUS * np.sqrt(cv2.countNonZero(mask)), room)), 1, -1)
@@ -202,4 +231,6 @@ def star_outline(image, region, point, *, to_lab=cv2.COLOR_BGR2Lab):
         if found is None or not found.any():
             return None
         mask = found
-    return mask
+    out = np.zeros((h, w), np.uint8)
+    out[y0:y1, x0:x1] = mask
+    return out

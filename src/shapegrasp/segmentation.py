@@ -35,7 +35,7 @@ import cv2
 import numpy as np
 
 from .errors import InvalidInput, RegionTouchesBorder, SegmentationError
-from .outline import star_outline
+from .outline import BORDER_PX as STAR_BORDER_PX, star_outline
 
 __all__ = ["ObjectRegion", "extract_object", "track_object", "read_image"]
 
@@ -317,6 +317,17 @@ def _otsu(dist, below=256, ignore=None):
     return int(np.argmax(between))
 
 
+_NUMPY_COMPARE = {cv2.CMP_EQ: np.equal, cv2.CMP_LE: np.less_equal, cv2.CMP_GT: np.greater}
+
+
+def _compare(image, value, op):
+    """``cv2.compare`` of an image with a number (255 where true). OpenCV's Python binding reads an array of
+    up to 4 elements as a scalar and answers a 4x1 array, so tiny images are compared by numpy."""
+    if image.size > 4:
+        return cv2.compare(image, value, op)
+    return np.where(_NUMPY_COMPARE[op](image, value), 255, 0).astype(np.uint8)
+
+
 def _disk(radius):
     """A disk of `radius` px as OpenCV's structuring element (``2 radius + 1`` square)."""
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
@@ -389,8 +400,9 @@ def _too_large(f, offset, rect, max_fill, scale=1.0, size=None):
     return None
 
 
-def _touched(f, offset, rect, scale=1.0, size=None):
-    """Which of the left, top, right, bottom borders of `rect` the region reaches."""
+def _touched(f, offset, rect, scale=1.0, size=None, near_px=0):
+    """Which of the left, top, right, bottom borders of `rect` the region reaches (or comes within `near_px`
+    of, at full resolution)."""
     bx, by, bw, bh = f.bbox
     if scale != 1.0:  # edges of the resized crop are edges of the crop
         cw, ch = size
@@ -401,11 +413,12 @@ def _touched(f, offset, rect, scale=1.0, size=None):
         return (left and x0 == fx, top and y0 == fy, right and x0 + cw == fx + fw, bottom and y0 + ch == fy + fh)
     x, y, w, h = _full_bbox(f, offset)
     fx, fy, fw, fh = rect
-    return x == fx, y == fy, x + w == fx + fw, y + h == fy + fh
+    n = near_px
+    return x <= fx + n, y <= fy + n, x + w >= fx + fw - n, y + h >= fy + fh - n
 
 
-def _touches(f, offset, rect):
-    return any(_touched(f, offset, rect))
+def _touches(f, offset, rect, near_px=0):
+    return any(_touched(f, offset, rect, near_px=near_px))
 
 
 def _upscale(f, scale, size):
@@ -551,10 +564,10 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
                 "use shading=False"
             )
         dist, scale = _lab_distance(lab, lab_ref, opts)
-        ignore = cv2.compare(dist, 255, cv2.CMP_EQ) if opts.shading else None
+        ignore = _compare(dist, 255, cv2.CMP_EQ) if opts.shading else None
         if prior is not None and prior.limits is not None:  # tracking: near the previous threshold
             t = int(np.clip(_otsu(dist, 256, ignore), prior.limits[0] * scale, min(prior.limits[1] * scale, 254)))
-            candidates = [(cv2.compare(dist, t, cv2.CMP_LE), t)]
+            candidates = [(_compare(dist, t, cv2.CMP_LE), t)]
         else:
             candidates = _adaptive_masks(dist, ignore)
     found = why = level = None
@@ -598,7 +611,7 @@ def _adaptive_masks(dist, ignore=None):
         t = min(_otsu(dist, below, ignore), 254)
         if below < 256 and (t < 1 or t >= below - 1):
             return  # the near class does not split
-        yield cv2.compare(dist, t, cv2.CMP_LE), t
+        yield _compare(dist, t, cv2.CMP_LE), t
         below = t + 1  # the near class: levels 0..t
 
 
@@ -622,10 +635,12 @@ def _region(image, offset, rect, found, refs, threshold, point, where, why, opts
             f"the region at point ({px:g}, {py:g}) has {area:g} pixels, under min_area={opts.min_area:g}: "
             "click on the object or widen the colour tolerances"
         )
-    touches = _touches(found, offset, rect)
+    near = STAR_BORDER_PX if opts.star else 0  # the star outline keeps this far inside
+    touches = _touches(found, offset, rect, near)
     if touches:
+        reach = f"comes within {near} px of (as near as the star outline can)" if near else "touches"
         warnings.warn(
-            f"the object's region touches the border of {where}: its contour may be cut",
+            f"the object's region {reach} the border of {where}: its contour may be cut",
             RegionTouchesBorder,
             stacklevel=stacklevel,
         )
@@ -710,11 +725,18 @@ def extract_object(
         too: use it for shaded objects on differently coloured backgrounds.
     star : bool
         Replace the colour region by the star-shaped outline of strongest
-        colour edges around it (:mod:`shapegrasp.outline`; a few ms): for
-        one round, shaded object (a fruit lit from one side) whose dark side
-        the colour rule misses. Not for objects touching others, whose edges
-        the outline can follow instead. The outline keeps 8 px inside the
-        image or ROI, and must contain `point`.
+        colour edges around it (:mod:`shapegrasp.outline`): for one round,
+        shaded object (a fruit lit from one side) whose dark side the colour
+        rule misses. Costs 13 ms for an object of 16,000 px in a 640x480
+        frame, 60 ms for 80,000 px (``benchmarks/bench_segmentation.py``),
+        8-13 ms a frame tracked. Not for objects touching others (the
+        outline can follow their edges), nor for shapes that are not
+        star-shaped about their centre (a C is closed), nor for ones longer
+        than about 4:1 (IoU 0.96-0.99 at 4:1; 0.46-0.76 at 6:1, cut short
+        where rays from the centre graze the long sides: no warning says
+        so). The outline keeps 8 px inside the image or ROI (but round
+        `point`), so coming that near warns :class:`RegionTouchesBorder`.
+        It must contain `point`.
 
     Returns
     -------
@@ -762,6 +784,12 @@ def extract_object(
     fast = _coarse_to_fine(crop, cx, cy, opts, rect)
     if fast is not None:
         found, hsv_ref, lab_ref, threshold, why, (wx, wy) = fast
+        if why is None and opts.star:  # the outline round the fast region, in the crop
+            bx, by, bw, bh = found.bbox
+            found = _star(crop, _Filled(found.outer + (wx, wy), (bx + wx, by + wy, bw, bh), found.filled,
+                                        found.moments), cx, cy, opts, (px, py))
+            wx = wy = 0
+            why = _too_large(found, (x0, y0), rect, opts.max_fill)
         return _region(image, (x0 + wx, y0 + wy), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why,
                        opts)
     def too_large(f):
@@ -807,7 +835,7 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     need = np.sqrt(rw * rh / COARSE_PX)
     factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
     sw, sh = rw // factor, rh // factor
-    if factor < 2 or opts.tolerances is not None or opts.refine or opts.star or min(sw, sh) < 32:
+    if factor < 2 or opts.tolerances is not None or opts.refine or min(sw, sh) < 32:
         return None
     half, pad = opts.neighbourhood // 2, opts.neighbourhood // 2 + opts.smooth_px
     px0, py0 = max(cx - pad, 0), max(cy - pad, 0)
@@ -828,7 +856,7 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
     wx0, wy0 = max(bx * factor - margin, 0), max(by * factor - margin, 0)
     wx1, wy1 = min((bx + bw) * factor + margin, rw), min((by + bh) * factor + margin, rh)
     window = crop[wy0:wy1, wx0:wx1]
-    near = cv2.compare(_distance_units(_blurred_lab(window, opts), lab_ref, opts), threshold,
+    near = _compare(_distance_units(_blurred_lab(window, opts), lab_ref, opts), threshold,
                        cv2.CMP_LE)
     region = _pick(_close(near, opts.close_px), cx - wx0, cy - wy0, half, None)
     if region is None:
@@ -986,7 +1014,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     scale = 1.0 / factor
     c = factor // 2  # the previous mask sampled at block centres (a resize of the full window costs more)
     prev = np.ascontiguousarray(previous.mask[y0 + c : y1 : factor, x0 + c : x1 : factor]).view(np.uint8)
-    prev = cv2.compare(prev, 0, cv2.CMP_GT)
+    prev = _compare(prev, 0, cv2.CMP_GT)
     for _ in range(factor.bit_length() - 1):  # halve, averaging 2x2 blocks (OpenCV's fast INTER_AREA case)
         crop = cv2.resize(crop, (crop.shape[1] // 2, crop.shape[0] // 2), interpolation=cv2.INTER_AREA)
     step_s = max(1.0, step * scale)
