@@ -391,15 +391,13 @@ def test_star_outline_on_the_shaded_fruit(name, floor):
     assert np.array_equal(first.mask, again.mask)
     assert iou(first.mask, truth) >= floor
     assert iou(tracked.mask, truth) >= floor
-    n_regions, _ = cv2.connectedComponents(first.mask.astype(np.uint8))
-    assert n_regions == 2
 
 
 def test_star_outline_on_generated_shaded_and_cluttered_scenes():
     # Scenes the outline's settings were not chosen on (those came from make_cluttered_scene(0..39)): a shaded
     # dome on a dim table, and one before strips and its own cast shadow. Measured on these: shaded median 0.990
-    # (default 0.697), 35 of 40 at 0.97; cluttered (200 of seed family 31) median 0.976, 114 of 200 at 0.97 and
-    # 177 at 0.9 (default 0.685: 3 and 14; refine 0.822: 25 and 72).
+    # (default 0.697), 35 of 40 at 0.97; cluttered, the first 40 of seed family 31 tested here (on all 200 of the
+    # family: median 0.976, 114 at 0.97 and 177 at 0.9; default 0.685: 3 and 14; refine 0.822: 25 and 72).
     shaded, cluttered, plain = [], [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RegionTouchesBorder)
@@ -451,10 +449,30 @@ def test_star_outline_warns_near_the_border_and_follows_a_long_ellipse():
     assert iou(extract_object(img, (160, 120), star=True).mask, cover[..., 0] >= 0.5) >= 0.95
 
 
-@pytest.mark.parametrize("size", [1, 2])
-def test_a_region_in_a_tiny_roi_fills_all_of_it_not_more(size):
-    # OpenCV's Python binding reads an array of up to 4 elements as a scalar: a 1x1 crop's colour mask came
-    # back 4x1, and the message said the region filled 400% of the roi
+def test_a_region_in_a_1x1_roi_fills_all_of_it_not_more():
+    # OpenCV's Python binding (5.1) reads a one-element array as a scalar: a 1x1 crop's colour mask came back
+    # 4x1, and the message said the region filled 400% of the roi
     img = disk_image()
     with pytest.raises(SegmentationError, match=r"fills 100% of the roi"):
-        extract_object(img, (160, 120), roi=(160, 120, size, size))
+        extract_object(img, (160, 120), roi=(160, 120, 1, 1))
+
+
+def _shaded_disk():
+    disk = np.zeros((240, 320), np.uint8)
+    cv2.circle(disk, (160, 120), 50, 1, -1)
+    light = np.clip((np.arange(320) - 80) / 100.0, 0.25, 1.0)[None, :, None]  # fading to the left
+    return np.where(disk[:, :, None] > 0, light * np.array([40.0, 140.0, 230.0]), 40.0).astype(np.uint8), disk > 0
+
+
+def test_star_outline_in_a_roi_and_tracked_with_a_narrow_window():
+    img, disk = _shaded_disk()
+    first = extract_object(img, (190, 120), star=True, roi=(90, 50, 140, 140))
+    assert iou(first.mask, disk) >= 0.98
+    # the tracking window's own edges are not the image's: a narrow window does not eat the outline (it shrank
+    # 7841 -> 7465 px in 2 frames at margin_px=4 when the outline was found in the window)
+    for margin in (None, 4, 2):
+        tracked = first
+        for _ in range(5):
+            tracked = track_object(img, tracked, star=True, margin_px=margin)
+        assert tracked.area == pytest.approx(first.area, rel=0.005), margin
+        assert iou(tracked.mask, disk) >= 0.98

@@ -6,8 +6,8 @@ tells them apart, but the object's silhouette is still an edge almost all the wa
 star-shaped about the object's centre: every ray from the centre crosses it once. So:
 
 1. The image, blurred (``BLUR_SIGMA``), is sampled in polar coordinates about a centre (``cv2.remap``):
-   one row per ray, a ray every ``STEP_PX`` along the outline, out to ``REACH`` times the region's farthest
-   pixel.
+   one row per ray, the rays ``STEP_PX`` apart at the region's farthest pixel from the centre, out to
+   ``REACH`` times its distance.
 2. Each sample's edge strength is the CIE Lab distance between the colours ``DERIV_PX`` px out and in along
    its ray, less ``RAMP_WEIGHT`` times the colour change beyond those, out to ``RAMP_FAR`` times as far on
    either side: a step (a silhouette) is flat beyond itself, a ramp (shading, a cast shadow's soft edge)
@@ -23,8 +23,9 @@ star-shaped about the object's centre: every ray from the centre crosses it once
 5. This is done twice: about the region's centroid, then about the first outline's centroid.
 
 The edge is measured only where all its samples are in the image (``MARGIN_PX`` px from its border), so
-the outline stays ``BORDER_PX`` (8) px inside the image or crop, except where the disk round the click
-reaches nearer. It is only for one object standing clear of others: a
+no edge within ``BORDER_PX`` (8) px of the image's or crop's border is found: an object that near is cut
+(rays that find no edge there follow their neighbours, so the outline can still come nearer), and
+``extract_object`` warns ``RegionTouchesBorder`` when its outline comes within 8 px. It is only for one object standing clear of others: a
 neighbour touching it has edges of its own that the path can follow instead (the photos' touching candies:
 IoU 0.80-0.99 with it, 0.985-1.0 without). The settings were chosen on ``tests/scenes.make_cluttered_scene``
 0-39 only.
@@ -38,7 +39,7 @@ import numpy as np
 
 __all__ = ["star_outline", "BORDER_PX"]
 
-STEP_PX = 2.0  # (px) outline length between neighbouring rays
+STEP_PX = 2.0  # (px) between neighbouring rays, at the region's farthest pixel from the centre
 REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
 BLUR_SIGMA = 2.0  # (px) Gaussian blur before the edges are measured
 DERIV_PX = 2  # (px) the edge compares the colours this far out and in along the ray
@@ -50,7 +51,7 @@ SLOPE_COST = 0.1  # score lost per px of radius change per px along the outline 
 CORE_RADIUS = 0.1  # the outline encloses a disk this times sqrt(the region's area) round the click
 MARGIN_PX = 2  # (px) the image's outer pixels are not sampled (a scanner's or a JPEG's border)
 MIN_RAYS = 180
-BORDER_PX = MARGIN_PX + RAMP_FAR * DERIV_PX  # the outline keeps this far inside the image (but round the click)
+BORDER_PX = MARGIN_PX + RAMP_FAR * DERIV_PX  # (px) no edge is measured this near the image's border
 PASSES = 2
 
 
@@ -143,7 +144,7 @@ def _one_pass(lab, inside, region, core, centre):
     if len(xs) == 0:
         return None
     far = float(np.hypot(xs - cx, ys - cy).max()) + 1.0
-    n_radii = int(np.ceil(REACH * far)) + 2 * DERIV_PX + 1
+    n_radii = int(np.ceil(REACH * far)) + RAMP_FAR * DERIV_PX + 1  # an edge at REACH * far is measured
     n_rays = max(MIN_RAYS, int(round(2.0 * np.pi * far / STEP_PX)))
     colours = _polar(lab, cx, cy, n_rays, n_radii, cv2.INTER_LINEAR)
     valid = _polar(inside, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
@@ -194,7 +195,7 @@ def star_outline(image, region, point, *, to_lab=cv2.COLOR_BGR2Lab):
     point : (2,) int
         ``(x, y)``, the click, inside `region`: the outline contains a disk round it (``CORE_RADIUS`` times
         the square root of the region's area, or less if the region's edge is nearer), so that it cannot
-        shrink onto the object's own texture.
+        shrink onto the object's own texture. A point outside the image is moved to its nearest pixel.
     to_lab : int
         The OpenCV conversion code from `image`'s channel order to Lab.
 
@@ -216,8 +217,8 @@ def star_outline(image, region, point, *, to_lab=cv2.COLOR_BGR2Lab):
     x1, y1 = min(int(centre[0]) + half + 1, w), min(int(centre[1]) + half + 1, h)
     lab = cv2.cvtColor(cv2.GaussianBlur(image[y0:y1, x0:x1], (0, 0), BLUR_SIGMA), to_lab).astype(np.float32)
     inside = np.zeros((y1 - y0, x1 - x0), np.uint8)  # the image's border pixels are not sampled
-    inside[MARGIN_PX - y0 if y0 == 0 else 0 : (y1 - y0) - (MARGIN_PX if y1 == h else 0),
-           MARGIN_PX - x0 if x0 == 0 else 0 : (x1 - x0) - (MARGIN_PX if x1 == w else 0)] = 255
+    inside[max(MARGIN_PX - y0, 0) : (y1 - y0) - max(MARGIN_PX - (h - y1), 0),
+           max(MARGIN_PX - x0, 0) : (x1 - x0) - max(MARGIN_PX - (w - x1), 0)] = 255
     mask = np.ascontiguousarray(mask[y0:y1, x0:x1])
     px, py = min(max(int(point[0]) - x0, 0), x1 - x0 - 1), min(max(int(point[1]) - y0, 0), y1 - y0 - 1)
     room = cv2.distanceTransform(mask, cv2.DIST_L2, 5)[py, px]  # to the colour region's edge

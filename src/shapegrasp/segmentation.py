@@ -321,9 +321,9 @@ _NUMPY_COMPARE = {cv2.CMP_EQ: np.equal, cv2.CMP_LE: np.less_equal, cv2.CMP_GT: n
 
 
 def _compare(image, value, op):
-    """``cv2.compare`` of an image with a number (255 where true). OpenCV's Python binding reads an array of
-    up to 4 elements as a scalar and answers a 4x1 array, so tiny images are compared by numpy."""
-    if image.size > 4:
+    """``cv2.compare`` of an image with a number (255 where true). OpenCV's Python binding (5.1) reads a
+    one-element array as a scalar and answers a 4x1 array, so a 1x1 image is compared by numpy."""
+    if image.size > 1:
         return cv2.compare(image, value, op)
     return np.where(_NUMPY_COMPARE[op](image, value), 255, 0).astype(np.uint8)
 
@@ -358,6 +358,13 @@ class _Filled:
     bbox: tuple  # (x, y, w, h), crop pixels
     filled: np.ndarray  # (h, w) uint8, holes filled, within bbox
     moments: dict
+
+
+def _shifted(f, dx, dy):
+    """`f` in the coordinates of a crop whose corner is at ``(-dx, -dy)`` in its own (moments are relative to
+    the bounding box, so they do not change)."""
+    bx, by, bw, bh = f.bbox
+    return _Filled(f.outer + (dx, dy), (bx + dx, by + dy, bw, bh), f.filled, f.moments)
 
 
 def _fill(region):
@@ -534,9 +541,7 @@ def _half_cover(crop, found, cx, cy, opts):
     region = _pick(redrawn, cx - x0, cy - y0, opts.neighbourhood // 2, None)
     if region is None:
         return found
-    f = _fill(region)
-    fx, fy, fw, fh = f.bbox
-    return _Filled(f.outer + (x0, y0), (fx + x0, fy + y0, fw, fh), f.filled, f.moments)
+    return _shifted(_fill(region), x0, y0)
 
 
 def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=None):
@@ -734,9 +739,10 @@ def extract_object(
         star-shaped about their centre (a C is closed), nor for ones longer
         than about 4:1 (IoU 0.96-0.99 at 4:1; 0.46-0.76 at 6:1, cut short
         where rays from the centre graze the long sides: no warning says
-        so). The outline keeps 8 px inside the image or ROI (but round
-        `point`), so coming that near warns :class:`RegionTouchesBorder`.
-        It must contain `point`.
+        so). No edge is found within 8 px of the image's or ROI's border,
+        so an outline that near warns :class:`RegionTouchesBorder`. It
+        must contain `point`. The first call compiles numba kernels (about
+        6 s, once per machine).
 
     Returns
     -------
@@ -785,9 +791,7 @@ def extract_object(
     if fast is not None:
         found, hsv_ref, lab_ref, threshold, why, (wx, wy) = fast
         if why is None and opts.star:  # the outline round the fast region, in the crop
-            bx, by, bw, bh = found.bbox
-            found = _star(crop, _Filled(found.outer + (wx, wy), (bx + wx, by + wy, bw, bh), found.filled,
-                                        found.moments), cx, cy, opts, (px, py))
+            found = _star(crop, _shifted(found, wx, wy), cx, cy, opts, (px, py))
             wx = wy = 0
             why = _too_large(found, (x0, y0), rect, opts.max_fill)
         return _region(image, (x0 + wx, y0 + wy), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why,
@@ -944,6 +948,9 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     * The colour threshold is Otsu's in the window, kept within a factor
       ``THRESHOLD_DRIFT`` of the previous frame's (a finger or shadow
       entering the window changes the histogram, not the object).
+    * With ``star=True`` the outline is found in the frame (or `roi`) at full
+      resolution round the window's region, within `max_step_px` of the
+      previous region: the window's edges are not the image's.
     * The result is a full :class:`ObjectRegion` in full-frame pixels, with
       the checks of :func:`extract_object` (too small, too large for the
       frame or `roi`); :class:`RegionTouchesBorder` warns only when the
@@ -1040,11 +1047,20 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
 
     found, _, lab_ref, threshold, why = _segment(crop, int(cx), int(cy), opts, too_large, prior=prior,
                                                  lab_ref=lab_ref, hsv_ref=previous.reference_hsv)
-    if found is not None and why is None and opts.star:
-        found = _star(crop, found, int(cx), int(cy), opts, previous.centroid, allowed=allowed)
-        why = too_large(found)
     if found is not None and scale < 1.0:
         found = _upscale(found, scale, size)
+    if found is not None and why is None and opts.star:
+        # at full resolution in the frame or roi: the window's edges are not the image's
+        click = (min(int(round((cx + 0.5) * factor - 0.5)) + x0, x1 - 1) - fx,
+                 min(int(round((cy + 0.5) * factor - 0.5)) + y0, y1 - 1) - fy)
+        grown = np.zeros((fh, fw), np.uint8)  # the previous region grown by `step` (the window holds it all)
+        grown[y0 - fy : y1 - fy, x0 - fx : x1 - fx] = cv2.dilate(
+            np.ascontiguousarray(previous.mask[y0:y1, x0:x1]).view(np.uint8),
+            cv2.getStructuringElement(cv2.MORPH_RECT, (2 * step + 1,) * 2))
+        found = _star(frame[fy : fy + fh, fx : fx + fw], _shifted(found, x0 - fx, y0 - fy), *click, opts,
+                      previous.centroid, allowed=grown)
+        x0, y0 = fx, fy
+        why = _too_large(found, (x0, y0), rect, opts.max_fill)
     where = "the frame" if roi is None else f"the roi {rect}"
     point = (previous.centroid[0], previous.centroid[1])
     return _region(frame, (x0, y0), rect, found, (previous.reference_hsv, lab_ref), threshold, point, where, why,
