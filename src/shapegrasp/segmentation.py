@@ -620,8 +620,9 @@ def _adaptive_masks(dist, ignore=None):
         below = t + 1  # the near class: levels 0..t
 
 
-def _region(image, offset, rect, found, refs, threshold, point, where, why, opts, stacklevel=3):
-    """The ObjectRegion of a crop's result, or the SegmentationError that says why not."""
+def _region(image, offset, rect, found, refs, threshold, point, where, why, opts, stacklevel=3, near_px=0):
+    """The ObjectRegion of a crop's result, or the SegmentationError that says why not; a region within
+    `near_px` of the border (the nearest a star outline finds an edge) touches it."""
     hsv_ref, lab_ref = refs
     px, py = point
     x0, y0 = offset
@@ -640,10 +641,9 @@ def _region(image, offset, rect, found, refs, threshold, point, where, why, opts
             f"the region at point ({px:g}, {py:g}) has {area:g} pixels, under min_area={opts.min_area:g}: "
             "click on the object or widen the colour tolerances"
         )
-    near = STAR_BORDER_PX if opts.star else 0  # the star outline keeps this far inside
-    touches = _touches(found, offset, rect, near)
+    touches = _touches(found, offset, rect, near_px)
     if touches:
-        reach = f"comes within {near} px of (as near as the star outline can)" if near else "touches"
+        reach = f"comes within {near_px} px of (as near as the star outline can)" if near_px else "touches"
         warnings.warn(
             f"the object's region {reach} the border of {where}: its contour may be cut",
             RegionTouchesBorder,
@@ -732,9 +732,9 @@ def extract_object(
         Replace the colour region by the star-shaped outline of strongest
         colour edges around it (:mod:`shapegrasp.outline`): for one round,
         shaded object (a fruit lit from one side) whose dark side the colour
-        rule misses. Costs 13 ms for an object of 16,000 px in a 640x480
-        frame, 60 ms for 80,000 px (``benchmarks/bench_segmentation.py``),
-        8-13 ms a frame tracked. Not for objects touching others (the
+        rule misses. Costs 13-16 ms for an object of 16,000 px in a 640x480
+        frame, 60-80 ms for 80,000 px (``benchmarks/bench_segmentation.py``),
+        11-15 ms a frame tracked. Not for objects touching others (the
         outline can follow their edges), nor for shapes that are not
         star-shaped about their centre (a C is closed), nor for ones longer
         than about 4:1 (IoU 0.96-0.99 at 4:1; 0.46-0.76 at 6:1, cut short
@@ -795,7 +795,7 @@ def extract_object(
             wx = wy = 0
             why = _too_large(found, (x0, y0), rect, opts.max_fill)
         return _region(image, (x0 + wx, y0 + wy), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why,
-                       opts)
+                       opts, near_px=STAR_BORDER_PX if opts.star else 0)
     def too_large(f):
         return _too_large(f, (x0, y0), rect, opts.max_fill)
 
@@ -806,7 +806,8 @@ def extract_object(
     if found is not None and why is None and opts.star:
         found = _star(crop, found, cx, cy, opts, (px, py))
         why = too_large(found)
-    return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts)
+    return _region(image, (x0, y0), rect, found, (hsv_ref, lab_ref), threshold, (px, py), where, why, opts,
+                   near_px=STAR_BORDER_PX if opts.star else 0)
 
 
 def _star(crop, found, cx, cy, opts, point, allowed=None):
@@ -913,6 +914,20 @@ def _prior_region(mask, prior):
     return np.isin(labels, keep[keep > 0]).astype(np.uint8) * 255
 
 
+def _window(bbox, margin, rect, max_window_px):
+    """The tracking window ``(x0, y0, x1, y1)`` round `bbox` grown by `margin`, within `rect`, and the power of 2
+    it is shrunk by to hold at most `max_window_px` pixels."""
+    bx, by, bw, bh = bbox
+    fx, fy, fw, fh = rect
+    x0, y0 = max(bx - margin, fx), max(by - margin, fy)
+    x1, y1 = min(bx + bw + margin, fx + fw), min(by + bh + margin, fy + fh)
+    if x1 <= x0 or y1 <= y0:
+        raise SegmentationError(f"the previous region {bbox} lies outside the frame or roi")
+    need = np.sqrt((x1 - x0) * (y1 - y0) / max_window_px)
+    factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
+    return x0, y0, x1, y1, factor
+
+
 def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_window_px=100_000, roi=None, **seg):
     """Segment the object in a new frame, with the previous region as a prior.
 
@@ -948,9 +963,9 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     * The colour threshold is Otsu's in the window, kept within a factor
       ``THRESHOLD_DRIFT`` of the previous frame's (a finger or shadow
       entering the window changes the histogram, not the object).
-    * With ``star=True`` the outline is found in the frame (or `roi`) at full
-      resolution round the window's region, within `max_step_px` of the
-      previous region: the window's edges are not the image's.
+    * With ``star=True`` the window is widened if need be, so that the
+      outline's edges are measured beyond the farthest the object may reach
+      (the outline finds no edge within 8 px of the window's edge).
     * The result is a full :class:`ObjectRegion` in full-frame pixels, with
       the checks of :func:`extract_object` (too small, too large for the
       frame or `roi`); :class:`RegionTouchesBorder` warns only when the
@@ -1006,13 +1021,11 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     margin = step + 8 if margin_px is None else _check_int("margin_px", margin_px, 1, 100_000)
     max_window_px = _check_int("max_window_px", max_window_px, 10_000, 10**9)
     fx, fy, fw, fh = _check_roi(roi, frame.shape)
-    bx, by, bw, bh = previous.bbox
-    x0, y0 = max(bx - margin, fx), max(by - margin, fy)
-    x1, y1 = min(bx + bw + margin, fx + fw), min(by + bh + margin, fy + fh)
-    if x1 <= x0 or y1 <= y0:
-        raise SegmentationError(f"the previous region {previous.bbox} lies outside the frame or roi")
-    need = np.sqrt((x1 - x0) * (y1 - y0) / max_window_px)
-    factor = 1 << int(np.ceil(np.log2(need))) if need > 1.0 else 1  # a power of 2: halvings are fast
+    x0, y0, x1, y1, factor = _window(previous.bbox, margin, (fx, fy, fw, fh), max_window_px)
+    while opts.star and margin < step + (STAR_BORDER_PX + 2) * factor:
+        # the star outline finds no edge within STAR_BORDER_PX (window) px of the window's edge: leave room
+        margin = step + (STAR_BORDER_PX + 2) * factor
+        x0, y0, x1, y1, factor = _window(previous.bbox, margin, (fx, fy, fw, fh), max_window_px)
     if factor > 1:  # a large object: work at 1/factor resolution, as on a smaller camera
         x1 = x0 + max((x1 - x0) // factor, 1) * factor  # whole blocks: OpenCV's fast INTER_AREA path
         y1 = y0 + max((y1 - y0) // factor, 1) * factor
@@ -1047,24 +1060,15 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
 
     found, _, lab_ref, threshold, why = _segment(crop, int(cx), int(cy), opts, too_large, prior=prior,
                                                  lab_ref=lab_ref, hsv_ref=previous.reference_hsv)
+    if found is not None and why is None and opts.star:
+        found = _star(crop, found, int(cx), int(cy), opts, previous.centroid, allowed=allowed)
+        why = too_large(found)
     if found is not None and scale < 1.0:
         found = _upscale(found, scale, size)
-    if found is not None and why is None and opts.star:
-        # at full resolution in the frame or roi: the window's edges are not the image's
-        click = (min(int(round((cx + 0.5) * factor - 0.5)) + x0, x1 - 1) - fx,
-                 min(int(round((cy + 0.5) * factor - 0.5)) + y0, y1 - 1) - fy)
-        grown = np.zeros((fh, fw), np.uint8)  # the previous region grown by `step` (the window holds it all)
-        grown[y0 - fy : y1 - fy, x0 - fx : x1 - fx] = cv2.dilate(
-            np.ascontiguousarray(previous.mask[y0:y1, x0:x1]).view(np.uint8),
-            cv2.getStructuringElement(cv2.MORPH_RECT, (2 * step + 1,) * 2))
-        found = _star(frame[fy : fy + fh, fx : fx + fw], _shifted(found, x0 - fx, y0 - fy), *click, opts,
-                      previous.centroid, allowed=grown)
-        x0, y0 = fx, fy
-        why = _too_large(found, (x0, y0), rect, opts.max_fill)
     where = "the frame" if roi is None else f"the roi {rect}"
     point = (previous.centroid[0], previous.centroid[1])
     return _region(frame, (x0, y0), rect, found, (previous.reference_hsv, lab_ref), threshold, point, where, why,
-                   opts)
+                   opts, near_px=STAR_BORDER_PX * factor if opts.star else 0)
 
 
 def _lab_8bit(ref):
