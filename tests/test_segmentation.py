@@ -396,8 +396,8 @@ def test_star_outline_on_the_shaded_fruit(name, floor):
 def test_star_outline_on_generated_shaded_and_cluttered_scenes():
     # Scenes the outline's settings were not chosen on (those came from make_cluttered_scene(0..39)): a shaded
     # dome on a dim table, and one before strips and its own cast shadow. Measured on these: shaded median 0.990
-    # (default 0.697), 35 of 40 at 0.97; cluttered, the first 40 of seed family 31 tested here (on all 200 of the
-    # family: median 0.976, 114 at 0.97 and 177 at 0.9; default 0.685: 3 and 14; refine 0.822: 25 and 72).
+    # (default 0.697), 36 of 40 at 0.97; cluttered, the first 40 of seed family 31 tested here (on all 200 of the
+    # family: median 0.976, 114 at 0.97 and 178 at 0.9; default 0.685: 3 and 14; refine 0.822: 25 and 72).
     shaded, cluttered, plain = [], [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RegionTouchesBorder)
