@@ -25,9 +25,10 @@ star-shaped about the object's centre: every ray from the centre crosses it once
 The edge is measured only where all its samples are in the image (``MARGIN_PX`` px from its border), so
 no edge within ``BORDER_PX`` (8) px of the image's or crop's border is found: an object that near is cut
 (rays that find no edge there follow their neighbours, so the outline can still come nearer), and
-``extract_object`` warns ``RegionTouchesBorder`` when its outline comes within 8 px. It is only for one object standing clear of others: a
-neighbour touching it has edges of its own that the path can follow instead (the photos' touching candies:
-IoU 0.80-0.99 with it, 0.985-1.0 without). The settings were chosen on ``tests/scenes.make_cluttered_scene``
+``extract_object`` warns ``RegionTouchesBorder`` when its outline comes within 8 px.
+
+It is only for one object standing clear of others: a neighbour touching it has edges of its own that the
+path can follow instead (the photos' touching candies: IoU 0.80-0.99 with it, 0.985-1.0 without). The settings were chosen on ``tests/scenes.make_cluttered_scene``
 0-39 only.
 """
 
