@@ -476,3 +476,14 @@ def test_star_outline_in_a_roi_and_tracked_with_a_narrow_window():
             tracked = track_object(img, tracked, star=True, margin_px=margin)
         assert tracked.area == pytest.approx(first.area, rel=0.005), margin
         assert iou(tracked.mask, disk) >= 0.98
+
+
+def test_star_outline_path_is_closed_and_within_its_slope():
+    # the best path's middle turn of two is closed in practice on images; on random scores it was not (6 of
+    # 300 seams jumped up to 12 bins), and it is now found again from its start when so
+    from shapegrasp.outline import MAX_SLOPE_PX, closed_path
+
+    for seed in range(300):
+        score = np.random.default_rng(seed).random((90, 40))
+        radius = closed_path(score, MAX_SLOPE_PX, 0.1)
+        assert np.abs(np.diff(np.r_[radius, radius[0]])).max() <= MAX_SLOPE_PX, seed

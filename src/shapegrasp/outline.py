@@ -38,7 +38,7 @@ import cv2
 import numba
 import numpy as np
 
-__all__ = ["star_outline", "BORDER_PX"]
+__all__ = ["star_outline", "closed_path", "BORDER_PX"]
 
 STEP_PX = 2.0  # (px) between neighbouring rays, at the region's farthest pixel from the centre
 REACH = 1.5  # rays reach this times the region's farthest pixel from the centre
@@ -57,19 +57,19 @@ PASSES = 2
 
 
 @numba.njit(cache=True, nogil=True)
-def _best_path(score, max_slope, slope_cost):
-    """The radius per ray (row) of the closed path with the most `score`, moving at most `max_slope` bins a row.
-
-    Dynamic programming over two turns of the rows; the middle turn is returned, which is closed in practice
-    (a path's start matters only for its first few rows).
-    """
+def _dp(score, max_slope, slope_cost, first, rows, fixed):
+    """The best path over `rows` rows of `score` from row `first` on (wrapping), moving at most `max_slope`
+    bins a row; with `fixed` >= 0 it starts at that bin and ends within `max_slope` of it (so it closes)."""
     n, nr = score.shape
-    total = 2 * n
-    acc = score[0].copy()
+    acc = score[first % n].copy()
+    if fixed >= 0:
+        for r in range(nr):
+            if r != fixed:
+                acc[r] = -np.inf
     nxt = np.empty(nr)
-    back = np.zeros((total, nr), np.int8)
-    for t in range(1, total):
-        row = score[t % n]
+    back = np.zeros((rows, nr), np.int8)
+    for t in range(1, rows):
+        row = score[(first + t) % n]
         for r in range(nr):
             best, arg = -np.inf, 0
             for s in range(-max_slope, max_slope + 1):
@@ -79,14 +79,46 @@ def _best_path(score, max_slope, slope_cost):
             nxt[r] = best + row[r]
             back[t, r] = arg
         acc[:] = nxt
-    path = np.empty(total, np.int64)
-    path[total - 1] = np.argmax(acc)
-    for t in range(total - 1, 0, -1):
+    if fixed >= 0:
+        for r in range(nr):
+            if abs(r - fixed) > max_slope:
+                acc[r] = -np.inf
+    path = np.empty(rows, np.int64)
+    path[rows - 1] = np.argmax(acc)
+    for t in range(rows - 1, 0, -1):
         path[t - 1] = path[t] - back[t, path[t]]
-    out = np.empty(n, np.int64)
+    return path
+
+
+@numba.njit(cache=True, nogil=True)
+def closed_path(score, max_slope, slope_cost):
+    """The radius per ray (row) of the closed path with the most `score`, moving at most `max_slope` bins a row.
+
+    Parameters
+    ----------
+    score : (n_rays, n_radii) float64 ndarray
+        What each radius of each ray is worth (``-inf``: not allowed).
+    max_slope : int
+        The most the path's radius changes between neighbouring rays, the last and the first included.
+    slope_cost : float
+        Score lost per bin of radius change between neighbouring rays.
+
+    Returns
+    -------
+    (n_rays,) int64 ndarray
+
+    Dynamic programming over two turns of the rows; the middle turn is kept (a path's start matters only for
+    its first few rows). If that turn does not close (its ends more than `max_slope` apart), the turn is
+    found again from its first row's radius, ending within `max_slope` of it.
+    """
+    n = score.shape[0]
     half = n // 2
-    for t in range(half, half + n):
-        out[t % n] = path[t]
+    path = _dp(score, max_slope, slope_cost, 0, 2 * n, -1)[half : half + n]
+    if abs(path[n - 1] - path[0]) > max_slope:
+        path = _dp(score, max_slope, slope_cost, half, n, path[0])
+    out = np.empty(n, np.int64)
+    for t in range(n):
+        out[(half + t) % n] = path[t]
     return out
 
 
@@ -154,7 +186,7 @@ def _one_pass(lab, inside, region, core, centre):
     held = _polar(core, cx, cy, n_rays, n_radii, cv2.INTER_NEAREST) > 0
     below = np.where(held.any(axis=1), n_radii - np.argmax(held[:, ::-1], axis=1), 0)  # past the core's end
     score[np.arange(n_radii)[None, :] < below[:, None]] = -np.inf
-    radius = _best_path(score, MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
+    radius = closed_path(score, MAX_SLOPE_PX, SLOPE_COST * n_rays / (2.0 * np.pi * far))
     rays = np.arange(n_rays)
     at = np.clip(radius, 1, n_radii - 2)
     before, peak, after = edge[rays, at - 1], edge[rays, at], edge[rays, at + 1]
