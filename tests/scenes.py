@@ -172,6 +172,23 @@ def iou(a, b):
     return float(np.logical_and(a, b).sum() / union) if union else 1.0
 
 
+def _lit_truth_and_click(cover, shade, rng):
+    """A shaded scene's truth (the pixels at least half covered, holes filled) and its click: a pixel on the
+    lit side (shade over 0.7), 6 px or more inside the edge; the most lit such pixel if none is that lit."""
+    h, w = cover.shape
+    found, _ = cv2.findContours((cover >= 0.5).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    truth = np.zeros((h, w), np.uint8)
+    cv2.drawContours(truth, found, -1, 1, thickness=cv2.FILLED)
+    inner = cv2.erode(truth * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (13, 13)))
+    ys, xs = np.nonzero((inner > 0) & (shade > 0.7 * cover.clip(1e-6)))
+    if len(xs) == 0:  # a light from low behind
+        ys, xs = np.nonzero(inner > 0)
+        k = int(np.argmax(shade[ys, xs]))
+    else:
+        k = rng.integers(len(xs))
+    return truth.astype(bool), (int(xs[k]), int(ys[k]))
+
+
 def make_shaded_scene(rng=None, size=(240, 320)):
     """A round object lit from one side on a dark table: a harder case than ``make_scene``'s, for judging rules.
 
@@ -221,14 +238,9 @@ def make_shaded_scene(rng=None, size=(240, 320)):
     noise = rng.uniform(1.0, 4.0)
     img += rng.normal(0.0, noise, img.shape)
     image = np.clip(np.round(img), 0, 255).astype(np.uint8)
-    found, _ = cv2.findContours((cover >= 0.5).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    truth = np.zeros((h, w), np.uint8)
-    cv2.drawContours(truth, found, -1, 1, thickness=cv2.FILLED)
-    inner = cv2.erode(truth * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (13, 13)))
-    ys, xs = np.nonzero((inner > 0) & (shade_s > 0.7 * cover.clip(1e-6)))
-    k = rng.integers(len(xs))
+    truth, click = _lit_truth_and_click(cover, shade_s, rng)
     de = float(np.linalg.norm(_bgr_to_lab(obj) - _bgr_to_lab(table)))
-    return Scene(image, truth.astype(bool), (int(xs[k]), int(ys[k])), "shaded", shape, de, float(noise))
+    return Scene(image, truth, click, "shaded", shape, de, float(noise))
 
 
 def make_cluttered_scene(rng=None, size=(240, 320)):
@@ -313,15 +325,6 @@ def make_cluttered_scene(rng=None, size=(240, 320)):
     noise = rng.uniform(1.0, 4.0)
     img += rng.normal(0.0, noise, img.shape)
     image = np.clip(np.round(img), 0, 255).astype(np.uint8)
-    found, _ = cv2.findContours((cover >= 0.5).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    truth = np.zeros((h, w), np.uint8)
-    cv2.drawContours(truth, found, -1, 1, thickness=cv2.FILLED)
-    inner = cv2.erode(truth * 255, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (13, 13)))
-    ys, xs = np.nonzero((inner > 0) & (shade_s > 0.7 * cover.clip(1e-6)))
-    if len(xs) == 0:  # a light from low behind: the most lit interior pixel
-        ys, xs = np.nonzero(inner > 0)
-        k = int(np.argmax(shade_s[ys, xs]))
-    else:
-        k = rng.integers(len(xs))
+    truth, click = _lit_truth_and_click(cover, shade_s, rng)
     de = float(np.linalg.norm(obj_lab - _bgr_to_lab(table)))
-    return Scene(image, truth.astype(bool), (int(xs[k]), int(ys[k])), "cluttered", shape, de, float(noise))
+    return Scene(image, truth, click, "cluttered", shape, de, float(noise))
