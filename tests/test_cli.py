@@ -203,3 +203,9 @@ def test_a_usage_error_with_json_is_also_a_json_object(capsys, argv):
     assert json.loads(out) == {"error": err.strip().split(": error: ", 1)[1], "exit": 2}
     code, out, err = run(capsys, *argv)  # without --json, stdout stays empty
     assert code == 2 and out == "" and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("argv", [["setup", "--json"], ["bench", "--json"], ["bench", "--out", "x", "--js"]])
+def test_a_command_without_json_keeps_stdout_empty_on_a_usage_error(capsys, argv):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err

@@ -557,6 +557,13 @@ def _join_negative_lists(argv):
     return out
 
 
+def _takes_json(parser, argv):
+    """Whether the command `argv` names has a ``--json`` option (``setup`` and ``bench`` have none)."""
+    commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    command = next((commands[a] for a in argv if a in commands), None)
+    return command is not None and any("--json" in a.option_strings for a in command._actions)
+
+
 def main(argv=None):
     import logging
 
@@ -569,8 +576,8 @@ def main(argv=None):
         if getattr(args, "out", None) is not None and not str(args.out).strip():
             parser.error("--out must name a folder, got ''")
     except _UsageExit as exc:
-        if any(len(a) > 3 and "--json".startswith(a) for a in argv):  # --json (or argparse's --js, --jso): a
-            # script reading --json gets an object for a usage error too
+        if _takes_json(parser, argv) and any(len(a) > 3 and "--json".startswith(a) for a in argv):
+            # --json (or argparse's --js, --jso): a script reading --json gets an object for a usage error too
             print(json.dumps({"error": exc.line.split(": error: ", 1)[-1], "exit": exc.code}))
         raise
     message = None
