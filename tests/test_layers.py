@@ -7,7 +7,7 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src" / "shapegrasp"
 
 LAYERS = [  # bottom first
-    {"errors", "registry", "_files", "kernels"},
+    {"errors", "checks", "registry", "_files", "kernels"},
     {"contours", "outline", "segmentation", "polar", "shapes", "soft_objects"},
     {"selection", "reach", "hands", "kinematics"},
     {"simulation", "fakesim", "drivers", "cameras", "recording"},

@@ -167,9 +167,9 @@ def test_same_input_same_grasp():
 
 
 def test_bad_settings_are_clear_errors():
-    with pytest.raises(InvalidInput, match="graze_deg must be in"):
+    with pytest.raises(InvalidInput, match=r"graze_deg must be a number in \(0, 90\) deg"):
         ReachSettings(graze_deg=95.0)
-    with pytest.raises(InvalidInput, match="balance_weight must be in"):
+    with pytest.raises(InvalidInput, match=r"balance_weight must be a number in \[0, 1\)"):
         ReachSettings(balance_weight=1.0)
     with pytest.raises(InvalidInput, match="px_per_mm must be a positive number"):
         select_grasp(pixel_disk(50), dented(45, []), center=C, px_per_mm=-1.0)

@@ -295,11 +295,8 @@ def test_the_slabs_support_height_is_a_setting():
     lower = build_scene(obj, SimConfig(tip_above_midplane=TIP_ABOVE_MIDPLANE + 0.004), rng=0)[1]
     assert default["mid_z"] - lower["mid_z"] == pytest.approx(0.004)  # the blocks 4 mm lower
     assert default["top_z"] - lower["top_z"] == pytest.approx(0.004)
-    for bad in (-0.001, 0.05, float("nan")):
-        with pytest.raises(InvalidInput, match=r"tip_above_midplane must be in \[0, 0.03\] m"):
-            SimConfig(tip_above_midplane=bad)
-    for bad in ("0.01", None, True, False):
-        with pytest.raises(InvalidInput, match=r"tip_above_midplane must be a number of metres in \[0, 0.03\]"):
+    for bad in (-0.001, 0.05, float("nan"), "0.01", None, True, False):
+        with pytest.raises(InvalidInput, match=r"tip_above_midplane must be a number in \[0, 0.03\] m, got"):
             SimConfig(tip_above_midplane=bad)
     assert SimConfig(tip_above_midplane=np.float32(0.015)).tip_above_midplane == pytest.approx(0.015)
     assert SimConfig(tip_above_midplane=np.int64(0)).tip_above_midplane == 0.0

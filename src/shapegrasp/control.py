@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .checks import NON_NEGATIVE, POSITIVE, Range, check_fields
 from .errors import InvalidInput
 
 __all__ = ["PIDGains", "PID", "JacobianGains", "JacobianController"]
@@ -58,13 +59,9 @@ class PIDGains:
     derivative_filter: float = 0.1
 
     def __post_init__(self):
-        for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value >= 0):
-                raise InvalidInput(f"PID gain {name} must be a finite number >= 0, got {value!r}")
-        if self.output_limit <= 0 or self.rate_limit <= 0:
-            raise InvalidInput("PID output_limit and rate_limit must be positive")
-        if self.open_fraction > 1:
-            raise InvalidInput(f"PID open_fraction must be in [0, 1], got {self.open_fraction!r}")
+        check_fields(self, {name: NON_NEGATIVE for name in self.__dataclass_fields__}, prefix="PID gain ")
+        check_fields(self, {"output_limit": POSITIVE, "rate_limit": POSITIVE, "open_fraction": Range(0.0, 1.0)},
+                     prefix="PID gain ")
 
     def to_dict(self):
         return asdict(self)
@@ -130,11 +127,9 @@ class JacobianGains:
     min_step: float = 0.01
 
     def __post_init__(self):
-        for name, value in asdict(self).items():
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InvalidInput(f"Jacobian setting {name} must be a positive number, got {value!r}")
-        if self.open_fraction > 1:
-            raise InvalidInput(f"open_fraction must be in (0, 1], got {self.open_fraction!r}")
+        allowed = {name: POSITIVE for name in self.__dataclass_fields__}
+        allowed["open_fraction"] = Range(0.0, 1.0, low_open=True)
+        check_fields(self, allowed, prefix="Jacobian setting ")
 
     def to_dict(self):
         return asdict(self)

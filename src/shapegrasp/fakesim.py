@@ -80,6 +80,7 @@ import numpy as np
 
 from . import soft_objects
 from .cameras.sources import Source
+from .checks import COUNT, FINITE, NON_NEGATIVE, POSITIVE, Range, angles, check_fields
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, SimulationUnstable
 from .hands.base import Pad
@@ -95,6 +96,9 @@ REFERENCE_THICKNESS = 0.02  # (m)
 SUBPIXEL_BITS = 4  # cv2.fillPoly's fixed-point shift
 FIXED_FIELDS = ("frame_rate", "substeps", "width", "height", "px_per_mm", "pixel_noise", "placement_jitter_mm",
                 "spacing_mm", "misalign_deg")  # read when a scene is built
+
+
+ZERO_ALLOWED = ("pixel_noise", "placement_jitter_mm", "support_friction_n", "support_torque_nmm", "tip_friction")
 
 
 @dataclass(frozen=True)
@@ -186,27 +190,15 @@ class FakeConfig:
     max_radius_mm: float = 60.0
 
     def __post_init__(self):
-        if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
-            raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
+        object.__setattr__(self, "misalign_deg", angles("misalign_deg", self.misalign_deg, 3, 20.0,
+                                                        prefix="fake scene "))
+        allowed = {name: NON_NEGATIVE if name in ZERO_ALLOWED else POSITIVE
+                   for name in self.__dataclass_fields__ if name != "misalign_deg"}
+        allowed.update(closed_mm=FINITE, substeps=COUNT,  # a tip may close past its anchor
+                       width=Range(64, 1920, integer=True, unit="px"), height=Range(48, 1080, integer=True, unit="px"))
+        check_fields(self, allowed, prefix="fake scene ")
         if self.closed_mm >= self.open_mm:
             raise InvalidInput(f"closed_mm ({self.closed_mm:g}) must be below open_mm ({self.open_mm:g})")
-        for name, value in self.__dict__.items():
-            if name == "misalign_deg":
-                continue
-            if name == "closed_mm":  # may be <= 0: a tip that closes past its anchor
-                ok = isinstance(value, (int, float)) and np.isfinite(value)
-            elif name in ("pixel_noise", "placement_jitter_mm", "support_friction_n", "support_torque_nmm",
-                        "tip_friction"):
-                ok = isinstance(value, (int, float)) and np.isfinite(value) and value >= 0
-            else:
-                ok = isinstance(value, (int, float)) and np.isfinite(value) and value > 0
-            if not ok:
-                raise InvalidInput(f"fake scene {name} must be a {'non-negative' if 'friction' in name else 'positive'}"
-                                   f" number, got {value!r}")
-        if not isinstance(self.substeps, int):
-            raise InvalidInput(f"fake scene substeps must be a positive integer, got {self.substeps!r}")
-        if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
-            raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
 
     @property
     def dt(self):

@@ -106,6 +106,7 @@ import cv2
 import numpy as np
 
 from . import kernels
+from .checks import COUNT, POSITIVE, Range, check_fields
 from .contours import as_contour, perimeter
 from .errors import InvalidInput, NoValidGrasp
 from .polar import densify_all, polar_profiles
@@ -158,23 +159,25 @@ class ReachSettings:
     max_grasps: int = 20
 
     def __post_init__(self):
-        for name in ("step_deg", "coarse_step_deg", "spread_mm", "spread_deg", "preload_px"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-        if not 0.0 < self.graze_deg < 90.0:
-            raise InvalidInput(f"graze_deg must be in (0, 90) degrees, got {self.graze_deg!r}")
-        for name in ("balance_weight", "travel_weight"):
-            if not 0.0 <= getattr(self, name) < 1.0:
-                raise InvalidInput(f"{name} must be in [0, 1), got {getattr(self, name)!r}")
-        if not 0.0 <= self.min_spread_deg < 180.0:
-            raise InvalidInput(f"min_spread_deg must be in [0, 180) degrees, got {self.min_spread_deg!r}")
-        for name in ("candidates", "max_grasps"):
-            if not isinstance(getattr(self, name), (int, np.integer)) or getattr(self, name) < 1:
-                raise InvalidInput(f"{name} must be a positive integer, got {getattr(self, name)!r}")
+        check_fields(self, REACH_SETTINGS_RANGES)
 
     def to_dict(self):
         return {f.name: getattr(self, f.name) for f in fields(self)}  # flat: asdict's deep copy is slow
+
+
+REACH_SETTINGS_RANGES = {  # what ReachSettings's numbers allow
+    "step_deg": POSITIVE,
+    "coarse_step_deg": POSITIVE,
+    "min_spread_deg": Range(0.0, 180.0, high_open=True, unit="deg"),
+    "graze_deg": Range(0.0, 90.0, low_open=True, high_open=True, unit="deg"),
+    "spread_mm": POSITIVE,
+    "spread_deg": POSITIVE,
+    "balance_weight": Range(0.0, 1.0, high_open=True),
+    "travel_weight": Range(0.0, 1.0, high_open=True),
+    "preload_px": POSITIVE,
+    "candidates": COUNT,
+    "max_grasps": COUNT,
+}
 
 
 @dataclass(frozen=True)

@@ -74,7 +74,6 @@ The camera needs ``read() -> (t, bgr_frame)``; the hand the
 :class:`shapegrasp.drivers.base.Hand` interface.
 """
 
-import numbers
 import time
 import warnings
 from dataclasses import asdict, dataclass, field, fields
@@ -82,6 +81,7 @@ from enum import Enum
 
 import numpy as np
 
+from .checks import COUNT, NON_NEGATIVE, POSITIVE, Range, check_fields, number
 from .contours import contains, contour_area
 from .control import PID, JacobianController, JacobianGains, PIDGains
 from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable
@@ -100,11 +100,6 @@ TRAVEL_ENDS = ("hold", "stop")
 ERROR_WINDOW_RANGE_MM = (1.0, 30.0)  # below: narrower than a pad's touch; above: the whole of a hand-sized outline
 REGRASP_STOPS = ("diverging", "limit", "force_limit", "rotated", "finger_stall")  # stops a regrasp may follow
 MAX_REGRASPS = 10  # regrasps a loop may be allowed
-
-
-def _real(value):
-    """A real number, not a bool (numpy's included)."""
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 def regrasp_stops(text):
@@ -319,27 +314,19 @@ class LoopConfig:
         if self.controller not in CONTROLLERS:
             raise InvalidInput(f"{self.controller!r} is not a valid controller, must be one of "
                                + ", ".join(f"'{c}'" for c in CONTROLLERS))
-        positive = ("duration", "tolerance_px", "max_drift_px", "stall_rad", "approach_speed", "max_rotation_deg",
-                    "diverge_fraction", "progress_s", "progress_fraction")
-        for name in positive:
-            value = getattr(self, name)
-            if not (_real(value) and np.isfinite(value) and value > 0):
-                raise InvalidInput(f"{name} must be a positive number, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad", "support_px",
-                     "hold_below", "hold_fraction", "torque_gain", "error_window_mm", "px_per_mm"):
-            value = getattr(self, name)
-            if not (_real(value) and np.isfinite(value) and value >= 0):
-                raise InvalidInput(f"{name} must be a number >= 0, got {value!r}")
-            object.__setattr__(self, name, float(value))
+        for name, kind in (("gains", PIDGains), ("jacobian", JacobianGains)):
+            if not isinstance(getattr(self, name), kind):
+                raise InvalidInput(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if not isinstance(self.segmentation, dict):
+            raise InvalidInput(f"segmentation must be a dict of extract_object's keyword arguments, got "
+                               f"{self.segmentation!r}")
+        check_fields(self, LOOP_CONFIG_RANGES)
+        object.__setattr__(self, "max_regrasps", number("max_regrasps (--max-regrasps)", self.max_regrasps,
+                                                        Range(0, MAX_REGRASPS, integer=True)))
         lo, hi = ERROR_WINDOW_RANGE_MM
         if self.error_window_mm and not lo <= self.error_window_mm <= hi:
             raise InvalidInput(f"error_window_mm must be 0 (errors on the fingers' paths) or an arc sigma in "
                                f"[{lo:g}, {hi:g}] mm, got {self.error_window_mm:g}")
-        for name in ("max_force", "contact_force"):
-            value = getattr(self, name)
-            if value is not None and not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
-                raise InvalidInput(f"{name} must be a positive number or None, got {value!r}")
         if self.travel_end not in TRAVEL_ENDS:
             raise InvalidInput(f"{self.travel_end!r} is not a valid travel_end, must be one of "
                                + ", ".join(f"'{c}'" for c in TRAVEL_ENDS))
@@ -352,14 +339,6 @@ class LoopConfig:
         if self.restore not in RESTORES:
             raise InvalidInput(f"{self.restore!r} is not a valid restore, must be one of "
                                + ", ".join(f"'{c}'" for c in RESTORES))
-        for name in ("settle_frames", "stall_frames", "diverge_frames", "hold_frames"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise InvalidInput(f"{name} must be a positive integer, got {value!r}")
-        if isinstance(self.max_regrasps, bool) or not isinstance(self.max_regrasps, int) or not (
-                0 <= self.max_regrasps <= MAX_REGRASPS):
-            raise InvalidInput(f"max_regrasps (--max-regrasps) must be an integer in [0, {MAX_REGRASPS}], got "
-                               f"{self.max_regrasps!r}")
 
     def to_dict(self):
         d = asdict(self)
@@ -367,6 +346,17 @@ class LoopConfig:
         d["jacobian"] = self.jacobian.to_dict()
         d["regrasp_on"] = list(self.regrasp_on)  # as JSON gives it back
         return d
+
+
+LOOP_CONFIG_RANGES = {  # what LoopConfig's numbers allow (max_regrasps: up to MAX_REGRASPS)
+    **{name: POSITIVE for name in ("duration", "tolerance_px", "max_drift_px", "stall_rad", "approach_speed",
+                                   "max_rotation_deg", "diverge_fraction", "progress_s", "progress_fraction")},
+    **{name: NON_NEGATIVE for name in ("converge_margin", "margin_px2", "hold_gain", "regrasp_above", "px_per_rad",
+                                       "support_px", "hold_below", "hold_fraction", "torque_gain",
+                                       "error_window_mm", "px_per_mm")},
+    **{name: Range(0.0, low_open=True, optional=True) for name in ("max_force", "contact_force")},
+    **{name: COUNT for name in ("settle_frames", "stall_frames", "diverge_frames", "hold_frames")},
+}
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,6 @@ along world x and image y along world -y, so an image angle
 
 import contextlib
 import logging
-import numbers
 import os
 import time
 import xml.etree.ElementTree as ET
@@ -48,6 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from .cameras.sources import Source
+from .checks import Range, angles, check_fields
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, MissingDependency, SimulationUnstable
 from .kinematics import bh8
@@ -119,20 +119,23 @@ class SimConfig:
     tip_above_midplane: float = TIP_ABOVE_MIDPLANE
 
     def __post_init__(self):
-        if not 0.0005 <= self.timestep <= 0.01:
-            raise InvalidInput(f"timestep must be in [0.0005, 0.01] s, got {self.timestep!r}")
-        if not 1.0 <= self.frame_rate <= 120.0:
-            raise InvalidInput(f"frame_rate must be in [1, 120] Hz, got {self.frame_rate!r}")
-        if len(self.misalign_deg) != 3 or max(abs(float(a)) for a in self.misalign_deg) > 20:
-            raise InvalidInput(f"misalign_deg must be 3 angles within +-20 deg, got {self.misalign_deg!r}")
-        tip = self.tip_above_midplane
-        if not (isinstance(tip, numbers.Real) and not isinstance(tip, bool)):
-            raise InvalidInput(f"tip_above_midplane must be a number of metres in [0, 0.03], got {tip!r}")
-        if not 0.0 <= tip <= 0.03:
-            raise InvalidInput(f"tip_above_midplane must be in [0, 0.03] m, got {tip!r}")
-        object.__setattr__(self, "tip_above_midplane", float(tip))
-        if not (64 <= self.width <= 1920 and 48 <= self.height <= 1080):
-            raise InvalidInput(f"frame size must be within 64x48 and 1920x1080, got {self.width}x{self.height}")
+        check_fields(self, SIM_CONFIG_RANGES)
+        object.__setattr__(self, "misalign_deg", angles("misalign_deg", self.misalign_deg, 3, 20.0))
+
+
+SIM_CONFIG_RANGES = {  # what SimConfig's numbers allow
+    "timestep": Range(0.0005, 0.01, unit="s"),
+    "frame_rate": Range(1.0, 120.0, unit="Hz"),
+    "width": Range(64, 1920, integer=True, unit="px"),
+    "height": Range(48, 1080, integer=True, unit="px"),
+    "camera_height": Range(0.05, 5.0, unit="m"),
+    "fovy_deg": Range(5.0, 150.0, unit="deg"),
+    "solver_tolerance": Range(0.0, 0.1, low_open=True),
+    "solver_iterations": Range(1, 100_000, integer=True, optional=True),
+    "pixel_noise": Range(0.0, 255.0, unit="grey levels"),
+    "placement_jitter": Range(0.0, 0.05, unit="m"),
+    "tip_above_midplane": Range(0.0, 0.03, unit="m"),
+}
 
 
 @dataclass(frozen=True)

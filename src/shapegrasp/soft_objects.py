@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import Range, check_fields
 from .errors import InvalidInput
 from .registry import Registry
 
@@ -77,20 +78,7 @@ class SoftObject:
     solver_iterations: int = 25
 
     def __post_init__(self):
-        checks = [
-            ("thickness", self.thickness, 1e-3, 0.2),
-            ("young", self.young, 1e2, 1e8),
-            ("poisson", self.poisson, 0.0, 0.49),
-            ("damping", self.damping, 0.0, 1.0),
-            ("friction", self.friction, 0.0, 5.0),
-            ("density", self.density, 1.0, 5000.0),
-            ("mesh_size", self.mesh_size, 1e-3, 0.05),
-        ]
-        for name, value, lo, hi in checks:
-            if not (isinstance(value, (int, float)) and np.isfinite(value) and lo <= value <= hi):
-                raise InvalidInput(f"object {name} must be a number in [{lo:g}, {hi:g}], got {value!r}")
-        if not isinstance(self.layers, int) or not 1 <= self.layers <= 6:
-            raise InvalidInput(f"object layers must be an integer in [1, 6], got {self.layers!r}")
+        check_fields(self, SOFT_OBJECT_RANGES, prefix="object ")
 
     @property
     def radius(self):
@@ -100,6 +88,19 @@ class SoftObject:
     def with_material(self, **changes):
         """A copy with other material parameters (``young=..., friction=...``)."""
         return replace(self, **changes)
+
+
+SOFT_OBJECT_RANGES = {  # what SoftObject's numbers allow (SI units)
+    "thickness": Range(1e-3, 0.2, unit="m"),
+    "young": Range(1e2, 1e8, unit="Pa"),
+    "poisson": Range(0.0, 0.49),
+    "damping": Range(0.0, 1.0),
+    "friction": Range(0.0, 5.0),
+    "density": Range(1.0, 5000.0, unit="kg/m^3"),
+    "mesh_size": Range(1e-3, 0.05, unit="m"),
+    "layers": Range(1, 6, integer=True),
+    "solver_iterations": Range(1, 100_000, integer=True),
+}
 
 
 register = _OBJECTS.register
