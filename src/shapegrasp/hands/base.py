@@ -4,6 +4,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..checks import NON_NEGATIVE, check_fields
+
 
 @dataclass(frozen=True)
 class GraspSet:
@@ -89,10 +91,7 @@ class Pad:
     radius: float
 
     def __post_init__(self):
-        for name in ("flat_half", "radius"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        check_fields(self, {"flat_half": NON_NEGATIVE, "radius": NON_NEGATIVE}, prefix="pad ")
 
     @property
     def half_width(self):
