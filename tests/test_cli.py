@@ -209,3 +209,39 @@ def test_a_usage_error_with_json_is_also_a_json_object(capsys, argv):
 def test_a_command_without_json_keeps_stdout_empty_on_a_usage_error(capsys, argv):
     code, out, err = run(capsys, *argv)
     assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_an_empty_target_is_a_usage_error_not_a_crash(capsys, scene):
+    code, out, err = run(capsys, "select", str(scene / "scene.png"), "--point", "160,150", "--target", "", "--json")
+    assert code == 2 and "'' is not a valid target shape" in err and "Traceback" not in err
+    assert json.loads(out)["exit"] == 2
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["select", "{dir}", "--point", "1,1", "--target", "circle"], "image '{dir}' is a folder, not a file"),
+    (["select", "{img}", "--point", "160,150", "--target", "{dir}"], "contour file '{dir}' is a folder, not a file"),
+    (["select", "{img}", "--setup", "{dir}"], "setup file '{dir}' is a folder, not a file"),
+    (["simulate", "--backend", "fake", "--object", "{dir}"], "object '{dir}' is a folder, not a mask image"),
+])
+def test_a_folder_given_for_a_file_is_named_as_such(capsys, scene, argv, message):
+    (scene / "folder").mkdir()
+    fill = {"dir": str(scene / "folder"), "img": str(scene / "scene.png")}
+    code, out, err = run(capsys, *[a.format(**fill) for a in argv])
+    assert code == 2 and err.strip() == "shapegrasp: error: " + message.format(**fill)
+
+
+def test_a_run_that_finds_no_grasp_leaves_no_output_folder(capsys, tmp_path):
+    code, out, err = run(capsys, "simulate", "--backend", "fake", "--target", "circle:scale=2", "--no-video",
+                         "--no-progress", "--out", str(tmp_path / "out"))
+    assert code == 3 and "no valid grasp" in err and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--seconds", "0"], "--seconds must be a number of seconds > 0, got '0'"),
+    (["--seconds", "nan"], "--seconds must be a number of seconds > 0, got 'nan'"),
+    (["--contact", "1,2"], "--contact must be 3 comma-separated numbers, got '1,2'"),
+    (["--contact", "1e9,10,10"], "--contact must be 3 finger positions in [0, 17500] counts, got '1e9,10,10'"),
+])
+def test_the_hand_emulators_options_are_checked(capsys, argv, message):
+    code, out, err = run(capsys, "hand-emulator", *argv)
+    assert code == 2 and message in err and err.count("\n") == 1

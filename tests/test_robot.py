@@ -138,3 +138,32 @@ def test_without_a_scale_the_emulated_fingers_close_through_and_stop_at_their_li
                            confirm=lambda text: None, say=lambda text: None)
     assert summary["stop_reason"] == "limit" and "without touching the object" in summary["stop_message"]
     assert summary["sim_seconds"] < 30.0 and (tmp_path / "out" / "summary.json").is_file()
+
+
+def test_run_without_a_confirmation_stops_before_the_loop_with_exit_130_and_a_closed_log(frames, tmp_path, capsys,
+                                                                                        monkeypatch):
+    import io
+    import json
+
+    from shapegrasp.cli import main
+    from shapegrasp.recording import read_log
+
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))  # no terminal: the input has ended
+    code = main(["run", "--camera", f"folder:{frames}", "--dry-run", "--point", "160,150", "--target",
+                 "dent:at=30/150/270,depth=10,width=20", "--duration", "1", "--out", str(tmp_path / "out"), "--json"])
+    out, err = capsys.readouterr()
+    summary = json.loads(out)  # the prompt went to stderr: stdout is the JSON alone
+    assert code == 130 and summary["stop_reason"] == "interrupted" and "pass --yes" in summary["stop_message"]
+    assert "Press Enter" in err
+    assert read_log(tmp_path / "out" / "rosbag").stop["stop_reason"] == "interrupted"  # closed, with its stop
+
+
+def test_run_refuses_a_hand_with_dry_run_and_an_out_that_is_a_file(frames, tmp_path, capsys):
+    from shapegrasp.cli import main
+
+    argv = ["run", "--camera", f"folder:{frames}", "--point", "160,150", "--target", "circle", "--yes"]
+    assert main(argv + ["--dry-run", "--hand", "bh262:/dev/null"]) == 2
+    assert "--dry-run runs on the emulated hand" in capsys.readouterr().err
+    (tmp_path / "file").write_text("")
+    assert main(argv + ["--dry-run", "--out", str(tmp_path / "file")]) == 2
+    assert "cannot create output folder" in capsys.readouterr().err

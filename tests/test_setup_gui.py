@@ -393,7 +393,6 @@ def test_bug8_panel_and_status_describe_the_same_target(window):
 
 
 def test_bug10_quit_with_unsaved_changes_asks_first(window, tmp_path):
-    s = window.session
     _object(window)
     _key(window, "l")
     _key(window, "s")

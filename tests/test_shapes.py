@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from common import SHAPES, disk_image
-from shapegrasp import NoValidGrasp, extract_object, select_grasp
+from shapegrasp import extract_object, select_grasp
 from shapegrasp.contours import contour_area
 from shapegrasp.errors import InvalidInput
 from shapegrasp.shapes import make_target, names, parse_target, principal_pose

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from common import dented, finger_columns, log_columns, pixel_disk, rotate
+from common import finger_columns, log_columns, rotate
 from shapegrasp.errors import EndOfStream, InvalidInput, SimulationUnstable
 from shapegrasp.experiment import REGRASP_NEW_DEG, replay, run_simulation
 from shapegrasp.recording import read_log

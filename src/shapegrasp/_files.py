@@ -47,3 +47,25 @@ def atomic_path(path):
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def output_folder(out):
+    """`out` as a ``Path``, the folder made (with its parents) if it is missing; :class:`InvalidInput` naming
+    it when it cannot be (a file of that name, no permission)."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+    return out
+
+
+def existing_file(path, what):
+    """`path` as a ``Path`` if it is a file; else :class:`InvalidInput` ``"{what} '{path}' does not exist"`` (or
+    ``"... is a folder, not a file"``)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InvalidInput(f"{what} '{path}' is a folder, not a file")
+    if not path.is_file():
+        raise InvalidInput(f"{what} '{path}' does not exist")
+    return path

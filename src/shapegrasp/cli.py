@@ -7,6 +7,7 @@ unsaved, 1 an internal error (a bug: please report).
 
 import argparse
 import json
+import math
 import re
 import sys
 import warnings
@@ -17,6 +18,7 @@ from .selection import METHODS
 from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
+EXIT_INTERRUPTED = 130  # Ctrl-C (the shell's 128 + SIGINT), or no confirmation: the run stopped, its outputs are written
 COMPILING_COMMANDS = ("select", "setup", "simulate", "run", "demo", "bench")  # they call the compiled kernels
 
 
@@ -131,11 +133,12 @@ def build_parser():
 
     p = sub.add_parser("hand-emulator", help="serve an emulated BH8-262 on a pseudo-terminal; prints its device")
     p.add_argument("--time-scale", type=float, default=1.0, help="motion time multiplier (default 1: real timing)")
-    p.add_argument("--contact", type=_three, metavar="C1,C2,C3",
-                   help="finger positions (counts) where an emulated object blocks F1, F2, F3")
+    p.add_argument("--contact", type=_contact, metavar="C1,C2,C3",
+                   help="finger positions (counts, 0-17500) where an emulated object blocks F1, F2, F3")
     p.add_argument("--fault", choices=("silence", "garbage", "err", "disconnect", "disconnect_mid_move"),
                    help="start with this fault")
-    p.add_argument("--seconds", type=float, default=0.0, help="stop after this long (default: until Ctrl-C)")
+    p.add_argument("--seconds", type=_seconds, default=None, help="stop after this long, > 0 s (default: until "
+                                                                      "Ctrl-C)")
     p.set_defaults(run=cmd_hand_emulator)
 
     p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
@@ -203,6 +206,26 @@ def build_parser():
 
 def _three(text):
     return _pair(text, "--misalign", 3)
+
+
+def _contact(text):
+    from .drivers.bh262 import FINGER_COUNTS
+
+    values = _pair(text, "--contact", 3)
+    if not all(0.0 <= v <= FINGER_COUNTS for v in values):
+        raise argparse.ArgumentTypeError(f"--contact must be 3 finger positions in [0, {FINGER_COUNTS}] counts, "
+                                         f"got '{text}'")
+    return values
+
+
+def _seconds(text):
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"--seconds must be a number of seconds > 0, got '{text}'")
+    return value
 
 
 def _gains(text):
@@ -312,7 +335,7 @@ def cmd_simulate(args):
         cfg = summary["config"]
         spread = f", spread {cfg['spread_deg']:.1f} deg" if "spread_deg" in cfg else ""
         print(f"grasp ({summary['method']}): hand yaw {cfg['yaw_deg']:.1f} deg{spread}"
-              + (f"; the finger paths miss the paper's contacts by "
+              + ("; the finger paths miss the paper's contacts by "
                  + ", ".join(f"{k} {v:.1f}" for k, v in summary['alignment']['miss_mm'].items()) + " mm"
                  if "miss_mm" in summary["alignment"] else ""))
         grasps = summary.get("grasps") or []
@@ -330,7 +353,7 @@ def cmd_simulate(args):
             print(f"MuJoCo reported {len(summary['mujoco_warnings'])} solver warnings (listed in summary.json)")
         if args.out:
             print(f"outputs written to {args.out}")
-    return EXIT_OK
+    return _exit_code(summary)
 
 
 def cmd_setup(args):
@@ -383,7 +406,7 @@ def cmd_hand_emulator(args):
         print(emu.device, flush=True)
         print(f"shapegrasp: emulated BH8-262 on {emu.device} (9600 baud); open it with --hand bh262:{emu.device}; "
               "Ctrl-C stops", file=sys.stderr, flush=True)
-        deadline = time.monotonic() + args.seconds if args.seconds > 0 else None
+        deadline = time.monotonic() + args.seconds if args.seconds is not None else None
         try:
             while deadline is None or time.monotonic() < deadline:
                 time.sleep(0.1)
@@ -392,18 +415,35 @@ def cmd_hand_emulator(args):
     return EXIT_OK
 
 
+def _exit_code(summary):
+    """A run's exit status: ``EXIT_INTERRUPTED`` when it was stopped before its end, else ``EXIT_OK``."""
+    return EXIT_INTERRUPTED if summary.get("stop_reason") == "interrupted" else EXIT_OK
+
+
+def _confirm(prompt):
+    """Wait for Enter, the prompt on stderr (stdout may be --json's); EOFError when the input has ended."""
+    print(prompt, end="", file=sys.stderr, flush=True)
+    if not sys.stdin.readline():
+        print(file=sys.stderr)
+        raise EOFError
+    return ""
+
+
 def cmd_run(args):
     from .robot import run_at_robot
     from .tasksetup import load_setup
 
     if not args.dry_run and not args.hand:
         raise InvalidInput("--hand is needed (e.g. bh262:/dev/ttyUSB0), or --dry-run for the emulator")
+    if args.dry_run and args.hand:
+        raise InvalidInput(f"--dry-run runs on the emulated hand, so --hand {args.hand} would be ignored: give one "
+                           "of them")
     setup = load_setup(args.setup) if args.setup else None
     say = (lambda text: print(text, file=sys.stderr)) if args.json else print
     summary = run_at_robot(args.camera, args.hand, setup=setup, point=args.point, target=args.target, roi=args.roi,
                            out=args.out, duration=args.duration, dry_run=args.dry_run, assume_yes=args.yes,
                            emulator_time_scale=args.emulator_time_scale, say=say, loop=_loop_config(args),
-                           px_per_mm=args.px_per_mm, method=args.method)
+                           px_per_mm=args.px_per_mm, method=args.method, confirm=_confirm)
     if args.json:
         print(json.dumps(summary))
     else:
@@ -414,7 +454,7 @@ def cmd_run(args):
               + (f"{final:.1f} px^2" if final is not None else "no frame logged"))
         if args.out:
             print(f"outputs written to {args.out}")
-    return EXIT_OK
+    return _exit_code(summary)
 
 
 def cmd_replay(args):
@@ -507,7 +547,7 @@ def cmd_select(args):
     if args.target is None and setup is None:
         raise InvalidInput("--target (or a --setup file) is needed")
     region = extract_object(image, point, roi=roi, **seg)
-    desired = parse_target(args.target, region.contour, region.centroid) if args.target else setup.desired
+    desired = parse_target(args.target, region.contour, region.centroid) if args.target is not None else setup.desired
     grasp = select_grasp(region.contour, desired, center=region.centroid, **selection)
     if setup is not None:  # the grasp the user picked in the setup window, if not the best
         from .tasksetup import chosen_grasp

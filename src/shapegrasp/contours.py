@@ -26,6 +26,7 @@ import cv2
 import numpy as np
 
 from . import kernels
+from ._files import existing_file
 from .errors import InvalidInput
 
 __all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area",
@@ -147,9 +148,7 @@ def read_mask(path, name="mask image"):
         The file is missing or unreadable, or it is not a mask: fewer than
         90% of its pixels are black or at its brightest value (a photo, say).
     """
-    path = Path(path)
-    if not path.is_file():  # checked first: OpenCV would print its own warning on stderr
-        raise InvalidInput(f"{name} '{path}' does not exist")
+    path = existing_file(path, name)  # checked first: OpenCV would print its own warning on stderr
     mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if mask is None or mask.size == 0:
         raise InvalidInput(f"{name} '{path}' cannot be read")
@@ -208,9 +207,7 @@ def load_contour(source):
     """
     if not isinstance(source, (str, Path)):
         return as_contour(source)
-    path = Path(source)
-    if not path.is_file():
-        raise InvalidInput(f"contour file '{path}' does not exist")
+    path = existing_file(source, "contour file")
     suffix = path.suffix.lower()
     if suffix == ".json":
         try:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import hands, soft_objects
-from ._files import atomic_path
+from ._files import atomic_path, output_folder
 from .contours import contains
 from .errors import InvalidInput, NoValidGrasp
 from .reach import ReachSettings
@@ -298,7 +298,6 @@ def run_simulation(
         sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
         model = _check_method(method, hand)
         soft = soft_objects.load(obj, **(material or {}))
-        out = _output_folder(out)
         selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
         seg = dict(loop.segmentation)
         if setup is not None:
@@ -316,6 +315,7 @@ def run_simulation(
         grasp, hand_config, alignment_info = _choose(method, config, alignment, region, desired, scene, model.name,
                                                      selection)
         selection_ms = 1e3 * (time.perf_counter() - t_sel)
+        out = output_folder(out) if out is not None else None  # made once there is a run to write (no grasp: none)
 
         # The hand turned and spread, fingers open, then the object put in (same seed: same placement).
         scene = make_scene(backend, soft, sim_config, seed, hand_pose=_world_pose(hand_config), hand=model.name)
@@ -391,17 +391,6 @@ def _check_method(method, hand):
         raise InvalidInput(f"method 'paper' (the paper's Algorithm 1) is defined for the Barrett hand only; "
                            f"use method 'reach' with hand '{model.name}'")
     return model
-
-
-def _output_folder(out):
-    if out is None:
-        return None
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
-    return out
 
 
 def _first_view(scene, seg):
@@ -636,7 +625,7 @@ def replay(log_path, out=None):
     if out is not None:
         import cv2
 
-        out = _output_folder(out)
+        out = output_folder(out)
         initial = np.asarray(record.initial_contour)
         desired = np.asarray(record.desired_contour)
         rec = Recorder(out, grasps[0], initial, desired, None, None, False, None)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_path
-from .errors import InvalidInput, optional_import
+from ._files import atomic_path, output_folder
+from .errors import optional_import
 
 __all__ = ["FINGER_COLOURS", "CONTOUR_COLOURS", "plot_profiles", "plot_selection", "save_figure"]
 
@@ -193,11 +193,7 @@ def plot_selection(grasp, image=None, initial=None, desired=None, *, color_order
 
 def write_selection_figures(out_dir, grasp, image=None, initial=None, desired=None, *, color_order="bgr"):
     """Write ``fig4_profiles.png`` and ``fig5_selection.png`` into `out_dir`."""
-    out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+    out = output_folder(out_dir)
     paths = [
         save_figure(plot_profiles(grasp), out / "fig4_profiles.png"),
         save_figure(plot_selection(grasp, image, initial, desired, color_order=color_order), out / "fig5_selection.png"),

@@ -484,7 +484,7 @@ class _Problem:
 
     def evaluate(self, configs):
         """The exact model at `configs`, every number of it (ray-polygon crossings)."""
-        model, st = self.model, self.settings
+        model = self.model
         configs = np.atleast_2d(np.asarray(configs, float))
         rays = model.rays(configs, self.palm, self.px_per_mm)
         self.travel_px = rays.travel_px  # (F, 2): the same for every configuration

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._files import output_folder
 from .cameras import open_camera
 from .drivers import open_hand, stop_on_signals
 from .errors import InvalidInput
@@ -196,7 +197,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                 )
                 recorder = None
                 if out is not None:  # the log holds the setup from here on, whatever happens next
-                    out.mkdir(parents=True, exist_ok=True)
+                    output_folder(out)
                     recorder = Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]),
                                          30.0, False, record)
                 try:
@@ -212,6 +213,10 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                 except KeyboardInterrupt:
                     result = ShapingResult(StopReason.INTERRUPTED, "interrupted by the user before the loop",
                                            ShapingLog(), grasps=[grasp])
+                except EOFError:  # the confirmation's input ended (no terminal): nothing moved yet
+                    result = ShapingResult(StopReason.INTERRUPTED, "the input ended before the hand was confirmed "
+                                           "turned: no confirmation, so the loop did not start (pass --yes, or "
+                                           "assume_yes=True, to run without one)", ShapingLog(), grasps=[grasp])
                 else:
                     paths = None
                     if px_per_mm is not None:

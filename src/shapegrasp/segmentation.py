@@ -29,11 +29,11 @@ pixels too, whatever the crop.
 
 import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import cv2
 import numpy as np
 
+from ._files import existing_file
 from .errors import InvalidInput, RegionTouchesBorder, SegmentationError
 from .outline import BORDER_PX as STAR_BORDER_PX, star_outline
 
@@ -99,9 +99,7 @@ class ObjectRegion:
 
 def read_image(path):
     """Read an image file as ``(H, W, 3) uint8`` BGR, or raise InvalidInput."""
-    path = Path(path)
-    if not path.is_file():
-        raise InvalidInput(f"image '{path}' does not exist")
+    path = existing_file(path, "image")
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:
         raise InvalidInput(f"image '{path}' cannot be read as an image")

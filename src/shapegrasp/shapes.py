@@ -280,6 +280,6 @@ def parse_target(spec, contour, center):
     text = str(spec)
     name, colon, _ = text.partition(":")
     pathlike = "/" in name or "\\" in name or Path(name).suffix != ""
-    if Path(text).is_file() or (name.strip() not in SHAPES and pathlike):
-        return load_contour(spec)
+    if Path(text).is_file() or (name.strip() not in SHAPES and (pathlike or (text.strip() and Path(text).is_dir()))):
+        return load_contour(spec)  # (a folder: its error says so)
     return make_target(text, contour, center)  # a spec: an unknown name is an error listing the shapes

@@ -115,6 +115,8 @@ def load(name, **material):
         obj = _OBJECTS.get(name)()
     elif isinstance(name, (str, Path)) and Path(name).suffix.lower() in {".png", ".jpg", ".jpeg", ".bmp", ".pgm"}:
         obj = from_mask(name)
+    elif isinstance(name, (str, Path)) and Path(name).is_dir():
+        raise InvalidInput(f"object '{name}' is a folder, not a mask image")
     else:
         _OBJECTS.get(str(name), hint=" or a mask image path")
     return obj.with_material(**material) if material else obj

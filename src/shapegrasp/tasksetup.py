@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import atomic_path
+from ._files import atomic_path, existing_file
 from .contours import as_contour
 from .errors import InvalidInput
 
@@ -198,9 +198,7 @@ def chosen_grasp(setup, best):
 
 def load_setup(path):
     """Read and validate a setup file."""
-    path = Path(path)
-    if not path.is_file():
-        raise InvalidInput(f"setup file '{path}' does not exist")
+    path = existing_file(path, "setup file")
     try:
         data = json.loads(path.read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:

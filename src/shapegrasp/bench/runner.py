@@ -29,7 +29,7 @@ import json
 import os
 from pathlib import Path
 
-from .._files import atomic_path
+from .._files import atomic_path, output_folder
 from ..errors import InvalidInput, MissingDependency, ShapeGraspError
 from .tasks import Task
 from .trial import (DURATION_S, ERROR_WINDOW_MM, MAX_REGRASPS, METHODS, REGRASP_ON, check_loop_options, run_trial,
@@ -141,11 +141,7 @@ def _check_methods(results, records, methods):
 
 
 def _prepare(out, tasks, resume, methods, settings):
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InvalidInput(f"cannot create output folder '{out}': {exc.strerror}") from None
+    out = output_folder(out)
     results = out / RESULTS
     task_dicts = [t.to_dict() for t in tasks]
     if results.exists() and not resume:
