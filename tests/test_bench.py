@@ -319,3 +319,32 @@ def test_a_bad_error_window_is_one_argparse_line_and_nothing_is_written(tmp_path
     assert exit_.value.code == 2 and err.count("\n") == 1 and "Traceback" not in err
     assert "--error-window-mm must be 0 (on the fingers' paths) or an arc sigma in [1, 30] mm" in err
     assert not (tmp_path / "run").exists()
+
+
+def test_a_results_file_with_a_line_that_is_not_a_record_is_refused_by_name(tmp_path, capsys):
+    (tmp_path / "results.jsonl").write_text('{"key": "t000|spaced|0"}\nhello\n')
+    assert _bench(tmp_path, "--resume") == 2
+    err = capsys.readouterr().err
+    assert "results.jsonl' line 2 is not a JSON record" in err and err.count("\n") == 1
+
+
+def test_a_resume_on_another_task_set_names_both(tmp_path, capsys):
+    assert _bench(tmp_path / "run", methods="spaced") == 0
+    capsys.readouterr()
+    assert main(["bench", "--tasks", "2", "--methods", "spaced", "--backend", "fake", "--workers", "1", "--no-progress",
+                 "--duration", "0.5", "--out", str(tmp_path / "run"), "--resume"]) == 2
+    assert "holds another task set (1 tasks) than this run's --tasks 2 --seed 0" in capsys.readouterr().err
+
+
+def test_a_bench_that_cannot_start_leaves_no_files(tmp_path, capsys, monkeypatch):
+    from shapegrasp.bench import runner
+
+    def unreachable(*args, **kwargs):
+        raise InvalidInput("cannot reach the Dask scheduler at 'tcp://127.0.0.1:1': refused")
+
+    monkeypatch.setattr(runner, "_run_dask", unreachable)
+    assert _bench(tmp_path / "new", "--scheduler", "tcp://127.0.0.1:1", methods="spaced") == 2
+    assert not (tmp_path / "new").exists()  # no tasks.json, no empty results.jsonl, no folder
+    (tmp_path / "kept").mkdir()
+    assert _bench(tmp_path / "kept", "--scheduler", "tcp://127.0.0.1:1", methods="spaced") == 2
+    assert (tmp_path / "kept").is_dir() and not any((tmp_path / "kept").iterdir())  # the user's folder stays

@@ -197,7 +197,8 @@ def build_parser():
     p.add_argument("--error-window-mm", type=_window_mm, default=0.0, metavar="MM",
                    help="each trial's loop reads a finger's error over the profile around its touch: a Gaussian of "
                         "this arc sigma (1-30 mm); 0 on its path (default 0)")
-    p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials")
+    p.add_argument("--resume", action="store_true", help="continue DIR/results.jsonl, skipping finished trials "
+                                                         "(with none there yet, start it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--out", metavar="DIR", required=True, help="output folder")
     p.set_defaults(run=cmd_bench)

@@ -25,6 +25,7 @@ themselves from their task and method (:mod:`shapegrasp.bench.trial`), so
 every executor gives the same numbers apart from the measured wall times.
 """
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -70,11 +71,15 @@ def read_results(path, repair=False):
             fh.flush()
             os.fsync(fh.fileno())
     records = []
-    for line in data[:end].splitlines():
+    for number, line in enumerate(data[:end].splitlines(), 1):
         try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:  # a line torn inside the file cannot happen with one writer; skip it
-            continue
+            record = json.loads(line)
+        except (json.JSONDecodeError, UnicodeDecodeError):  # one writer cannot tear a line inside the file
+            record = None
+        if not isinstance(record, dict):
+            raise InvalidInput(f"'{path}' line {number} is not a JSON record: it is not a results file of "
+                               "'shapegrasp bench' (or it was edited); choose another --out")
+        records.append(record)
     return records
 
 
@@ -147,8 +152,11 @@ def _prepare(out, tasks, resume, methods, settings):
     if results.exists() and not resume:
         raise InvalidInput(f"'{results}' already exists: pass --resume to continue it, or choose another --out")
     if resume and (out / TASKS).is_file():
-        if json.loads((out / TASKS).read_text()) != json.loads(json.dumps(task_dicts)):
-            raise InvalidInput(f"'{out / TASKS}' holds another task set: resume with the same --tasks and --seed")
+        stored = json.loads((out / TASKS).read_text())
+        if stored != json.loads(json.dumps(task_dicts)):
+            raise InvalidInput(f"'{out / TASKS}' holds another task set ({len(stored)} tasks) than this run's "
+                               f"--tasks {len(task_dicts)} --seed {settings['seed']}: resume with the --tasks and "
+                               "--seed it was made with, or choose another --out")
     stored = read_results(results)
     _check_settings(results, stored, settings)
     _check_methods(results, stored, methods)
@@ -218,6 +226,7 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
     max_regrasps, regrasp_on, window = check_loop_options(max_regrasps, regrasp_on, error_window_mm)
     loop = {"max_regrasps": max_regrasps, "regrasp_on": regrasp_on, "error_window_mm": window}
     settings = {"seed": seed, "backend": backend, "duration": float(duration), **loop}
+    existed = {path: path.exists() for path in (Path(out), Path(out) / TASKS)}
     results, done = _prepare(out, tasks, resume, methods, settings)
     todo = [(t.to_dict(), m) for t in tasks for m in methods if trial_key(t.id, m, seed) not in done]
     total = len(tasks) * len(methods)
@@ -232,8 +241,12 @@ def run_bench(tasks, methods, out, *, seed=0, backend="fake", executor="process"
                       trial_fn, sink, bar)
     except BaseException:
         sink.close()
-        if created and results.stat().st_size == 0:  # nothing ran: leave no file that would need --resume
+        if created and results.stat().st_size == 0:  # nothing ran: leave nothing that would need --resume
             results.unlink()
+            for path, was in reversed(existed.items()):  # the task list and the folder, if this run made them
+                with contextlib.suppress(OSError):
+                    if not was:
+                        path.rmdir() if path.is_dir() else path.unlink()
         raise
     finally:
         sink.close()
