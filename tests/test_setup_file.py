@@ -78,3 +78,20 @@ def test_chosen_grasp_finds_the_picked_rank_again(method):
     with pytest.raises(InvalidInput, match="not at that rank"):  # picked with the other method
         chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)),
                                grasp={**pick, "method": "paper" if method == "reach" else "reach"}), best)
+
+
+def test_a_saved_best_grasp_far_from_this_images_best_is_said_and_the_best_is_used():
+    import warnings
+
+    center = (100.0, 100.0)
+    initial = pixel_disk(radius=60, center=(100, 100), size=200)
+    best = select_grasp(initial, np.array(heptagon(center)), center=center, method="reach", px_per_mm=1.5)
+    saved = {"rank": 0, "method": "reach", "theta_c_deg": best.theta_c_deg, "phi_deg": best.phi_deg,
+             "finger_theta_deg": [0.0, 0.0, 0.0], "total_delta_r": 0.0}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # within the tolerance: no word
+        near = {**saved, "theta_c_deg": best.theta_c_deg + 359.0}  # 1 deg away, across the wrap
+        assert chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=near), best) is best
+    far = {**saved, "theta_c_deg": best.theta_c_deg + 183.0}
+    with pytest.warns(UserWarning, match="177 deg from the one the setup saved"):
+        assert chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=far), best) is best

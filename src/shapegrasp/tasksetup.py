@@ -31,6 +31,7 @@ field.
 """
 
 import json
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,7 @@ from .errors import InvalidInput
 __all__ = ["TaskSetup", "load_setup", "save_setup", "chosen_grasp", "SETUP_FILE_VERSION"]
 
 SETUP_FILE_VERSION = 2
+SAVED_GRASP_TOLERANCE_DEG = 5.0  # (deg) a best grasp this far from the saved one is said (another image?)
 READABLE_VERSIONS = (1, 2)
 GRASP_KEYS = ("rank", "theta_c_deg", "phi_deg", "finger_theta_deg", "total_delta_r")
 GRASP_OPTIONAL_KEYS = ("method", "config", "score")
@@ -159,6 +161,11 @@ def _grasp(value, where):
     return out
 
 
+def _turn(angle_deg):
+    """An angle difference wrapped to [-180, 180)."""
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
 def chosen_grasp(setup, best):
     """The grasp the setup's user picked, from `best` (what ``select_grasp`` returns for its target).
 
@@ -178,7 +185,16 @@ def chosen_grasp(setup, best):
     InvalidInput
         The picked grasp is no longer at its rank (other settings, another image).
     """
-    if setup.grasp is None or setup.grasp["rank"] == 0:
+    if setup.grasp is None:
+        return best
+    if setup.grasp["rank"] == 0:  # "the best": this image's, said when it is far from the saved one
+        g = setup.grasp
+        moved = max(abs(_turn(best.theta_c_deg - g["theta_c_deg"])), abs(best.phi_deg - g["phi_deg"]))
+        if moved > SAVED_GRASP_TOLERANCE_DEG:
+            warnings.warn(f"the best grasp here (theta_c {best.theta_c_deg:g} deg, phi {best.phi_deg:g} deg) is "
+                          f"{moved:.0f} deg from the one the setup saved (theta_c {g['theta_c_deg']:g}, phi "
+                          f"{g['phi_deg']:g}): the image or the settings are not the setup's; the best here is used",
+                          stacklevel=2)
         return best
     g = setup.grasp
     rank = g["rank"]
