@@ -253,3 +253,19 @@ def test_a_hand_without_a_pad_touches_on_its_line():
         warnings.simplefilter("ignore")
         g = select_grasp(initial, desired, center=C, hand=model.name, px_per_mm=K)
     assert all(f.offset_px == 0.0 for f in g.fingers)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 10_000), st.booleans(), st.integers(2, 6))
+def test_one_polygon_gives_one_grasp_whatever_its_direction_or_start(start, backwards, axes_ratio_tenths):
+    # a drawn ellipse (a new user's case): both directions and different starts gave spreads of 38.5 or 44 deg
+    t = np.linspace(0.0, 2.0 * np.pi, 240, endpoint=False)
+    a, b, turn = 60.0, 60.0 * (1.0 - axes_ratio_tenths / 20.0), np.deg2rad(20.0)
+    x, y = a * np.cos(t), b * np.sin(t)
+    initial = np.column_stack([100 + x * np.cos(turn) - y * np.sin(turn), 100 + x * np.sin(turn) + y * np.cos(turn)])
+    desired = dented(b - 2.0, [(30, 8), (150, 8), (270, 8)])
+    ref = select_grasp(initial, desired, center=C, px_per_mm=K)
+    other = np.roll(initial[::-1] if backwards else initial, start % len(initial), axis=0)
+    got = select_grasp(other, np.roll(desired, start % len(desired), axis=0), center=C, px_per_mm=K)
+    assert got.config == ref.config and got.predicted_reduction == ref.predicted_reduction
+    assert ref.option(0).predicted_reduction == pytest.approx(ref.predicted_reduction, abs=1e-9)

@@ -133,7 +133,32 @@ def validate_contour(contour, center, name="contour"):
             f"the centre ({center[0]:.1f}, {center[1]:.1f}) is not inside the {name}: "
             "the polar transform needs its origin inside both contours"
         )
-    return contour
+    return canonical(contour)
+
+
+def canonical(contour):
+    """`contour` as one canonical polygon: running the way OpenCV's outer contours do (counter-clockwise on
+    the screen) from its top-most, then left-most vertex (where ``cv2.findContours``' raster scan starts).
+    Itself when it is already so, else a new array.
+
+    A contour's direction and start carry no meaning, but the selection's coarse pass keeps every other
+    densified point in their order, so the two directions, or two starts, of one polygon gave different
+    grasps (on a drawn ellipse: spread 38.5 or 44 deg, predicted reductions 14.5 or 13.7 px^2). The
+    selection takes every contour this way first, so that one polygon gives one grasp.
+
+    >>> square = np.array([[0.0, 0.0], [0.0, 2.0], [2.0, 2.0], [2.0, 0.0]])
+    >>> canonical(square) is square
+    True
+    >>> canonical(np.roll(square[::-1], 1, axis=0)).tolist() == square.tolist()
+    True
+    """
+    x, y = contour[:, 0], contour[:, 1]
+    twice_area = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))  # > 0: clockwise on the screen
+    out = contour[::-1] if twice_area > 0 else contour
+    first = int(np.lexsort((out[:, 0], out[:, 1]))[0])  # the least y, then the least x (the first such point)
+    if out is contour and first == 0:
+        return contour
+    return np.ascontiguousarray(np.roll(out, -first, axis=0))
 
 
 BINARY_FRACTION = 0.9  # a mask image: at least this share of its pixels black (0) or its brightest value

@@ -107,7 +107,7 @@ import numpy as np
 
 from . import kernels
 from .checks import COUNT, POSITIVE, Range, check_fields
-from .contours import as_contour, perimeter
+from .contours import as_contour, canonical, perimeter
 from .errors import InvalidInput, NoValidGrasp
 from .polar import densify_all, polar_profiles
 
@@ -720,7 +720,8 @@ def evaluate_config(model, initial, desired, center, palm, px_per_mm, config, se
 
 def _checked(initial, desired, center, palm, px_per_mm):
     """The public entry points' inputs checked (the compiled loops do not check): contours, points, scale."""
-    initial, desired = as_contour(initial, "initial contour"), as_contour(desired, "desired contour")
+    initial = canonical(as_contour(initial, "initial contour"))
+    desired = canonical(as_contour(desired, "desired contour"))
     points = []
     for name, value in (("center", center), ("palm", palm)):
         try:

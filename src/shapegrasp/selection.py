@@ -179,6 +179,10 @@ class Grasp:
         Predicted reduction of the global MSE, px^2 (``reach``).
     balance : dict, optional
         ``net_force_px``, ``net_torque_px2`` and ``imbalance`` (``reach``).
+    contours : tuple of two (N, 2) float ndarray, optional
+        ``Ci`` and ``Cd`` as the selection took them (``reach``; in
+        :func:`shapegrasp.contours.canonical` form), from which
+        :meth:`option` rebuilds the other grasps of the ranking.
     """
 
     hand: str
@@ -199,6 +203,7 @@ class Grasp:
     config: dict = field(default_factory=dict)
     predicted_reduction: float = None
     balance: dict = None
+    contours: tuple = field(default=None, repr=False, compare=False)
 
     @property
     def difference(self):
@@ -218,7 +223,8 @@ class Grasp:
         opt = self.ranked[rank]
         if self.method == "reach":
             st = self.settings
-            grasp = grasp_at(self.initial.points(), self.desired.points(), center=self.center, config=opt.config,
+            initial, desired = self.contours or (self.initial.points(), self.desired.points())
+            grasp = grasp_at(initial, desired, center=self.center, config=opt.config,
                              hand=self.hand, px_per_mm=st["px_per_mm"], palm_center=st["palm_center"],
                              settings=ReachSettings(**st["reach"]), _profiles=(self.initial, self.desired))
             return _replace_ranking(grasp, self.ranked[rank:] + self.ranked[:rank], self.valid_grasps)
@@ -582,6 +588,7 @@ def _reach_grasp(model, ev, i, problem):
         config=config, predicted_reduction=float(ev.reduction[i]),
         balance={"net_force_px": [float(v) for v in ev.net_force[i]], "net_torque_px2": float(ev.net_torque[i]),
                  "imbalance": float(ev.imbalance[i])},
+        contours=(problem.initial, problem.desired),
     )
 
 
