@@ -22,7 +22,7 @@ from common import disk_image
 from shapegrasp import extract_object, select_grasp
 from shapegrasp.cli import main
 from shapegrasp.contours import load_contour
-from shapegrasp.errors import RegionTouchesBorder, ScaleUnknown, ShapeGraspError
+from shapegrasp.errors import RegionTouchesBorder, ScaleUnknown, ShapeGraspError, TrackingClipped
 from shapegrasp.segmentation import track_object
 
 # SHAPEGRASP_FUZZ_EXAMPLES=3000 for a longer campaign than the suite's
@@ -60,6 +60,7 @@ def _project_error_or_result(fn, *args, **kwargs):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RegionTouchesBorder)
         warnings.simplefilter("ignore", ScaleUnknown)  # documented: no px_per_mm, the paper's radial model
+        warnings.simplefilter("ignore", TrackingClipped)  # documented: a jump past track_object's motion limit
         try:
             return fn(*args, **kwargs)
         except ShapeGraspError:

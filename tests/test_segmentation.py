@@ -9,7 +9,7 @@ from common import MASKS, PHOTOS, disk_image
 from scenes import KINDS, iou, make_cluttered_scene, make_scene, make_shaded_scene
 from shapegrasp import extract_object, read_image
 from shapegrasp.segmentation import track_object
-from shapegrasp.errors import InvalidInput, RegionTouchesBorder, SegmentationError
+from shapegrasp.errors import InvalidInput, RegionTouchesBorder, SegmentationError, TrackingClipped
 
 
 def test_disk_with_highlight_is_filled():
@@ -285,8 +285,24 @@ def test_track_is_not_swallowed_by_a_same_coloured_neighbour():
     region = extract_object(img, (100, 120))
     cv2.circle(img, (100 + 75, 120), 40, (40, 60, 200), -1)  # an identical disk now touches it
     assert extract_object(img, (100, 120)).area > 1.8 * region.area
-    tracked = track_object(img, region)
+    with pytest.warns(TrackingClipped, match="a neighbour of its colour touches it"):  # cut at the motion limit
+        tracked = track_object(img, region)
     assert tracked.area < 1.15 * region.area
+
+
+@pytest.mark.parametrize("shift, warned", [(0, False), (8, False), (30, True), (60, True)])
+def test_an_object_that_jumps_past_the_motion_limit_is_said(shift, warned):
+    # a new user's case: an ellipse moved 30-100 px between frames came back cut and stale (IoU 0.39-0.83), unsaid
+    def frame(dx):
+        img = np.full((480, 640, 3), 40, np.uint8)
+        cv2.ellipse(img, (300 + dx, 240), (110, 75), 20, 0, 360, (0, 200, 255), -1)
+        return img
+
+    first = extract_object(frame(0), (300, 240))  # max_step_px 16 by default for its 26,000 px
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        track_object(frame(shift), first)
+    assert any(issubclass(w.category, TrackingClipped) for w in caught) == warned
 
 
 def test_track_works_in_a_window_and_downsamples_large_ones():
@@ -349,11 +365,14 @@ def test_tracking_survives_fingers_and_shadows_on_generated_scenes(occluder):
             cv2.rectangle(img, (x - 5, 0), (x + 5, img.shape[0]), (128, 128, 128), -1)
         else:  # the left half of the frame 35% darker
             img[:, :x] = (img[:, :x] * 0.65).astype(np.uint8)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RegionTouchesBorder)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
             tracked = track_object(img, first)
         n_regions, _ = cv2.connectedComponents(tracked.mask.astype(np.uint8))
-        kept += n_regions == 2 and abs(tracked.area / first.area - 1.0) < 0.1
+        ok = n_regions == 2 and abs(tracked.area / first.area - 1.0) < 0.1
+        kept += ok
+        clipped = any(issubclass(w.category, TrackingClipped) for w in caught)
+        assert not (ok and clipped), f"scene {i}: TrackingClipped on a region that was kept"
     # measured: every finger; 22 of 24 shadows (on a Delta-E 26 pair and a same-hue pair the shaded
     # edge moves by up to max_step_px, the area by 24-29%)
     assert kept >= {"finger": 24, "shadow": 22}[occluder]

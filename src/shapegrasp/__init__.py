@@ -11,7 +11,8 @@ Conventions (contours, angles, images) are in :mod:`shapegrasp.contours`.
 
 from . import hands
 from .contours import load_contour
-from .errors import InvalidInput, NoValidGrasp, RegionTouchesBorder, SegmentationError, ShapeGraspError
+from .errors import (InvalidInput, NoValidGrasp, RegionTouchesBorder, SegmentationError, ShapeGraspError,
+                     TrackingClipped)
 from .polar import PolarProfile, polar_profile
 from .segmentation import ObjectRegion, extract_object, read_image, track_object
 from .selection import Finger, Grasp, GraspOption, find_peaks, select_grasp
@@ -37,4 +38,5 @@ __all__ = [
     "SegmentationError",
     "NoValidGrasp",
     "RegionTouchesBorder",
+    "TrackingClipped",
 ]

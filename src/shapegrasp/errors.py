@@ -68,6 +68,14 @@ class RegionTouchesBorder(UserWarning):
     """
 
 
+class TrackingClipped(UserWarning):
+    """A tracked region runs along the edge of the motion limit (``track_object``'s `max_step_px`).
+
+    The object moved further since the last frame than the tracker allows, so its contour is cut where it
+    went on (or a neighbour of its colour touches it there).
+    """
+
+
 class SimulationUnstable(ShapeGraspError):
     """The simulation diverged: NaN state, inverted elements or an ejected object."""
 

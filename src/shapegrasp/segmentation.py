@@ -34,7 +34,7 @@ import cv2
 import numpy as np
 
 from ._files import existing_file
-from .errors import InvalidInput, RegionTouchesBorder, SegmentationError
+from .errors import InvalidInput, RegionTouchesBorder, SegmentationError, TrackingClipped
 from .outline import BORDER_PX as STAR_BORDER_PX, star_outline
 
 __all__ = ["ObjectRegion", "extract_object", "track_object", "read_image"]
@@ -47,6 +47,7 @@ DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 MIN_CORE_MATCH = 0.4  # tracking: the object is lost when less of its core than this still matches its colour
 THRESHOLD_DRIFT = 1.5  # tracking: the threshold may change by this factor per frame, at most
+CLIPPED_SHARE = 0.1  # tracking: TrackingClipped when more of the region's outline lies on the motion limit (at the limit: 3%; a finger bar: up to 6%)
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
 COARSE_PX = 40_000  # crops larger than this are first segmented at a lower resolution (fast path)
 LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)
@@ -957,7 +958,11 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
       a step a frame. So the object must not
       move or shrink faster than `max_step_px` a frame. When less than
       ``MIN_CORE_MATCH`` of the core still matches the colour, the object is
-      lost (a SegmentationError), not kept by the prior alone.
+      lost (a SegmentationError), not kept by the prior alone. When more
+      than ``CLIPPED_SHARE`` (10%) of the region's outline runs along that
+      limit, :class:`~shapegrasp.errors.TrackingClipped` warns: the object
+      jumped further (an ellipse moved 30 px with a 16 px limit: IoU 0.82,
+      16% of its outline there), or a neighbour of its colour touches it.
     * The colour threshold is Otsu's in the window, kept within a factor
       ``THRESHOLD_DRIFT`` of the previous frame's (a finger or shadow
       entering the window changes the histogram, not the object).
@@ -1061,12 +1066,33 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
     if found is not None and why is None and opts.star:
         found = _star(crop, found, int(cx), int(cy), opts, previous.centroid, allowed=allowed)
         why = too_large(found)
+    if found is not None and why is None:
+        share = _on_limit(found, allowed)
+        if share > CLIPPED_SHARE:
+            warnings.warn(TrackingClipped(
+                f"{100 * share:.0f}% of the tracked region's outline lies on its motion limit ({step} px from the "
+                "previous region): the object moved further than max_step_px a frame and is cut, or a neighbour of "
+                "its colour touches it; give a larger max_step_px, or find it again with extract_object"),
+                stacklevel=2)
     if found is not None and scale < 1.0:
         found = _upscale(found, scale, size)
     where = "the frame" if roi is None else f"the roi {rect}"
     point = (previous.centroid[0], previous.centroid[1])
     return _region(frame, (x0, y0), rect, found, (previous.reference_hsv, lab_ref), threshold, point, where, why,
                    opts, near_px=STAR_BORDER_PX * factor if opts.star else 0)
+
+
+def _on_limit(found, allowed):
+    """The share of `found`'s outline pixels that lie on the edge of `allowed` (tracking's motion limit; the
+    crop's border is no edge of it)."""
+    bx, by, bw, bh = found.bbox
+    region = np.zeros(allowed.shape, np.uint8)
+    region[by : by + bh, bx : bx + bw] = found.filled
+    ring = np.ones((3, 3), np.uint8)
+    outline = cv2.subtract(region, cv2.erode(region, ring))
+    edge = cv2.subtract(allowed, cv2.erode(allowed, ring))
+    total = cv2.countNonZero(outline)
+    return cv2.countNonZero(cv2.bitwise_and(outline, edge)) / total if total else 0.0
 
 
 def _lab_8bit(ref):
