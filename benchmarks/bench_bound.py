@@ -30,7 +30,7 @@ halved in all: a run can halve a task the bound calls unhalvable, because
 the model's Gaussian dents are not the scene's own (on task seed 0, 3 of
 the 56 that ``reach`` halves; README).
 
-Run: .venv/bin/python benchmarks/bench_bound.py [N_TASKS] [TASK_SEED] [RESULTS_JSONL]
+Run: .venv/bin/python benchmarks/bench_bound.py [N_TASKS] [TASK_SEED] [RESULTS_JSONL] [--method M]
 (defaults 100 tasks, task seed 0, as ``shapegrasp bench``; about 1 min).
 """
 
@@ -121,9 +121,10 @@ def bound_hand(D, sigma_deg, contour, center, palm, px_per_mm, model):
     return best
 
 
-def read_results(path, tasks, task_seed):
-    """``{task id: success}`` of one method's trials in a bench run's ``results.jsonl``, checked against the
-    task set (the same seed, every task, one method); raises ValueError naming what does not match."""
+def read_results(path, tasks, task_seed, method=None):
+    """``{task id: success}`` of one method's trials in a bench run's ``results.jsonl`` (`method`'s, or the
+    only method's), checked against the task set (the same seed, every task); raises ValueError naming what
+    does not match."""
     records = []
     with open(path) as fh:
         lines = fh.read().splitlines()
@@ -140,8 +141,12 @@ def read_results(path, tasks, task_seed):
     seeds, methods = {r["seed"] for r in records}, {r["method"] for r in records}
     if seeds != {task_seed}:
         raise ValueError(f"{path} holds trials of task seed {sorted(seeds)}, not {task_seed}")
-    if len(methods) != 1:
-        raise ValueError(f"{path} holds the methods {sorted(methods)}: run the bound against one method's trials")
+    if method is not None:
+        if method not in methods:
+            raise ValueError(f"{path} holds no trial of --method {method}, only of {', '.join(sorted(methods))}")
+        records = [r for r in records if r["method"] == method]
+    elif len(methods) != 1:
+        raise ValueError(f"{path} holds the methods {', '.join(sorted(methods))}: choose one with --method")
     done = {r["task"]: bool(r["success"]) for r in records}
     missing = [t.id for t in tasks if t.id not in done]
     if missing:
@@ -150,10 +155,10 @@ def read_results(path, tasks, task_seed):
     return done
 
 
-def main(n_tasks=100, task_seed=0, results=None):
+def main(n_tasks=100, task_seed=0, results=None, method=None):
     model = hands.load("barrett")
     tasks = [t for t in make_tasks(n_tasks, task_seed) if not t.scene_overrides]
-    done = read_results(results, tasks, task_seed) if results else {}
+    done = read_results(results, tasks, task_seed, method) if results else {}
     rows = []
     for task in tasks:
         scene = make_scene("fake", load_object(task.object), FakeConfig(), task.scene_seed)
@@ -203,9 +208,10 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("n_tasks", nargs="?", type=_count, default=100, help="tasks (as `shapegrasp bench --tasks`)")
     parser.add_argument("task_seed", nargs="?", type=_seed, default=0, help="task seed (as `--seed`)")
-    parser.add_argument("results", nargs="?", help="a bench run's results.jsonl of one method on those tasks")
+    parser.add_argument("results", nargs="?", help="a bench run's results.jsonl on those tasks")
+    parser.add_argument("--method", help="the method whose trials to count, when the results hold several")
     args = parser.parse_args()
     try:
-        main(args.n_tasks, args.task_seed, args.results)
+        main(args.n_tasks, args.task_seed, args.results, args.method)
     except (OSError, ValueError, InvalidInput) as exc:
         sys.exit(f"bench_bound.py: error: {exc}")
