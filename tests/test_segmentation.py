@@ -506,3 +506,14 @@ def test_star_outline_path_is_closed_and_within_its_slope():
         score = np.random.default_rng(seed).random((90, 40))
         radius = closed_path(score, MAX_SLOPE_PX, 0.1)
         assert np.abs(np.diff(np.r_[radius, radius[0]])).max() <= MAX_SLOPE_PX, seed
+
+
+def test_a_roi_all_inside_a_textured_object_says_it_is_full_not_a_speck():
+    # a new user's crop inside the bundled sponge: the near class split again found a 38 px patch of its
+    # texture ("under min_area") where the crop is simply all object
+    from shapegrasp.cli import example_paths
+
+    img = read_image(example_paths()[0])
+    for point in ((322, 236), (300, 240), (280, 220)):
+        with pytest.raises(SegmentationError, match=r"fills 9\d% of the roi \(250, 200, 100, 80\)"):
+            extract_object(img, point, roi=(250, 200, 100, 80))

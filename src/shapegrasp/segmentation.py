@@ -575,6 +575,7 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
         else:
             candidates = _adaptive_masks(dist, ignore)
     found = why = level = None
+    first_too_large = None
     for mask, t in candidates:
         region = _pick(_close(mask if prior is None else cv2.bitwise_and(mask, prior.allowed), opts.close_px),
                        cx, cy, half, prior)
@@ -584,6 +585,10 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
         why = too_large(found)
         if why is None:
             break
+        first_too_large = first_too_large or (found, level, why)
+    if why is None and first_too_large is not None and found.moments["m00"] < opts.min_area:
+        # the near class split again only found a speck (a crop all of the object: its texture): the crop is full
+        found, level, why = first_too_large
     if found is not None and why is None and opts.refine:
         bx, by, bw, bh = found.bbox
         full = np.zeros(crop.shape[:2], np.uint8)
