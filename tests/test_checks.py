@@ -38,19 +38,44 @@ def test_every_number_of_every_record_refuses_what_is_not_a_number(cls):
 
 
 @pytest.mark.parametrize("cls", RECORDS, ids=lambda c: c.__name__)
-def test_numpy_numbers_are_taken_and_stored_as_plain_python_numbers(cls):
+def test_numpy_numbers_are_taken_and_stored_as_their_fields_type(cls):
     default = cls()
+    annotations = {f.name: f.type for f in dataclasses.fields(cls)}
     for name in _numeric_fields(cls):
         value = getattr(default, name)
         if value is None:
             continue
-        given = np.int64(value) if isinstance(value, int) else np.float32(value)
-        if isinstance(value, float) and float(np.float32(value)) != value:  # float32 rounding may leave the range
+        kind = {"int": int, "float": float}.get(annotations[name], annotations[name])  # the declared type
+        given = np.int64(value) if kind is int else np.float32(value)
+        if kind is float and float(np.float32(value)) != value:  # float32 rounding may leave the range
             given = np.float64(value)
         stored = getattr(cls(**{name: given}), name)
-        assert type(stored) is type(value) and stored == pytest.approx(value, rel=1e-6), name
+        assert type(stored) is kind and stored == pytest.approx(value, rel=1e-6), name
     if hasattr(default, "to_dict"):
         json.dumps(default.to_dict())
+
+
+@pytest.mark.parametrize("cls", RECORDS, ids=lambda c: c.__name__)
+def test_every_number_of_every_record_refuses_what_is_out_of_its_range(cls):
+    # a far value on either side of every field's range (the ranges each record declares)
+    for name in _numeric_fields(cls):
+        default = getattr(cls(), name)
+        for bad in (-1e12, 1e12):
+            try:
+                got = getattr(cls(**{name: int(bad) if isinstance(default, int) else bad}), name)
+            except InvalidInput as exc:
+                assert name in str(exc)  # its range, or (closed_mm) the field it must stay below
+            else:  # unbounded on that side: the value is kept as given
+                assert got == bad, name
+
+
+def test_pad_lengths_are_checked():
+    from shapegrasp.hands.base import Pad
+
+    assert type(Pad(np.float32(2.0), 9).radius) is float
+    for bad in ("2", -1.0, float("nan"), None):
+        with pytest.raises(InvalidInput, match=r"^pad flat_half must be a number >= 0, got"):
+            Pad(bad, 9.5)
 
 
 @pytest.mark.parametrize("cls", [FakeConfig, SimConfig], ids=lambda c: c.__name__)

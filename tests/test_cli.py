@@ -237,8 +237,9 @@ def test_a_run_that_finds_no_grasp_leaves_no_output_folder(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--seconds", "0"], "--seconds must be a number of seconds > 0, got '0'"),
-    (["--seconds", "nan"], "--seconds must be a number of seconds > 0, got 'nan'"),
+    (["--seconds", "-1"], "--seconds must be a number of seconds >= 0 (0: until Ctrl-C), got '-1'"),
+    (["--seconds", "nan"], "--seconds must be a number of seconds >= 0 (0: until Ctrl-C), got 'nan'"),
+    (["--time-scale", "nan"], "--time-scale must be a number >= 0 (0: instant), got nan"),
     (["--contact", "1,2"], "--contact must be 3 comma-separated numbers, got '1,2'"),
     (["--contact", "1e9,10,10"], "--contact must be 3 finger positions in [0, 17500] counts, got '1e9,10,10'"),
 ])

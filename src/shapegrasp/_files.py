@@ -1,4 +1,4 @@
-"""Writing output files whole or not at all."""
+"""Files in and out: output files written whole or not at all, output folders, and input files checked."""
 
 import contextlib
 import os
@@ -47,6 +47,17 @@ def atomic_path(path):
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def check_output_folder(out):
+    """:class:`InvalidInput` now if `out` cannot become an output folder (it is a file, or lies under one),
+    without making it: for a run that makes it only once it has something to write."""
+    out = Path(out)
+    for path in (out, *out.parents):
+        if path.exists():
+            if not path.is_dir():
+                raise InvalidInput(f"cannot create output folder '{out}': '{path}' is a file")
+            return
 
 
 def output_folder(out):

@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 from .errors import InvalidInput
 
-__all__ = ["Range", "POSITIVE", "NON_NEGATIVE", "FINITE", "COUNT", "is_real", "number", "angles", "check_fields"]
+__all__ = ["Range", "POSITIVE", "NON_NEGATIVE", "FINITE", "COUNT", "FRAME_WIDTH", "FRAME_HEIGHT", "is_real", "number",
+           "angles", "check_fields"]
 
 
 def is_real(value):
@@ -59,7 +60,10 @@ class Range:
             return self.optional
         if not is_real(value) or (self.integer and not isinstance(value, numbers.Integral)):
             return False
-        if not math.isfinite(value):
+        try:
+            if not math.isfinite(value):
+                return False
+        except OverflowError:  # an int too large for a float: beyond any bound
             return False
         above = value > self.low if self.low_open else value >= self.low
         below = value < self.high if self.high_open else value <= self.high
@@ -67,6 +71,7 @@ class Range:
 
     def describe(self):
         kind = "integer" if self.integer else "number"
+        article = "an" if self.integer else "a"
         if self.high == math.inf and self.low == 0 and self.low_open:
             text = f"a positive {kind}"
         elif self.high == math.inf and self.low == 1 and self.integer and not self.low_open:
@@ -74,11 +79,11 @@ class Range:
         elif self.high == math.inf and self.low == -math.inf:
             text = f"a finite {kind}"
         elif self.high == math.inf:
-            text = f"a {kind} {'>' if self.low_open else '>='} {self.low:g}"
+            text = f"{article} {kind} {'>' if self.low_open else '>='} {self.low:g}"
         elif self.low == -math.inf:
-            text = f"a {kind} {'<' if self.high_open else '<='} {self.high:g}"
+            text = f"{article} {kind} {'<' if self.high_open else '<='} {self.high:g}"
         else:
-            text = (f"a{'n' if self.integer else ''} {kind} in {'(' if self.low_open else '['}{self.low:g}, "
+            text = (f"{article} {kind} in {'(' if self.low_open else '['}{self.low:g}, "
                     f"{self.high:g}{')' if self.high_open else ']'}")
         return text + (f" {self.unit}" if self.unit else "") + (" or None" if self.optional else "")
 
@@ -87,6 +92,8 @@ POSITIVE = Range(0.0, low_open=True)
 NON_NEGATIVE = Range(0.0)
 FINITE = Range()
 COUNT = Range(1, integer=True)
+FRAME_WIDTH = Range(64, 1920, integer=True, unit="px")  # a simulated camera's frame
+FRAME_HEIGHT = Range(48, 1080, integer=True, unit="px")
 
 
 def number(name, value, allowed, *, prefix=""):

@@ -100,6 +100,8 @@ def _palm(text):
 
 
 def build_parser():
+    from .drivers.bh262 import FINGER_COUNTS
+
     parser = _Parser(prog="shapegrasp", description="Choose where robot fingers should squeeze a soft object.")
     parser.add_argument("--version", action="version", version=f"shapegrasp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -134,11 +136,10 @@ def build_parser():
     p = sub.add_parser("hand-emulator", help="serve an emulated BH8-262 on a pseudo-terminal; prints its device")
     p.add_argument("--time-scale", type=float, default=1.0, help="motion time multiplier (default 1: real timing)")
     p.add_argument("--contact", type=_contact, metavar="C1,C2,C3",
-                   help="finger positions (counts, 0-17500) where an emulated object blocks F1, F2, F3")
+                   help=f"finger positions (counts, 0-{FINGER_COUNTS}) where an emulated object blocks F1, F2, F3")
     p.add_argument("--fault", choices=("silence", "garbage", "err", "disconnect", "disconnect_mid_move"),
                    help="start with this fault")
-    p.add_argument("--seconds", type=_seconds, default=None, help="stop after this long, > 0 s (default: until "
-                                                                      "Ctrl-C)")
+    p.add_argument("--seconds", type=_seconds, default=0.0, help="stop after this long (default 0: until Ctrl-C)")
     p.set_defaults(run=cmd_hand_emulator)
 
     p = sub.add_parser("run", help="run the task at the robot: a camera and a BH8-262")
@@ -224,8 +225,9 @@ def _seconds(text):
         value = float(text)
     except ValueError:
         value = float("nan")
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"--seconds must be a number of seconds > 0, got '{text}'")
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"--seconds must be a number of seconds >= 0 (0: until Ctrl-C), got "
+                                         f"'{text}'")
     return value
 
 
@@ -399,15 +401,15 @@ def cmd_hand_emulator(args):
 
     from .drivers.emulator import HandEmulator
 
-    if args.time_scale < 0:
-        raise InvalidInput(f"--time-scale must be >= 0, got {args.time_scale:g}")
+    if not (math.isfinite(args.time_scale) and args.time_scale >= 0):
+        raise InvalidInput(f"--time-scale must be a number >= 0 (0: instant), got {args.time_scale:g}")
     emu = HandEmulator(time_scale=args.time_scale, contact_counts=args.contact)
     emu.fault = args.fault
     with emu:
         print(emu.device, flush=True)
         print(f"shapegrasp: emulated BH8-262 on {emu.device} (9600 baud); open it with --hand bh262:{emu.device}; "
               "Ctrl-C stops", file=sys.stderr, flush=True)
-        deadline = time.monotonic() + args.seconds if args.seconds is not None else None
+        deadline = time.monotonic() + args.seconds if args.seconds > 0 else None
         try:
             while deadline is None or time.monotonic() < deadline:
                 time.sleep(0.1)

@@ -59,9 +59,9 @@ class PIDGains:
     derivative_filter: float = 0.1
 
     def __post_init__(self):
-        check_fields(self, {name: NON_NEGATIVE for name in self.__dataclass_fields__}, prefix="PID gain ")
-        check_fields(self, {"output_limit": POSITIVE, "rate_limit": POSITIVE, "open_fraction": Range(0.0, 1.0)},
-                     prefix="PID gain ")
+        allowed = {name: NON_NEGATIVE for name in self.__dataclass_fields__}
+        allowed.update(output_limit=POSITIVE, rate_limit=POSITIVE, open_fraction=Range(0.0, 1.0))
+        check_fields(self, allowed, prefix="PID gain ")
 
     def to_dict(self):
         return asdict(self)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from . import hands, soft_objects
-from ._files import atomic_path, output_folder
+from ._files import atomic_path, check_output_folder, output_folder
 from .contours import contains
 from .errors import InvalidInput, NoValidGrasp
 from .reach import ReachSettings
@@ -298,6 +298,8 @@ def run_simulation(
         sim_config = replace(sim_config or SimConfig(), misalign_deg=tuple(float(a) for a in misalign_deg))
         model = _check_method(method, hand)
         soft = soft_objects.load(obj, **(material or {}))
+        if out is not None:
+            check_output_folder(out)  # said before the scene is built; made once there is a run to write
         selection = {"step_deg": step_deg, "tolerance_deg": tolerance_deg, "min_spread_deg": min_spread_deg}
         seg = dict(loop.segmentation)
         if setup is not None:

@@ -80,7 +80,7 @@ import numpy as np
 
 from . import soft_objects
 from .cameras.sources import Source
-from .checks import COUNT, FINITE, NON_NEGATIVE, POSITIVE, Range, angles, check_fields
+from .checks import COUNT, FINITE, FRAME_HEIGHT, FRAME_WIDTH, NON_NEGATIVE, POSITIVE, angles, check_fields
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, SimulationUnstable
 from .hands.base import Pad
@@ -195,7 +195,7 @@ class FakeConfig:
         allowed = {name: NON_NEGATIVE if name in ZERO_ALLOWED else POSITIVE
                    for name in self.__dataclass_fields__ if name != "misalign_deg"}
         allowed.update(closed_mm=FINITE, substeps=COUNT,  # a tip may close past its anchor
-                       width=Range(64, 1920, integer=True, unit="px"), height=Range(48, 1080, integer=True, unit="px"))
+                       width=FRAME_WIDTH, height=FRAME_HEIGHT)
         check_fields(self, allowed, prefix="fake scene ")
         if self.closed_mm >= self.open_mm:
             raise InvalidInput(f"closed_mm ({self.closed_mm:g}) must be below open_mm ({self.open_mm:g})")

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._files import output_folder
+from ._files import check_output_folder, output_folder
 from .cameras import open_camera
 from .drivers import open_hand, stop_on_signals
 from .errors import InvalidInput
@@ -128,6 +128,8 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
     wall0 = time.perf_counter()
     loop = loop or LoopConfig(duration=duration)
     out = Path(out) if out is not None else None
+    if out is not None:
+        check_output_folder(out)  # before the camera and the hand: a real hand homes when it is opened
     seg = dict(setup.segmentation) if setup is not None else {}
     selection = {"step_deg": None, "tolerance_deg": 2.0, "min_spread_deg": 90.0, "method": "reach",
                  "hand": "barrett"} | (dict(setup.selection) if setup is not None else {})
@@ -161,12 +163,12 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             else:
                 grasp = select_grasp(region.contour, desired, center=region.centroid,
                                      **(selection | {"step_deg": selection["step_deg"] or 1.0}))
-        for w in caught:
-            say(f"warning: {w.message}")
-        if setup is not None:  # the grasp the user picked in the setup window, if not the best
-            from .tasksetup import chosen_grasp
+            if setup is not None:  # the grasp the user picked in the setup window, if not the best
+                from .tasksetup import chosen_grasp
 
-            grasp = chosen_grasp(setup, grasp)
+                grasp = chosen_grasp(setup, grasp)
+        for w in caught:  # said before the hand moves
+            say(f"warning: {w.message}")
         if dry_run:
             from .drivers.bh262 import BH262
             from .drivers.emulator import HandEmulator

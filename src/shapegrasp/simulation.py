@@ -47,7 +47,7 @@ from pathlib import Path
 import numpy as np
 
 from .cameras.sources import Source
-from .checks import Range, angles, check_fields
+from .checks import FRAME_HEIGHT, FRAME_WIDTH, Range, angles, check_fields
 from .drivers.base import Hand, HandState
 from .errors import InvalidInput, MissingDependency, SimulationUnstable
 from .kinematics import bh8
@@ -126,11 +126,11 @@ class SimConfig:
 SIM_CONFIG_RANGES = {  # what SimConfig's numbers allow
     "timestep": Range(0.0005, 0.01, unit="s"),
     "frame_rate": Range(1.0, 120.0, unit="Hz"),
-    "width": Range(64, 1920, integer=True, unit="px"),
-    "height": Range(48, 1080, integer=True, unit="px"),
+    "width": FRAME_WIDTH,
+    "height": FRAME_HEIGHT,
     "camera_height": Range(0.05, 5.0, unit="m"),
     "fovy_deg": Range(5.0, 150.0, unit="deg"),
-    "solver_tolerance": Range(0.0, 0.1, low_open=True),
+    "solver_tolerance": Range(0.0, 0.1),  # 0: MuJoCo runs every iteration
     "solver_iterations": Range(1, 100_000, integer=True, optional=True),
     "pixel_noise": Range(0.0, 255.0, unit="grey levels"),
     "placement_jitter": Range(0.0, 0.05, unit="m"),
