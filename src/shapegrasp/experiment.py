@@ -583,6 +583,7 @@ def summarize(record, grasp, log, stop_reason, stop_message, result=None):
         "converge_time_s": converge_time,
         "grasps": [g.to_dict()["grasp"] for g in result.grasps] if result is not None else None,
         "thresholds": result.thresholds if result is not None else None,
+        "tracking_clipped_frames": result.tracking_clipped_frames if result is not None else None,
         "stop_reason": stop_reason,
         "stop_message": stop_message,
         "frames": n,
@@ -694,7 +695,7 @@ def _logged_grasp(record):
 
 # what a run's summary holds beyond its frames: logged with the stop, given back by replay
 LOGGED_DETAILS = ("grasps", "thresholds", "selection_ms", "early_contact", "wall_seconds", "loop_wall_seconds",
-                  "real_time_factor", "timings_s", "mujoco_warnings")
+                  "real_time_factor", "timings_s", "mujoco_warnings", "tracking_clipped_frames")
 
 
 class Recorder:

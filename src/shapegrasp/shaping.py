@@ -84,7 +84,7 @@ import numpy as np
 from .checks import COUNT, NON_NEGATIVE, POSITIVE, Range, check_fields, number
 from .contours import contains, contour_area
 from .control import PID, JacobianController, JacobianGains, PIDGains
-from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable
+from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable, TrackingClipped
 from .metrics import chamfer, iou
 from .polar import polar_profile
 from .reach import edges, ray_hits
@@ -425,6 +425,10 @@ class ShapingResult:
         The stop settings in force (for the summary).
     timings : dict
         Wall seconds spent on the camera, perception and control.
+    tracking_clipped_frames : int
+        Frames whose tracked region ran along the tracker's motion limit
+        (:class:`~shapegrasp.errors.TrackingClipped`: the object jumped
+        further than it allows, or a neighbour of its colour touched it).
     """
 
     stop_reason: StopReason
@@ -436,6 +440,7 @@ class ShapingResult:
     best_global_mse: float = None
     thresholds: dict = field(default_factory=dict)
     timings: dict = field(default_factory=dict)
+    tracking_clipped_frames: int = 0
 
 
 AREA_RANGE = (0.5, 2.0)  # plausible object area, as a fraction of its initial area
@@ -463,6 +468,7 @@ class _Measurement:
     iou: float
     chamfer_px: float
     profile_error: np.ndarray
+    clipped: bool = False  # the tracked region ran along its motion limit (TrackingClipped)
 
 
 class _Task:
@@ -492,8 +498,9 @@ class _Task:
         self.window = _window_weights(grasp, self.center, window_px) if window_px > 0 else None
 
     def measure(self, frame, click):
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("ignore")
+            warnings.simplefilter("always", TrackingClipped)  # counted (the summary's tracking_clipped_frames)
             if self.region is None:
                 region = extract_object(frame, click, **self.seg)
             else:  # the previous region as a prior, in a window: a finger or shadow neither splits nor swallows it
@@ -529,7 +536,7 @@ class _Task:
         s_goal = np.where(np.isfinite(s_goal), s_goal, s_now)  # a path that misses Cd: nothing to push
         error = s_now - s_goal if self.window is None else self.window @ d
         return _Measurement(region, pose, error, eg, eg_fixed, iou(contour, carried), chamfer(contour, carried),
-                            d[self.sample_bins])
+                            d[self.sample_bins], clipped=any(w.category is TrackingClipped for w in caught))
 
 
 def _window_px(config, grasp):
@@ -711,6 +718,7 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             dt = (t - last_t) if last_t is not None else 0.0
             last_t = t
             m = state.task.measure(frame, click)
+            state.clipped_frames += m.clipped
             c2 = clock()
             timings["perception"] += c2 - c1
             contour = m.region.contour
@@ -770,7 +778,8 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     if state.at_end.any() and reason is not StopReason.LIMIT:
         names = ", ".join(p.name for p, e in zip(state.task.paths, state.at_end) if e)
         message += f" ({names} held at the end of travel)"
-    return ShapingResult(reason, message, log, contour, state.grasps, eg0, best_mse, thresholds, timings)
+    return ShapingResult(reason, message, log, contour, state.grasps, eg0, best_mse, thresholds, timings,
+                         state.clipped_frames)
 
 
 def _regrasp_or_end(run, state, stop, m, best, eg0, regrasp):
@@ -898,6 +907,7 @@ class _LoopState:
     force_unit: str = "N"
     at_end: np.ndarray = None  # fingers that have held at the end of their travel while shaping
     t: float = 0.0  # the last frame's time (camera clock, s)
+    clipped_frames: int = 0  # frames whose tracked region ran along its motion limit
 
     def __post_init__(self):
         self.touching = np.zeros(self.n, bool)
