@@ -333,7 +333,7 @@ def test_a_resume_on_another_task_set_names_both(tmp_path, capsys):
     capsys.readouterr()
     assert main(["bench", "--tasks", "2", "--methods", "spaced", "--backend", "fake", "--workers", "1", "--no-progress",
                  "--duration", "0.5", "--out", str(tmp_path / "run"), "--resume"]) == 2
-    assert "holds another task set (1 tasks) than this run's --tasks 2 --seed 0" in capsys.readouterr().err
+    assert "holds another task set (1 task(s)) than this run's --tasks 2 --seed 0" in capsys.readouterr().err
 
 
 def test_a_bench_that_cannot_start_leaves_no_files(tmp_path, capsys, monkeypatch):

@@ -246,3 +246,14 @@ def test_a_run_that_finds_no_grasp_leaves_no_output_folder(capsys, tmp_path):
 def test_the_hand_emulators_options_are_checked(capsys, argv, message):
     code, out, err = run(capsys, "hand-emulator", *argv)
     assert code == 2 and message in err and err.count("\n") == 1
+
+
+def test_the_commands_with_json_are_those_cli_lists(capsys):
+    from shapegrasp.cli import COMMANDS, JSON_COMMANDS
+
+    for command in COMMANDS:
+        code, out, err = run(capsys, command, "--json", "--no-such-option")
+        assert code == 2 and (out != "") == (command in JSON_COMMANDS), command
+        if command in JSON_COMMANDS:
+            assert json.loads(out)["exit"] == 2
+        assert ("--json" in run(capsys, command, "--help")[1]) == (command in JSON_COMMANDS), command

@@ -93,5 +93,5 @@ def test_a_saved_best_grasp_far_from_this_images_best_is_said_and_the_best_is_us
         near = {**saved, "theta_c_deg": best.theta_c_deg + 359.0}  # 1 deg away, across the wrap
         assert chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=near), best) is best
     far = {**saved, "theta_c_deg": best.theta_c_deg + 183.0}
-    with pytest.warns(UserWarning, match="177 deg from the one the setup saved"):
+    with pytest.warns(UserWarning, match="177.0 deg from the one the setup saved"):
         assert chosen_grasp(TaskSetup(point=center, desired=np.zeros((3, 2)), grasp=far), best) is best

@@ -121,11 +121,11 @@ def test_bad_session_input_is_a_clear_error(kwargs, message):
 
 
 @pytest.mark.parametrize("call,message", [
-    (lambda s: s.set_tolerance(hue_tol=200), "hue_tol must be in"),
+    (lambda s: s.set_tolerance(hue_tol=200), "hue_tol must be a number in"),
     (lambda s: s.set_tolerance(colour=3), "'colour' is not a tolerance"),
     (lambda s: s.set_selection(method="magic"), "not a valid method"),
     (lambda s: s.set_selection(px_per_mm=-1.0), "px_per_mm must be a positive"),
-    (lambda s: s.set_selection(tolerance_deg=50.0), "tolerance_deg must be in"),
+    (lambda s: s.set_selection(tolerance_deg=50.0), "tolerance_deg must be a number in"),
     (lambda s: s.set_pose(scale=float("nan")), "scale must be a number"),
     (lambda s: s.choose_shape("blob"), "'blob' is not a library shape"),
 ])

@@ -2,7 +2,8 @@
 
 Exit codes: 0 success, 2 bad input or usage (one line on stderr), 3 no
 valid grasp (with the reason), 4 the setup window closed with its work
-unsaved, 1 an internal error (a bug: please report).
+unsaved, 130 a run stopped by Ctrl-C (or a ``run`` with no confirmation), 1
+an internal error (a bug: please report).
 """
 
 import argparse
@@ -18,7 +19,9 @@ from .selection import METHODS
 from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
-EXIT_INTERRUPTED = 130  # Ctrl-C (the shell's 128 + SIGINT), or no confirmation: the run stopped, its outputs are written
+EXIT_INTERRUPTED = 130  # Ctrl-C (the shell's 128 + SIGINT), or run's missing confirmation
+COMMANDS = ("select", "setup", "simulate", "hand-emulator", "run", "replay", "demo", "bench")
+JSON_COMMANDS = ("select", "simulate", "run", "replay", "demo")  # those with --json
 COMPILING_COMMANDS = ("select", "setup", "simulate", "run", "demo", "bench")  # they call the compiled kernels
 
 
@@ -600,11 +603,10 @@ def _join_negative_lists(argv):
     return out
 
 
-def _takes_json(parser, argv):
-    """Whether the command `argv` names has a ``--json`` option (``setup`` and ``bench`` have none)."""
-    commands = next(a.choices for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    command = next((commands[a] for a in argv if a in commands), None)
-    return command is not None and any("--json" in a.option_strings for a in command._actions)
+def _takes_json(argv):
+    """Whether the command `argv` names has a ``--json`` option (``setup``, ``bench`` and ``hand-emulator``
+    have none)."""
+    return next((a for a in argv if a in COMMANDS), None) in JSON_COMMANDS
 
 
 def main(argv=None):
@@ -619,7 +621,7 @@ def main(argv=None):
         if getattr(args, "out", None) is not None and not str(args.out).strip():
             parser.error("--out must name a folder, got ''")
     except _UsageExit as exc:
-        if _takes_json(parser, argv) and any(len(a) > 3 and "--json".startswith(a) for a in argv):
+        if _takes_json(argv) and any(len(a) > 3 and "--json".startswith(a) for a in argv):
             # --json (or argparse's --js, --jso): a script reading --json gets an object for a usage error too
             print(json.dumps({"error": exc.line.split(": error: ", 1)[-1], "exit": exc.code}))
         raise
@@ -635,7 +637,7 @@ def main(argv=None):
         except (ShapeGraspError, InvalidInput) as exc:
             message, code = f"shapegrasp: error: {exc}", EXIT_BAD_INPUT
         except KeyboardInterrupt:
-            message, code = "shapegrasp: interrupted", 130
+            message, code = "shapegrasp: interrupted", EXIT_INTERRUPTED
         except BrokenPipeError:  # stdout closed early (| head): not an error of ours
             sys.stderr.close()
             return EXIT_OK

@@ -29,8 +29,8 @@ from . import kernels
 from ._files import existing_file
 from .errors import InvalidInput
 
-__all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "contour_area",
-           "contains"]
+__all__ = ["read_mask", "resample", "perimeter", "as_contour", "load_contour", "validate_contour", "canonical",
+           "contour_area", "contains", "wrap_deg"]
 
 IMAGE_SUFFIXES = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm", ".ppm"}
 COORD_LIMIT = 1e5  # (px) largest |x| or |y| of a contour point
@@ -100,6 +100,15 @@ def _checked(points, name, center=(math.nan, math.nan)):
     return arr, where
 
 
+def wrap_deg(angle_deg):
+    """An angle, or a difference of two, wrapped to ``[-180, 180)`` degrees (a float).
+
+    >>> wrap_deg(350.0), wrap_deg(-190.0), wrap_deg(180.0)
+    (-10.0, 170.0, -180.0)
+    """
+    return float((angle_deg + 180.0) % 360.0 - 180.0)
+
+
 def contour_area(contour):
     """Area enclosed by `contour`, in square pixels (shoelace formula).
 
@@ -126,6 +135,8 @@ def validate_contour(contour, center, name="contour"):
     Returns
     -------
     contour : (N, 2) float64 ndarray
+        A copy, in :func:`canonical` form (the same polygon, perhaps
+        reversed and started at another vertex).
     """
     contour, where = _checked(contour, name, (float(center[0]), float(center[1])))
     if where <= 0:

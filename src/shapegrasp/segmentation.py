@@ -543,8 +543,8 @@ def _half_cover(crop, found, cx, cy, opts):
     return _shifted(_fill(region), x0, y0)
 
 
-def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=None):
-    """Segment the crop at crop pixel ``(cx, cy)``.
+def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=None, block=1):
+    """Segment the crop at crop pixel ``(cx, cy)`` (a crop pixel is `block` x `block` image pixels).
 
     Returns ``(filled, hsv_ref, lab_ref, threshold, why_too_large)``; ``filled``
     is None when no region is found at the point.
@@ -586,7 +586,7 @@ def _segment(crop, cx, cy, opts, too_large, prior=None, lab_ref=None, hsv_ref=No
         if why is None:
             break
         first_too_large = first_too_large or (found, level, why)
-    if why is None and first_too_large is not None and found.moments["m00"] < opts.min_area:
+    if why is None and first_too_large is not None and found.moments["m00"] * block * block < opts.min_area:
         # the near class split again only found a speck (a crop all of the object: its texture): the crop is full
         found, level, why = first_too_large
     if found is not None and why is None and opts.refine:
@@ -856,7 +856,8 @@ def _coarse_to_fine(crop, cx, cy, opts, rect):
         small = cv2.resize(small, (small.shape[1] // 2, small.shape[0] // 2), interpolation=cv2.INTER_AREA)
     scx, scy = min(cx // factor, sw - 1), min(cy // factor, sh - 1)
     coarse, _, _, threshold, why = _segment(
-        small, scx, scy, opts, lambda f: _too_large(f, (0, 0), (0, 0, sw, sh), opts.max_fill), lab_ref=lab_ref
+        small, scx, scy, opts, lambda f: _too_large(f, (0, 0), (0, 0, sw, sh), opts.max_fill), lab_ref=lab_ref,
+        block=factor,
     )
     if coarse is None or why is not None or threshold is None:
         return None
@@ -1067,7 +1068,7 @@ def track_object(frame, previous, *, margin_px=None, max_step_px=None, max_windo
         return _too_large(f, (x0, y0), rect, opts.max_fill, scale, size)
 
     found, _, lab_ref, threshold, why = _segment(crop, int(cx), int(cy), opts, too_large, prior=prior,
-                                                 lab_ref=lab_ref, hsv_ref=previous.reference_hsv)
+                                                 lab_ref=lab_ref, hsv_ref=previous.reference_hsv, block=factor)
     if found is not None and why is None and opts.star:
         found = _star(crop, found, int(cx), int(cy), opts, previous.centroid, allowed=allowed)
         why = too_large(found)

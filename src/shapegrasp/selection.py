@@ -588,8 +588,14 @@ def _reach_grasp(model, ev, i, problem):
         config=config, predicted_reduction=float(ev.reduction[i]),
         balance={"net_force_px": [float(v) for v in ev.net_force[i]], "net_torque_px2": float(ev.net_torque[i]),
                  "imbalance": float(ev.imbalance[i])},
-        contours=(problem.initial, problem.desired),
+        contours=tuple(_read_only(c) for c in (problem.initial, problem.desired)),
     )
+
+
+def _read_only(array):
+    view = array.view()
+    view.flags.writeable = False
+    return view
 
 
 def _contact_angles(contact, problem):

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .checks import Range, number
 from .contours import contains
 from .errors import InvalidInput, NoValidGrasp, RegionTouchesBorder, SegmentationError
 from .segmentation import extract_object
@@ -26,7 +27,7 @@ __all__ = ["SetupSession", "LIBRARY", "TOLERANCE_RANGES", "SELECTION_RANGES", "L
 
 LIBRARY = ("circle", "ellipse", "rounded-rectangle", "superellipse", "flower", "star")
 TOLERANCE_RANGES = {"hue_tol": (0, 90), "sat_tol": (0, 255), "val_tol": (0, 255)}
-SELECTION_RANGES = {"tolerance_deg": (0.5, 10.0), "min_spread_deg": (0.0, 180.0)}  # (deg)
+SELECTION_RANGES = {"tolerance_deg": (0.5, 10.0), "min_spread_deg": (0.0, 179.0)}  # (deg; reach needs < 180)
 POSE_RANGES = {"scale": (0.05, 3.0), "angle": (-3600.0, 3600.0), "dx": (-1e4, 1e4), "dy": (-1e4, 1e4)}
 LEAK_FRACTION = 0.5  # a region over this fraction of the frame (or crop) has probably leaked
 DEFAULT_POSE = {"scale": 0.8, "angle": 0.0, "dx": 0.0, "dy": 0.0}
@@ -190,9 +191,7 @@ class SetupSession:
         for name, value in tolerances.items():
             if name not in TOLERANCE_RANGES:
                 raise InvalidInput(f"'{name}' is not a tolerance, must be one of {', '.join(TOLERANCE_RANGES)}")
-            lo, hi = TOLERANCE_RANGES[name]
-            if not lo <= value <= hi:
-                raise InvalidInput(f"{name} must be in [{lo}, {hi}], got {value!r}")
+            number(name, value, Range(*TOLERANCE_RANGES[name]))
         new = {**self.tolerances, **{k: int(round(v)) for k, v in tolerances.items()}}
         if new == self.tolerances and self.colour_mode == "hsv":
             return False
@@ -306,9 +305,7 @@ class SetupSession:
                     raise InvalidInput(f"{value!r} is not a valid method, must be one of "
                                        + ", ".join(f"'{m}'" for m in METHODS))
             elif key in SELECTION_RANGES:
-                lo, hi = SELECTION_RANGES[key]
-                if not lo <= value <= hi:
-                    raise InvalidInput(f"{key} must be in [{lo:g}, {hi:g}], got {value!r}")
+                number(key, value, Range(*SELECTION_RANGES[key], unit="deg"))
             else:
                 raise InvalidInput(f"'{key}' is not a selection setting, must be one of method, px_per_mm, "
                                    + ", ".join(SELECTION_RANGES))

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ._files import atomic_path, existing_file
-from .contours import as_contour
+from .contours import as_contour, wrap_deg
 from .errors import InvalidInput
 
 __all__ = ["TaskSetup", "load_setup", "save_setup", "chosen_grasp", "SETUP_FILE_VERSION"]
@@ -161,11 +161,6 @@ def _grasp(value, where):
     return out
 
 
-def _turn(angle_deg):
-    """An angle difference wrapped to [-180, 180)."""
-    return (angle_deg + 180.0) % 360.0 - 180.0
-
-
 def chosen_grasp(setup, best):
     """The grasp the setup's user picked, from `best` (what ``select_grasp`` returns for its target).
 
@@ -184,15 +179,22 @@ def chosen_grasp(setup, best):
     ------
     InvalidInput
         The picked grasp is no longer at its rank (other settings, another image).
+
+    Warns
+    -----
+    UserWarning
+        The setup picked the best grasp, and this image's best is more than
+        ``SAVED_GRASP_TOLERANCE_DEG`` from the saved one (another image, or
+        other settings).
     """
     if setup.grasp is None:
         return best
     if setup.grasp["rank"] == 0:  # "the best": this image's, said when it is far from the saved one
         g = setup.grasp
-        moved = max(abs(_turn(best.theta_c_deg - g["theta_c_deg"])), abs(best.phi_deg - g["phi_deg"]))
+        moved = max(abs(wrap_deg(best.theta_c_deg - g["theta_c_deg"])), abs(best.phi_deg - g["phi_deg"]))
         if moved > SAVED_GRASP_TOLERANCE_DEG:
             warnings.warn(f"the best grasp here (theta_c {best.theta_c_deg:g} deg, phi {best.phi_deg:g} deg) is "
-                          f"{moved:.0f} deg from the one the setup saved (theta_c {g['theta_c_deg']:g}, phi "
+                          f"{moved:.1f} deg from the one the setup saved (theta_c {g['theta_c_deg']:g}, phi "
                           f"{g['phi_deg']:g}): the image or the settings are not the setup's; the best here is used",
                           stacklevel=2)
         return best

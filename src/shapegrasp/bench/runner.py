@@ -48,7 +48,7 @@ BEFORE_RECORDED = {"regrasp_on": "diverging", "error_window_mm": 0.0}  # what tr
 
 
 def read_results(path, repair=False):
-    """The records of a results file, skipping a torn last line.
+    """The records of a results file, skipping a torn last line (and blank lines).
 
     Parameters
     ----------
@@ -59,6 +59,11 @@ def read_results(path, repair=False):
     Returns
     -------
     list of dict
+
+    Raises
+    ------
+    InvalidInput
+        A complete line is not a JSON record: not a results file of ``shapegrasp bench``.
     """
     path = Path(path)
     if not path.is_file():
@@ -72,6 +77,8 @@ def read_results(path, repair=False):
             os.fsync(fh.fileno())
     records = []
     for number, line in enumerate(data[:end].splitlines(), 1):
+        if not line.strip():
+            continue
         try:
             record = json.loads(line)
         except (json.JSONDecodeError, UnicodeDecodeError):  # one writer cannot tear a line inside the file
@@ -154,7 +161,7 @@ def _prepare(out, tasks, resume, methods, settings):
     if resume and (out / TASKS).is_file():
         stored = json.loads((out / TASKS).read_text())
         if stored != json.loads(json.dumps(task_dicts)):
-            raise InvalidInput(f"'{out / TASKS}' holds another task set ({len(stored)} tasks) than this run's "
+            raise InvalidInput(f"'{out / TASKS}' holds another task set ({len(stored)} task(s)) than this run's "
                                f"--tasks {len(task_dicts)} --seed {settings['seed']}: resume with the --tasks and "
                                "--seed it was made with, or choose another --out")
     stored = read_results(results)

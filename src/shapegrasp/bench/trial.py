@@ -42,6 +42,7 @@ import warnings
 
 import numpy as np
 
+from ..contours import wrap_deg
 from .tasks import Task, seed_of, load_object
 
 __all__ = ["METHODS", "run_trial", "trial_key", "found_hidden", "check_loop_options", "TIMING_FIELDS",
@@ -85,10 +86,6 @@ def check_loop_options(max_regrasps, regrasp_on, error_window_mm=ERROR_WINDOW_MM
     return config.max_regrasps, ",".join(r for r in REGRASP_STOPS if r in config.regrasp_on), window
 
 
-def _wrap(angle_deg):
-    return float((angle_deg + 180.0) % 360.0 - 180.0)
-
-
 def finger_directions(config):
     """Image angles of F1, F2, F3's directions from the palm for a ``yaw_deg``/``spread_deg`` config."""
     yaw, phi = float(config["yaw_deg"]), 180.0 - float(config["spread_deg"])
@@ -102,7 +99,7 @@ def found_hidden(config, hidden, tolerance_deg=FOUND_TOLERANCE_DEG):
     a, b = finger_directions(config), finger_directions(hidden)
     from itertools import permutations
 
-    best = min(max(abs(_wrap(a[i] - b[j])) for i, j in zip(range(3), perm)) for perm in permutations(range(3)))
+    best = min(max(abs(wrap_deg(a[i] - b[j])) for i, j in zip(range(3), perm)) for perm in permutations(range(3)))
     return bool(best <= tolerance_deg)
 
 
@@ -190,7 +187,7 @@ def _spaced_config(view, desired):
     k = int(np.argmax(prof_i.r - prof_d.r))
     peak = prof_i.points()[k]
     yaw = np.rad2deg(np.arctan2(peak[1] - view.palm_center[1], peak[0] - view.palm_center[0]))
-    return {"yaw_deg": _wrap(yaw), "spread_deg": 60.0}
+    return {"yaw_deg": wrap_deg(yaw), "spread_deg": 60.0}
 
 
 def _ranked_configs(view, desired, k):
