@@ -423,3 +423,42 @@ def test_the_shaping_loop_goes_on_through_err_16(tmp_path):
     assert len(stopped_short) >= 10
     assert emu.position["1"] == pytest.approx(250, abs=1) and emu.position["2"] > 500
     assert len(result.log.arrays()["t"]) == 29
+
+
+@pytest.mark.parametrize("name", ["SIGHUP", "SIGQUIT"])
+def test_a_dropped_terminal_stops_the_hand_too(emu, hand, name):
+    # an SSH session that drops sends SIGHUP: it killed the process with no stop, a RealTime hand still closing
+    hand.initialize()
+    with pytest.raises(KeyboardInterrupt):
+        with stop_on_signals(hand):
+            os.kill(os.getpid(), getattr(signal, name))
+            time.sleep(1.0)
+    assert emu.received[-1] == "T"
+
+
+@pytest.mark.parametrize("option", ["timeout=nan", "timeout=inf", "timeout=0", "move_timeout=-5", "init_timeout=nan",
+                                    "baud_settle=-1", "overload_strain=1000", "overload_strain=inf",
+                                    "rt_max_speed=100", "contact_strain=nan", "baud=9600&baud=38400"])
+def test_options_that_would_switch_off_a_safeguard_are_refused(emu, option):
+    # a NaN timeout never expires: a silent hand then hung the run with its fingers unsupervised
+    with pytest.raises(InvalidInput, match=r"must be a number in|given twice"):
+        drivers.open_hand(f"bh262:{emu.device}?{option}")
+
+
+def test_a_ctrl_c_during_the_stop_is_held_until_t_is_sent(emu, hand, monkeypatch):
+    hand.initialize()
+
+    def interrupted(text, timeout=None):
+        raise KeyboardInterrupt  # a second Ctrl-C (or SIGTERM) while the first one's stop runs
+
+    monkeypatch.setattr(hand, "command", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        hand.stop()
+    assert emu.received[-1] == "T"  # sent all the same, then the interrupt went on
+
+
+def test_a_lost_port_says_the_stop_was_not_confirmed(emu, hand):
+    hand.initialize()
+    assert hand.stop() is True
+    emu.fault = "disconnect"
+    assert hand.stop() is False

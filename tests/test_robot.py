@@ -167,3 +167,19 @@ def test_run_refuses_a_hand_with_dry_run_and_an_out_that_is_a_file(frames, tmp_p
     (tmp_path / "file").write_text("")
     assert main(argv + ["--dry-run", "--out", str(tmp_path / "file")]) == 2
     assert "cannot create output folder" in capsys.readouterr().err
+
+
+def test_a_frame_that_cannot_be_read_mid_run_is_a_camera_fault_with_a_closed_log(frames, tmp_path, capsys):
+    # a bad file in the frames folder escaped the loop: no summary, and a log replay called "killed"
+    import json
+
+    from shapegrasp.cli import main
+    from shapegrasp.recording import read_log
+
+    (frames / "010.png").write_text("not an image")
+    code = main(["run", "--camera", f"folder:{frames}", "--dry-run", "--point", "160,150", "--target",
+                 "dent:at=30/150/270,depth=10,width=20", "--duration", "5", "--yes", "--out", str(tmp_path / "out"),
+                 "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 5 and summary["stop_reason"] == "camera_fault" and "cannot be read" in summary["stop_message"]
+    assert read_log(tmp_path / "out" / "rosbag").stop["stop_reason"] == "camera_fault"

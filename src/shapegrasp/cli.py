@@ -2,8 +2,9 @@
 
 Exit codes: 0 success, 2 bad input or usage (one line on stderr), 3 no
 valid grasp (with the reason), 4 the setup window closed with its work
-unsaved, 130 a run stopped by Ctrl-C (or a ``run`` with no confirmation), 1
-an internal error (a bug: please report).
+unsaved, 5 a run stopped by its hand or camera failing (``hand_fault``,
+``camera_fault``), 130 a run stopped by Ctrl-C (or a ``run`` with no
+confirmation), 1 an internal error (a bug: please report).
 """
 
 import argparse
@@ -20,8 +21,10 @@ from .shaping import CONTROLLERS
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_GRASP, EXIT_NOT_SAVED = 0, 2, 3, 4
 EXIT_INTERRUPTED = 130  # Ctrl-C (the shell's 128 + SIGINT), or run's missing confirmation
+EXIT_FAULT = 5  # a run stopped by its hand or camera failing (hand_fault, camera_fault): the fingers were told to stop
 COMMANDS = ("select", "setup", "simulate", "hand-emulator", "run", "replay", "demo", "bench")
 JSON_COMMANDS = ("select", "simulate", "run", "replay", "demo")  # those with --json
+FAULTS = ("hand_fault", "camera_fault")  # stop reasons that exit EXIT_FAULT
 COMPILING_COMMANDS = ("select", "setup", "simulate", "run", "demo", "bench")  # they call the compiled kernels
 
 
@@ -422,8 +425,10 @@ def cmd_hand_emulator(args):
 
 
 def _exit_code(summary):
-    """A run's exit status: ``EXIT_INTERRUPTED`` when it was stopped before its end, else ``EXIT_OK``."""
-    return EXIT_INTERRUPTED if summary.get("stop_reason") == "interrupted" else EXIT_OK
+    """A run's exit status: ``EXIT_INTERRUPTED`` when it was stopped before its end, ``EXIT_FAULT`` when its
+    hand or camera failed, else ``EXIT_OK`` (whatever the shape reached: the summary says)."""
+    reason = summary.get("stop_reason")
+    return EXIT_INTERRUPTED if reason == "interrupted" else EXIT_FAULT if reason in FAULTS else EXIT_OK
 
 
 def _confirm(prompt):

@@ -81,7 +81,11 @@ class SimulationUnstable(ShapeGraspError):
 
 
 class HandFault(ShapeGraspError):
-    """A hand reported a fault or stopped answering; its fingers were stopped."""
+    """A hand reported a fault or stopped answering; its fingers were told to stop.
+
+    Whether the hand confirmed the stop is the hand's ``stop()`` answer: a lost serial port
+    cannot carry it, and the loop's stop message then says so.
+    """
 
 
 class HandError(HandFault):

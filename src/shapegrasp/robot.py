@@ -25,7 +25,7 @@ import numpy as np
 from ._files import check_output_folder, output_folder
 from .cameras import open_camera
 from .drivers import open_hand, stop_on_signals
-from .errors import InvalidInput
+from .errors import HandFault, InvalidInput
 from .runrecord import RunRecord
 from .segmentation import extract_object
 from .selection import select_grasp
@@ -212,20 +212,23 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                         if not assume_yes:
                             confirm("Press Enter when the hand is turned (Ctrl-C stops) ")
                     driver.set_spread(np.deg2rad(spread_deg))
-                except KeyboardInterrupt:
-                    result = ShapingResult(StopReason.INTERRUPTED, "interrupted by the user before the loop",
-                                           ShapingLog(), grasps=[grasp])
-                except EOFError:  # the confirmation's input ended (no terminal): nothing moved yet
-                    result = ShapingResult(StopReason.INTERRUPTED, "the input ended before the hand was confirmed "
-                                           "turned: no confirmation, so the loop did not start (pass --yes, or "
-                                           "assume_yes=True, to run without one)", ShapingLog(), grasps=[grasp])
-                else:
                     paths = None
                     if px_per_mm is not None:
                         paths = finger_paths(load_hand(grasp.hand), {"yaw_deg": rotation, "spread_deg": spread_deg},
                                              grasp.center, px_per_mm, grasp)
                         # from Barrett's zero (open, in the palm plane) close to just outside the object first
                         driver.move_fingers(ready_angles(grasp, paths, px_per_mm))
+                except KeyboardInterrupt:  # (the fingers are stopped on the way out, by stop_on_signals)
+                    result = ShapingResult(StopReason.INTERRUPTED, "interrupted by the user before the loop",
+                                           ShapingLog(), grasps=[grasp])
+                except EOFError:  # the confirmation's input ended (no terminal): nothing moved yet
+                    result = ShapingResult(StopReason.INTERRUPTED, "the input ended before the hand was confirmed "
+                                           "turned: no confirmation, so the loop did not start (pass --yes, or "
+                                           "assume_yes=True, to run without one)", ShapingLog(), grasps=[grasp])
+                except HandFault as exc:  # at the spread or the move to just outside the object
+                    result = ShapingResult(StopReason.HAND_FAULT, f"{exc} (before the loop)", ShapingLog(),
+                                           grasps=[grasp])
+                else:
                     result = shape(cam, driver, grasp, loop, paths=paths, initial_contour=region.contour,
                                    desired_contour=desired,
                                    on_frame=recorder.frame if recorder is not None else None)

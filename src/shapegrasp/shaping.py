@@ -47,7 +47,8 @@ Stop reasons (:class:`StopReason`) tell the truth:
 * ``off_centre``, ``object_lost``, ``finger_stall``, ``force_limit``,
   ``limit`` (a finger at the end of its travel, or one that got there in
   the approach without touching the object), ``time_limit``,
-  ``unstable``, ``hand_fault``, ``camera_ended``, ``interrupted``.
+  ``unstable``, ``hand_fault``, ``camera_ended``, ``camera_fault`` (a
+  frame that cannot be read, or of another size), ``interrupted``.
 
 **Regrasp** (``max_regrasps > 0``): when the fingers have settled but
 ``E_g`` is still above ``regrasp_above`` of its start, when it makes no
@@ -84,7 +85,8 @@ import numpy as np
 from .checks import COUNT, NON_NEGATIVE, POSITIVE, Range, check_fields, number
 from .contours import contains, contour_area
 from .control import PID, JacobianController, JacobianGains, PIDGains
-from .errors import EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable, TrackingClipped
+from .errors import (CameraError, EndOfStream, HandFault, InvalidInput, SegmentationError, SimulationUnstable,
+                     TrackingClipped)
 from .metrics import chamfer, iou
 from .polar import polar_profile
 from .reach import edges, ray_hits
@@ -125,6 +127,7 @@ class StopReason(str, Enum):
     UNSTABLE = "unstable"
     HAND_FAULT = "hand_fault"
     CAMERA_ENDED = "camera_ended"
+    CAMERA_FAULT = "camera_fault"
     INTERRUPTED = "interrupted"
 
     def __str__(self):
@@ -498,6 +501,9 @@ class _Task:
         self.window = _window_weights(grasp, self.center, window_px) if window_px > 0 else None
 
     def measure(self, frame, click):
+        if self.region is not None and frame.shape[:2] != self.region.mask.shape:
+            raise CameraError(f"the camera's frames changed size, from {self.region.mask.shape[1]}x"
+                              f"{self.region.mask.shape[0]} to {frame.shape[1]}x{frame.shape[0]}")
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("ignore")
             warnings.simplefilter("always", TrackingClipped)  # counted (the summary's tracking_clipped_frames)
@@ -771,10 +777,14 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
         reason, message = StopReason.HAND_FAULT, str(exc)
     except EndOfStream as exc:
         reason, message = StopReason.CAMERA_ENDED, str(exc)
+    except CameraError as exc:
+        reason, message = StopReason.CAMERA_FAULT, str(exc)
     except KeyboardInterrupt:
         reason, message = StopReason.INTERRUPTED, "interrupted by the user"
     finally:
-        hand.stop()
+        confirmed = hand.stop()
+    if confirmed is False:  # (None: a hand that cannot tell)
+        message += " (the hand did not confirm the stop: it may still be moving)"
     if state.at_end.any() and reason is not StopReason.LIMIT:
         names = ", ".join(p.name for p, e in zip(state.task.paths, state.at_end) if e)
         message += f" ({names} held at the end of travel)"

@@ -40,10 +40,14 @@ def open_hand(spec, **options):
         allowed = ", ".join(f"'{n}:...'" for n in names())
         raise InvalidInput(f"'{text}' is not a valid hand, must be one of {allowed}")
     target, _, query = target.partition("?")
+    given = set()
     for item in filter(None, query.split("&")):
         key, eq, value = item.partition("=")
         if not eq:
             raise InvalidInput(f"hand option '{item}' in '{text}' must be key=value")
+        if key in given:
+            raise InvalidInput(f"hand option '{key}' is given twice in '{text}': give it once")
+        given.add(key)
         options.setdefault(key, value)
     return _DRIVERS.get(scheme).from_spec(target, **options)
 

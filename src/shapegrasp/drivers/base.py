@@ -98,10 +98,17 @@ class Hand:
         raise NotImplementedError
 
     def stop(self):
-        """Stop every motor; never raises.
+        """Stop every motor; never raises a fault.
 
         What the motors do next is the hand's: the BH8-262's ``T`` switches
         them off (a loaded finger may back off), it does not hold.
+
+        Returns
+        -------
+        bool or None
+            False when the stop could not be confirmed (the hand did not
+            answer it: it may still be moving), True when it was; None
+            for a hand that cannot tell (a simulation's stop always holds).
         """
         raise NotImplementedError
 
@@ -119,28 +126,36 @@ class Hand:
         return False
 
 
+STOP_SIGNALS = ("SIGTERM", "SIGHUP", "SIGQUIT")  # besides Ctrl-C (SIGINT): each stops the fingers
+
+
 @contextlib.contextmanager
 def stop_on_signals(hand):
-    """Turn SIGTERM into KeyboardInterrupt and stop the hand on any exit.
+    """Turn SIGTERM, SIGHUP and SIGQUIT into KeyboardInterrupt and stop the hand on any exit.
 
-    Inside the block, Ctrl-C and SIGTERM both raise KeyboardInterrupt (the
-    loop catches it and stops the fingers); whatever happens, ``hand.stop()``
-    runs on the way out.
+    Inside the block, Ctrl-C and those signals all raise KeyboardInterrupt
+    (the loop catches it and stops the fingers): a terminal or SSH session
+    that drops (SIGHUP) must not leave a RealTime hand closing at its last
+    speed. Whatever happens, ``hand.stop()`` runs on the way out.
     """
 
     def _terminate(signum, frame):
         raise KeyboardInterrupt
 
-    previous = None
-    try:
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread: signals cannot be caught here
-        previous = None
+    previous = {}
+    for name in STOP_SIGNALS:
+        number = getattr(signal, name, None)
+        if number is None:  # (not on this platform)
+            continue
+        try:
+            previous[number] = signal.signal(number, _terminate)
+        except ValueError:  # not the main thread: signals cannot be caught here
+            break
     try:
         yield hand
     finally:
         try:
             hand.stop()
         finally:
-            if previous is not None:
-                signal.signal(signal.SIGTERM, previous)
+            for number, handler in previous.items():
+                signal.signal(number, handler)

@@ -52,6 +52,7 @@ import time
 import numpy as np
 
 from . import register
+from ..checks import Range, number
 from ..errors import HandError, HandFault, InvalidInput, optional_import
 from .base import Hand, HandState, err_meaning
 
@@ -68,6 +69,7 @@ NOMINAL_BASELINE = 127  # no-load SG used until initialize() measures it (MIT's 
 VELOCITY_RANGE = (16, 4080)  # MCV/MOV (M07 p30)
 BAUD_RATES = (600, 1200, 2400, 4800, 9600, 19200, 38400)
 MODES = ("supervisory", "realtime")
+RT_MAX_SPEED = 1.1  # (rad/s) the RealTime velocity byte's most: 7.9 counts/ms
 DEFAULT_STRAIN_BAND = 60  # firmware band half-width around the baseline (strain counts)
 DEFAULT_CONTACT_STRAIN = 8  # |SG - baseline| that counts as contact (strain counts)
 BASELINE_READS = 5  # SG readings whose median is the baseline
@@ -164,21 +166,26 @@ class BH262(Hand):
             raise InvalidInput(f"'{mode}' is not a BH8-262 mode, must be one of 'supervisory', 'realtime'")
         self.mode = mode
         self.port_name = str(port)
-        self.timeout, self.move_timeout, self.init_timeout = float(timeout), float(move_timeout), float(init_timeout)
+        # every wait must end (a NaN or infinite timeout never would): finite and positive
+        self.timeout = number("timeout", timeout, Range(0.0, 60.0, low_open=True, unit="s"))
+        self.move_timeout = number("move_timeout", move_timeout, Range(0.0, 600.0, low_open=True, unit="s"))
+        self.init_timeout = number("init_timeout", init_timeout, Range(0.0, 600.0, low_open=True, unit="s"))
         self.strain_band = _check_int("strain_band", strain_band, 1, 127)
-        self.contact_threshold = float(contact_strain)
-        self.overload_threshold = float(0.9 * self.strain_band if overload_strain is None else overload_strain)
+        self.contact_threshold = number("contact_strain", contact_strain, Range(0.0, 127.0, low_open=True))
+        band = Range(0.0, float(self.strain_band), low_open=True, unit="strain counts (the firmware's band)")
+        self.overload_threshold = (0.9 * self.strain_band if overload_strain is None
+                                   else number("overload_strain", overload_strain, band))
         if not 0 < self.contact_threshold < self.overload_threshold:
             raise InvalidInput(f"contact_strain={contact_strain!r} and overload_strain={overload_strain!r} must "
                                "satisfy 0 < contact < overload (strain counts)")
         self.velocity = None if velocity is None else _check_int("velocity", velocity, *VELOCITY_RANGE)
         baud = _check_baud("baud", baud)
         self.switch_baud = None if switch_baud is None else _check_baud("switch_baud", switch_baud)
-        self.baud_settle = float(baud_settle)
+        self.baud_settle = number("baud_settle", baud_settle, Range(0.0, 10.0, unit="s"))
         self.rt_gain = _check_int("rt_gain", rt_gain, 0, 255)
-        self.rt_horizon, self.rt_max_speed = float(rt_horizon), float(rt_max_speed)
-        if not (self.rt_horizon > 0 and self.rt_max_speed > 0):
-            raise InvalidInput("rt_horizon and rt_max_speed must be positive")
+        self.rt_horizon = number("rt_horizon", rt_horizon, Range(0.0, 10.0, low_open=True, unit="s"))
+        self.rt_max_speed = number("rt_max_speed", rt_max_speed,
+                                   Range(0.0, RT_MAX_SPEED, low_open=True, unit="rad/s (the velocity byte's most)"))
         try:
             self._port = serial.serial_for_url(self.port_name, baudrate=baud, timeout=0.05, write_timeout=1.0)
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -315,15 +322,19 @@ class BH262(Hand):
         return False
 
     def _try_stop(self):
-        """Ctrl-C, then ``T``, each read to its prompt where one comes; never raises (the port may be gone)."""
+        """Ctrl-C, then ``T``, each read to its prompt where one comes; never raises (the port may be gone).
+        Whether ``T`` got its prompt."""
+        confirmed = False
         for data in (CTRL_C, b"T\r"):
             try:
                 self._port.write(data)
                 self._port.flush()
                 self._read_until(PROMPT, min(self.timeout, 0.3), "stop")
+                confirmed = data != CTRL_C
             except Exception:  # noqa: BLE001  the port may be gone or silent: nothing more can be done
                 pass
         self._in_loop = False
+        return confirmed
 
     # -- the interface ------------------------------------------------------
     def initialize(self):
@@ -446,7 +457,16 @@ class BH262(Hand):
         return self._targets.copy()
 
     def stop(self):
-        """Abort what runs (Ctrl-C), read to the prompt, then ``T`` (motors off, not held); never raises."""
+        """Abort what runs (Ctrl-C), read to the prompt, then ``T`` (motors off, not held); never raises a
+        fault. A Ctrl-C or signal that comes during the stop is held until ``T`` has been sent, then raised.
+
+        Returns
+        -------
+        bool
+            Whether the hand answered ``T`` (False: the port is gone or the hand is silent, and it may still
+            be moving).
+        """
+        interrupted = False
         try:
             self._write(CTRL_C, "Ctrl-C")
             try:
@@ -455,8 +475,15 @@ class BH262(Hand):
                 pass  # nothing was running and no prompt came: go on to T
             self._in_loop = False
             self.command("T")
+            confirmed = True
         except HandFault:
-            self._try_stop()
+            confirmed = self._try_stop()
+        except KeyboardInterrupt:  # a second Ctrl-C (or SIGTERM) while stopping: finish the stop first
+            interrupted = True
+            confirmed = self._try_stop()
+        if interrupted:
+            raise KeyboardInterrupt
+        return confirmed
 
     def set_baud(self, baud):
         """Switch the hand and the port to `baud` (``PSET BAUD baud/100``)."""
