@@ -462,3 +462,26 @@ def test_a_lost_port_says_the_stop_was_not_confirmed(emu, hand):
     assert hand.stop() is True
     emu.fault = "disconnect"
     assert hand.stop() is False
+
+
+def test_a_realtime_speed_with_no_new_block_is_stopped_by_the_watchdog():
+    # a stalled camera left the last closing speed commanded on a RealTime hand
+    with HandEmulator(time_scale=0.0) as emu:
+        hand = BH262(emu.device, timeout=0.3, mode="realtime", rt_watchdog=0.3)
+        hand.initialize()
+        for _ in range(8):  # a loop at ~20 Hz keeps it fed
+            hand.set_velocities([0.2, 0.2, 0.2])
+            time.sleep(0.05)
+        assert emu.received[-1] == "<rt C>"
+        time.sleep(0.7)  # the loop stalls
+        assert emu.received[-2:] == ["^C", "T"]  # stopped from the watchdog's thread
+        with pytest.raises(HandFault, match="RealTime watchdog stopped the fingers: no new command for 0.3 s"):
+            hand.set_velocities([0.2, 0.2, 0.2])
+        hand.initialize()  # a new start clears it
+        hand.set_velocities([0.0, 0.0, 0.0])  # zero speeds do not arm it
+        time.sleep(0.5)
+        assert emu.received[-1] == "<rt C>"
+        hand.stop()
+        hand.close()
+    with pytest.raises(InvalidInput, match="rt_watchdog must be a number in"):
+        drivers.open_hand("bh262:/dev/null?rt_watchdog=nan")

@@ -47,6 +47,7 @@ port still works and raises :class:`HandFault`.
 """
 
 import re
+import threading
 import time
 
 import numpy as np
@@ -79,7 +80,8 @@ _RT_SIZE = {"LFV": 1, "LFS": 1, "LFAP": 2, "LFDP": 1}
 _ERR = re.compile(r"ERR\s+(\d+)")
 _OPTIONS = {"baud": int, "timeout": float, "move_timeout": float, "init_timeout": float, "strain_band": int,
             "contact_strain": float, "overload_strain": float, "velocity": int, "mode": str, "switch_baud": int,
-            "baud_settle": float, "rt_gain": int, "rt_horizon": float, "rt_max_speed": float}
+            "baud_settle": float, "rt_gain": int, "rt_horizon": float, "rt_max_speed": float, "rt_watchdog": float}
+RT_WATCHDOG_S = 0.5  # (s) a RealTime speed with no new block for this long is stopped (a stalled camera or loop)
 
 
 try:
@@ -141,6 +143,13 @@ class BH262(Hand):
     rt_max_speed : float
         RealTime speed limit (rad/s; the velocity byte reaches 7.9
         counts/ms, 1.1 rad/s).
+    rt_watchdog : float
+        RealTime: a speed commanded with no new block for this long
+        (``RT_WATCHDOG_S``, 0.5 s; 0 turns it off) is stopped from a
+        watchdog thread (Ctrl-C, ``T``), and the next call raises
+        :class:`HandFault`. The hand keeps a RealTime speed until told
+        otherwise, so a loop that stalls (a camera that hangs) must not
+        leave it closing.
 
     Attributes
     ----------
@@ -160,7 +169,7 @@ class BH262(Hand):
     def __init__(self, port, baud=9600, timeout=1.0, move_timeout=15.0, init_timeout=30.0,
                  strain_band=DEFAULT_STRAIN_BAND, contact_strain=DEFAULT_CONTACT_STRAIN, overload_strain=None,
                  velocity=None, mode="supervisory", switch_baud=None, baud_settle=1.0, rt_gain=100, rt_horizon=0.1,
-                 rt_max_speed=1.0):
+                 rt_max_speed=1.0, rt_watchdog=RT_WATCHDOG_S):
         serial = _serial()
         if mode not in MODES:
             raise InvalidInput(f"'{mode}' is not a BH8-262 mode, must be one of 'supervisory', 'realtime'")
@@ -186,6 +195,10 @@ class BH262(Hand):
         self.rt_horizon = number("rt_horizon", rt_horizon, Range(0.0, 10.0, low_open=True, unit="s"))
         self.rt_max_speed = number("rt_max_speed", rt_max_speed,
                                    Range(0.0, RT_MAX_SPEED, low_open=True, unit="rad/s (the velocity byte's most)"))
+        self.rt_watchdog = number("rt_watchdog", rt_watchdog, Range(0.0, 10.0, unit="s (0: off)"))
+        self._lock = threading.RLock()  # one exchange at a time on the port: the watchdog's stop comes from a thread
+        self._halted = None  # why the watchdog stopped the fingers (the next call raises it)
+        self._watchdog = _Watchdog(self._watchdog_stop) if self.rt_watchdog > 0 else None
         try:
             self._port = serial.serial_for_url(self.port_name, baudrate=baud, timeout=0.05, write_timeout=1.0)
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -270,6 +283,10 @@ class BH262(Hand):
         self._quiet("CR")
 
     def command(self, text, timeout=None):
+        with self._lock:
+            return self._command(text, timeout)
+
+    def _command(self, text, timeout=None):
         """Send one supervisory command; return its reply lines (echo and prompt removed).
 
         Raises
@@ -339,6 +356,7 @@ class BH262(Hand):
     # -- the interface ------------------------------------------------------
     def initialize(self):
         """Wake the hand, ``HI``, set velocities, take the strain baselines and set the band."""
+        self._halted = None  # (a watchdog stop is cleared by a new start)
         if self._in_loop:
             self._leave_loop()
         self._safe(self.wake)
@@ -466,6 +484,12 @@ class BH262(Hand):
             Whether the hand answered ``T`` (False: the port is gone or the hand is silent, and it may still
             be moving).
         """
+        if self._watchdog is not None:
+            self._watchdog.disarm()
+        with self._lock:
+            return self._stop()
+
+    def _stop(self):
         interrupted = False
         try:
             self._write(CTRL_C, "Ctrl-C")
@@ -513,6 +537,8 @@ class BH262(Hand):
         self._initialized = False
 
     def close(self):
+        if self._watchdog is not None:
+            self._watchdog.close()
         try:
             self._port.close()
         except Exception:  # noqa: BLE001  closing a lost port may fail: it is closed either way
@@ -536,6 +562,12 @@ class BH262(Hand):
 
     def _rt_exchange(self, header, control=b""):
         """One control block; returns (HandState, raw SG)."""
+        with self._lock:
+            if self._halted is not None:
+                raise HandFault(self._halted)
+            return self._rt_block(header, control)
+
+    def _rt_block(self, header, control):
         if not self._in_loop:
             self._enter_loop()
         what = f"RealTime block {header.decode()}"
@@ -575,7 +607,56 @@ class BH262(Hand):
         counts_per_ms = v / FINGER_RAD_PER_COUNT / 1000.0
         lcv = np.clip(np.round(counts_per_ms * 16), -128, 127).astype(int)  # 4.4 fixed point, LCVC = 1
         block = b"".join(int(x).to_bytes(1, "big", signed=True) + bytes([self.rt_gain]) for x in lcv)
-        return self._rt_exchange(b"C", block)[0]
+        state = self._rt_exchange(b"C", block)[0]
+        if self._watchdog is not None:  # a speed holds until the next block: it must come within rt_watchdog
+            self._watchdog.arm(self.rt_watchdog) if lcv.any() else self._watchdog.disarm()
+        return state
+
+    def _watchdog_stop(self):
+        self._halted = (f"the RealTime watchdog stopped the fingers: no new command for {self.rt_watchdog:g} s "
+                        "(a stalled camera or loop)")
+        self.stop()
+
+
+class _Watchdog:
+    """Calls `fire` from its own thread when armed and not re-armed (or disarmed) within the time given."""
+
+    def __init__(self, fire):
+        self._fire = fire
+        self._cond = threading.Condition()
+        self._deadline = None
+        self._closed = False
+        self._thread = None
+
+    def arm(self, seconds):
+        with self._cond:
+            self._deadline = time.monotonic() + seconds
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name="bh262-watchdog", daemon=True)
+                self._thread.start()
+            self._cond.notify()
+
+    def disarm(self):
+        with self._cond:
+            self._deadline = None
+            self._cond.notify()
+
+    def close(self):
+        with self._cond:
+            self._closed, self._deadline = True, None
+            self._cond.notify()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+
+    def _run(self):
+        while True:
+            with self._cond:
+                while not self._closed and (self._deadline is None or time.monotonic() < self._deadline):
+                    self._cond.wait(None if self._deadline is None else self._deadline - time.monotonic())
+                if self._closed:
+                    return
+                self._deadline = None
+            self._fire()  # outside the condition: the stop takes the port's lock
 
 
 def _check_baud(name, baud):
