@@ -485,3 +485,19 @@ def test_a_realtime_speed_with_no_new_block_is_stopped_by_the_watchdog():
         hand.close()
     with pytest.raises(InvalidInput, match="rt_watchdog must be a number in"):
         drivers.open_hand("bh262:/dev/null?rt_watchdog=nan")
+
+
+@pytest.mark.parametrize("fault, raised, match", [("garbage", HandFault, "garbled reply"), ("err", HandError, "ERR 32"),
+                                                  ("disconnect_mid_move", HandFault, "lost the serial port|no reply"),
+                                                  ("silence", HandFault, "no reply")])
+def test_realtime_faults_stop_the_hand_and_raise(fault, raised, match):
+    # the emulator's RealTime blocks ignored garbage, err and disconnect_mid_move: the driver's paths went untested
+    with HandEmulator(time_scale=0.0) as emu:
+        hand = BH262(emu.device, timeout=0.3, mode="realtime", rt_watchdog=0)
+        hand.initialize()
+        hand.set_velocities([0.2, 0.2, 0.2])
+        emu.fault = fault
+        with pytest.raises(raised, match=match):
+            hand.set_velocities([0.2, 0.2, 0.2])
+        assert "T" in emu.received[-3:] or fault.startswith("disconnect")  # a lost port cannot carry the stop
+        hand.close()

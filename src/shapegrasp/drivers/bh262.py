@@ -254,7 +254,7 @@ class BH262(Hand):
             if time.monotonic() > deadline:
                 raise HandFault(f"no reply from the hand to '{what}' within {timeout:g} s (got {buf!r})")
             buf += self._io(what, lambda: self._port.read(n - len(buf)))
-            if buf[:1] == b"\n":  # an error replaces the feedback block
+            if buf[:1] not in (b"", b"*"):  # not a feedback block (an error, noise): the caller reads the rest
                 break
         return buf
 

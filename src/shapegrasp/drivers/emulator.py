@@ -565,10 +565,16 @@ class HandEmulator:
             return False
         block, self._buf = self._buf[:n], self._buf[n:]
         self.received.append(f"<rt {header.decode()}>")
-        if self.fault == "disconnect":
+        if self.fault in ("disconnect", "disconnect_mid_move"):  # (a RealTime block is all mid-move)
             self.hang_up()
             return True
         if self.fault == "silence":
+            return True
+        if self.fault in ("garbage", "err"):  # the block is refused and the loop left, as for a bad header
+            self.in_loop = False
+            if self.fault == "err":
+                self.fault = None
+            self._write(b"\xff\xfe\x13#@!\n\r=> " if self.fault == "garbage" else b"\n\rERR 32\n\r=> ")
             return True
         self._advance()
         if header in (b"C", b"c"):
