@@ -451,7 +451,7 @@ def test_a_ctrl_c_during_the_stop_is_held_until_t_is_sent(emu, hand, monkeypatch
     def interrupted(text, timeout=None):
         raise KeyboardInterrupt  # a second Ctrl-C (or SIGTERM) while the first one's stop runs
 
-    monkeypatch.setattr(hand, "command", interrupted)
+    monkeypatch.setattr(hand, "_command", interrupted)
     with pytest.raises(KeyboardInterrupt):
         hand.stop()
     assert emu.received[-1] == "T"  # sent all the same, then the interrupt went on
@@ -477,6 +477,10 @@ def test_a_realtime_speed_with_no_new_block_is_stopped_by_the_watchdog():
         assert emu.received[-2:] == ["^C", "T"]  # stopped from the watchdog's thread
         with pytest.raises(HandFault, match="RealTime watchdog stopped the fingers: no new command for 0.3 s"):
             hand.set_velocities([0.2, 0.2, 0.2])
+        with pytest.raises(HandFault, match="RealTime watchdog"):  # supervisory commands too, until initialize
+            hand.set_spread(1.0)
+        hand.stop()  # a stop still goes through
+        assert emu.received[-1] == "T"
         hand.initialize()  # a new start clears it
         hand.set_velocities([0.0, 0.0, 0.0])  # zero speeds do not arm it
         time.sleep(0.5)
@@ -485,6 +489,25 @@ def test_a_realtime_speed_with_no_new_block_is_stopped_by_the_watchdog():
         hand.close()
     with pytest.raises(InvalidInput, match="rt_watchdog must be a number in"):
         drivers.open_hand("bh262:/dev/null?rt_watchdog=nan")
+    with pytest.raises(InvalidInput, match=r"rt_watchdog must be 0 \(off\) or at least 0.05 s"):
+        drivers.open_hand("bh262:/dev/null?rt_watchdog=0.001")
+
+
+def test_the_watchdog_is_not_tripped_by_leaving_the_loop_or_a_new_start():
+    with HandEmulator(time_scale=0.0) as emu:
+        hand = BH262(emu.device, timeout=0.3, mode="realtime", rt_watchdog=0.2)
+        try:
+            hand.initialize()
+            hand.set_velocities([0.2, 0.2, 0.2])
+            hand.set_spread(0.5)  # leaves the loop (Ctrl-C zeroes the speeds): nothing is held
+            time.sleep(0.4)
+            hand.set_velocities([0.2, 0.2, 0.2])  # no watchdog stop came in between
+            hand.initialize()  # a new start while armed: it disarms first
+            time.sleep(0.4)
+            assert emu.received[-1] != "T"
+            hand.read()
+        finally:
+            hand.close()
 
 
 @pytest.mark.parametrize("fault, raised, match", [("garbage", HandFault, "garbled reply"), ("err", HandError, "ERR 32"),
@@ -501,3 +524,47 @@ def test_realtime_faults_stop_the_hand_and_raise(fault, raised, match):
             hand.set_velocities([0.2, 0.2, 0.2])
         assert "T" in emu.received[-3:] or fault.startswith("disconnect")  # a lost port cannot carry the stop
         hand.close()
+
+
+def test_a_realtime_restore_feeds_the_watchdog_and_ends_with_its_stop(monkeypatch):
+    # the restore after a 'diverging' stop only read the hand for 1 s: the watchdog (0.5 s) stopped it, and its
+    # HandFault escaped shape() (raised inside the stop's handler) with no summary
+    from common import dented, disk_image
+    from shapegrasp import shaping
+    from shapegrasp.segmentation import extract_object
+    from shapegrasp.selection import select_grasp
+    from shapegrasp.shaping import LoopConfig, StopReason, shape
+
+    class Camera:  # 30 frames a second, in real time
+        def __init__(self):
+            self.i, self.image = 0, disk_image()
+
+        def read(self):
+            time.sleep(1 / 30)
+            self.i += 1
+            return self.i / 30.0, self.image.copy()
+
+    calls = []
+    check = shaping._check_shape
+
+    def diverging_at_the_fifth(*args):
+        calls.append(1)
+        if len(calls) == 5:
+            raise shaping._Stop(StopReason.DIVERGING, "diverging (forced)")
+        return check(*args)
+
+    monkeypatch.setattr(shaping, "_check_shape", diverging_at_the_fifth)
+    with HandEmulator(time_scale=1.0, contact_counts=(6000, 6000, 6000)) as emu:
+        hand = BH262(emu.device, timeout=0.5, mode="realtime")
+        try:
+            hand.initialize()
+            camera = Camera()
+            region = extract_object(camera.read()[1], (160, 150))
+            grasp = select_grasp(region.contour, dented(60, [(30, 10), (150, 10), (270, 10)], center=(160.0, 120.0)),
+                                 method="paper", center=region.centroid)
+            result = shape(camera, hand, grasp, LoopConfig(duration=20.0, contact_force=hand.contact_threshold,
+                                                           max_force=hand.overload_threshold))
+        finally:
+            hand.close()
+    assert result.stop_reason == "diverging" and "there, the global error is" in result.message
+    assert emu.received[-2:] == ["^C", "T"]

@@ -765,7 +765,15 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
         reason, message = stop.reason, stop.message
         if reason is StopReason.DIVERGING and not stop.restored:  # back to the best state
             # seen (or held), and watch it settle
-            restored = _restore(run, state, _restore_target(config, state, best), click)
+            try:
+                restored = _restore(run, state, _restore_target(config, state, best), click)
+            except HandFault as exc:  # (raised here, the loop's own handlers below are not reached)
+                restored, reason, message = None, StopReason.HAND_FAULT, f"{exc} (going back to the best state)"
+            except CameraError as exc:
+                restored, reason, message = None, StopReason.CAMERA_FAULT, f"{exc} (going back to the best state)"
+            except KeyboardInterrupt:
+                restored, reason, message = None, StopReason.INTERRUPTED, "interrupted by the user (going back to " \
+                                                                          "the best state)"
             if restored is not None:
                 contour = restored.region.contour
                 message += f" (there, the global error is {restored.global_mse:.1f} px^2)"
@@ -782,7 +790,10 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
     except KeyboardInterrupt:
         reason, message = StopReason.INTERRUPTED, "interrupted by the user"
     finally:
-        confirmed = hand.stop()
+        try:
+            confirmed = hand.stop()
+        except KeyboardInterrupt:  # a Ctrl-C during the stop, held until T was sent: the run was interrupted
+            confirmed, reason, message = None, StopReason.INTERRUPTED, "interrupted by the user while stopping"
     if confirmed is False:  # (None: a hand that cannot tell)
         message += " (the hand did not confirm the stop: it may still be moving)"
     if state.at_end.any() and reason is not StopReason.LIMIT:
@@ -879,6 +890,8 @@ def _watch(run, state, click, phase, min_s, max_s, done=lambda q: True):
             start = t if start is None else start
             state.t = t
             m = state.task.measure(frame, click)
+            if getattr(run.hand, "holds_speed", False):  # a speed lasts until the next command: steer it to the command every frame
+                run.hand.move_fingers(state.command)
             hs = run.hand.read()
             q = np.asarray(hs.finger_rad, float)
             run.record(t, frame, phase, state, m, q, np.asarray(hs.force, float))

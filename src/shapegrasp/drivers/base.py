@@ -61,6 +61,10 @@ class Hand:
     Subclasses implement ``initialize``, ``set_spread``, ``move_fingers``,
     ``read``, ``stop`` and ``close``. ``has_wrist`` says whether
     ``set_yaw`` exists (the BH-262 has no wrist: the user turns it).
+    ``holds_speed`` says whether ``move_fingers`` sets a speed that lasts
+    until the next command (the BH8-262 in RealTime mode) rather than a
+    target: the loop then commands it every frame, while it only watches
+    too.
 
     Attributes
     ----------
@@ -80,6 +84,7 @@ class Hand:
     FINGER_RANGE = (0.0, np.deg2rad(140.0))
     SPREAD_RANGE = (0.0, np.pi)
     has_wrist = False
+    holds_speed = False
     force_unit = "N"
     contact_threshold = 0.02  # (force_unit)
     overload_threshold = 25.0  # (force_unit)

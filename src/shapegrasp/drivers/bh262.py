@@ -46,9 +46,11 @@ reply, ``ERR n`` other than 16, a lost port) stops the motors where the
 port still works and raises :class:`HandFault`.
 """
 
+import functools
 import re
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -82,6 +84,7 @@ _OPTIONS = {"baud": int, "timeout": float, "move_timeout": float, "init_timeout"
             "contact_strain": float, "overload_strain": float, "velocity": int, "mode": str, "switch_baud": int,
             "baud_settle": float, "rt_gain": int, "rt_horizon": float, "rt_max_speed": float, "rt_watchdog": float}
 RT_WATCHDOG_S = 0.5  # (s) a RealTime speed with no new block for this long is stopped (a stalled camera or loop)
+RT_WATCHDOG_MIN_S = 0.05  # (s) the shortest: a few RealTime cycles
 
 
 try:
@@ -93,6 +96,16 @@ except ImportError:  # not a POSIX system
 
 def _serial():
     return optional_import("serial", "the BH8-262 driver", "hardware", package="pyserial")
+
+
+def _locked(method):
+    """Run `method` holding the hand's port lock (an RLock: methods nest), so that the watchdog thread's stop
+    never interleaves with another exchange."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        with self._lock:
+            return method(self, *args, **kwargs)
+    return wrapper
 
 
 def _check_int(name, value, lo, hi):
@@ -166,6 +179,10 @@ class BH262(Hand):
 
     force_unit = "strain count"
 
+    @property
+    def holds_speed(self):
+        return self.mode == "realtime"
+
     def __init__(self, port, baud=9600, timeout=1.0, move_timeout=15.0, init_timeout=30.0,
                  strain_band=DEFAULT_STRAIN_BAND, contact_strain=DEFAULT_CONTACT_STRAIN, overload_strain=None,
                  velocity=None, mode="supervisory", switch_baud=None, baud_settle=1.0, rt_gain=100, rt_horizon=0.1,
@@ -196,9 +213,12 @@ class BH262(Hand):
         self.rt_max_speed = number("rt_max_speed", rt_max_speed,
                                    Range(0.0, RT_MAX_SPEED, low_open=True, unit="rad/s (the velocity byte's most)"))
         self.rt_watchdog = number("rt_watchdog", rt_watchdog, Range(0.0, 10.0, unit="s (0: off)"))
+        if 0 < self.rt_watchdog < RT_WATCHDOG_MIN_S:
+            raise InvalidInput(f"rt_watchdog must be 0 (off) or at least {RT_WATCHDOG_MIN_S:g} s (a few RealTime "
+                               f"cycles), got {rt_watchdog!r}")
         self._lock = threading.RLock()  # one exchange at a time on the port: the watchdog's stop comes from a thread
         self._halted = None  # why the watchdog stopped the fingers (the next call raises it)
-        self._watchdog = _Watchdog(self._watchdog_stop) if self.rt_watchdog > 0 else None
+        self._watchdog = _Watchdog(weakref.WeakMethod(self._watchdog_stop)) if self.rt_watchdog > 0 else None
         try:
             self._port = serial.serial_for_url(self.port_name, baudrate=baud, timeout=0.05, write_timeout=1.0)
         except (serial.SerialException, OSError, ValueError) as exc:
@@ -271,6 +291,7 @@ class BH262(Hand):
                 return
             self._io(what, lambda: self._port.read(self._port.in_waiting))
 
+    @_locked
     def wake(self):
         """Send a bare CR and read to the prompt (past a power-up banner)."""
         self._io("CR", self._port.reset_input_buffer)
@@ -283,7 +304,11 @@ class BH262(Hand):
         self._quiet("CR")
 
     def command(self, text, timeout=None):
+        """:meth:`_command`, under the port lock; :class:`HandFault` if the watchdog has stopped the fingers
+        (until :meth:`initialize`)."""
         with self._lock:
+            if self._halted is not None:
+                raise HandFault(self._halted)
             return self._command(text, timeout)
 
     def _command(self, text, timeout=None):
@@ -338,9 +363,12 @@ class BH262(Hand):
             raise
         return False
 
+    @_locked
     def _try_stop(self):
         """Ctrl-C, then ``T``, each read to its prompt where one comes; never raises (the port may be gone).
         Whether ``T`` got its prompt."""
+        if self._watchdog is not None:  # out of the loop no speed is held
+            self._watchdog.disarm()
         confirmed = False
         for data in (CTRL_C, b"T\r"):
             try:
@@ -354,8 +382,11 @@ class BH262(Hand):
         return confirmed
 
     # -- the interface ------------------------------------------------------
+    @_locked
     def initialize(self):
         """Wake the hand, ``HI``, set velocities, take the strain baselines and set the band."""
+        if self._watchdog is not None:
+            self._watchdog.disarm()
         self._halted = None  # (a watchdog stop is cleared by a new start)
         if self._in_loop:
             self._leave_loop()
@@ -498,7 +529,7 @@ class BH262(Hand):
             except HandFault:
                 pass  # nothing was running and no prompt came: go on to T
             self._in_loop = False
-            self.command("T")
+            self._command("T")  # (not command(): a stop goes through after a watchdog stop too)
             confirmed = True
         except HandFault:
             confirmed = self._try_stop()
@@ -509,6 +540,7 @@ class BH262(Hand):
             raise KeyboardInterrupt
         return confirmed
 
+    @_locked
     def set_baud(self, baud):
         """Switch the hand and the port to `baud` (``PSET BAUD baud/100``)."""
         baud = _check_baud("baud", baud)
@@ -528,6 +560,7 @@ class BH262(Hand):
             raise HandFault(f"no prompt from the hand at {baud} baud after '{text}'") from None
         self._quiet(text)
 
+    @_locked
     def reset(self):
         """``RESET``: the hand goes back to 9600 baud and prints its banner; the port follows."""
         self._safe(self.command, "RESET")
@@ -555,7 +588,10 @@ class BH262(Hand):
             raise HandFault(f"garbled reply from the hand to '{text}': {buf[:40]!r}")
         self._in_loop = True
 
+    @_locked
     def _leave_loop(self):
+        if self._watchdog is not None:  # Ctrl-C zeroes the loop's speeds: none is held
+            self._watchdog.disarm()
         self._write(CTRL_C, "Ctrl-C")
         self._in_loop = False
         self._safe(self._read_until, PROMPT, self.timeout, "Ctrl-C (leave RealTime mode)")
@@ -607,31 +643,40 @@ class BH262(Hand):
         counts_per_ms = v / FINGER_RAD_PER_COUNT / 1000.0
         lcv = np.clip(np.round(counts_per_ms * 16), -128, 127).astype(int)  # 4.4 fixed point, LCVC = 1
         block = b"".join(int(x).to_bytes(1, "big", signed=True) + bytes([self.rt_gain]) for x in lcv)
-        state = self._rt_exchange(b"C", block)[0]
-        if self._watchdog is not None:  # a speed holds until the next block: it must come within rt_watchdog
-            self._watchdog.arm(self.rt_watchdog) if lcv.any() else self._watchdog.disarm()
+        with self._lock:
+            state = self._rt_exchange(b"C", block)[0]
+            if self._watchdog is not None:  # a speed holds until the next block: it must come within rt_watchdog
+                self._watchdog.arm(self.rt_watchdog) if lcv.any() else self._watchdog.disarm()
         return state
 
-    def _watchdog_stop(self):
-        self._halted = (f"the RealTime watchdog stopped the fingers: no new command for {self.rt_watchdog:g} s "
-                        "(a stalled camera or loop)")
-        self.stop()
+    def _watchdog_stop(self, generation):
+        """The watchdog's stop (its thread): the fingers stop, and every later call raises until
+        :meth:`initialize`; nothing if a block re-armed it while this waited for the lock."""
+        with self._lock:
+            if not self._watchdog.expired(generation):
+                return
+            self._halted = (f"the RealTime watchdog stopped the fingers: no new command for {self.rt_watchdog:g} s "
+                            "(a stalled camera or loop)")
+            self._stop()
 
 
 class _Watchdog:
-    """Calls `fire` from its own thread when armed and not re-armed (or disarmed) within the time given."""
+    """Calls ``fire(generation)`` from its own thread when armed and not re-armed (or disarmed) within the time
+    given. `fire` is a weak reference to a method: a hand that is gone ends the thread."""
 
     def __init__(self, fire):
         self._fire = fire
         self._cond = threading.Condition()
         self._deadline = None
+        self._generation = 0
         self._closed = False
         self._thread = None
 
     def arm(self, seconds):
         with self._cond:
             self._deadline = time.monotonic() + seconds
-            if self._thread is None:
+            self._generation += 1
+            if self._thread is None or not self._thread.is_alive():
                 self._thread = threading.Thread(target=self._run, name="bh262-watchdog", daemon=True)
                 self._thread.start()
             self._cond.notify()
@@ -639,7 +684,13 @@ class _Watchdog:
     def disarm(self):
         with self._cond:
             self._deadline = None
+            self._generation += 1
             self._cond.notify()
+
+    def expired(self, generation):
+        """Whether the arming `generation` fired is still the last one (no block or disarm came since)."""
+        with self._cond:
+            return generation == self._generation
 
     def close(self):
         with self._cond:
@@ -652,11 +703,18 @@ class _Watchdog:
         while True:
             with self._cond:
                 while not self._closed and (self._deadline is None or time.monotonic() < self._deadline):
-                    self._cond.wait(None if self._deadline is None else self._deadline - time.monotonic())
+                    self._cond.wait(None if self._deadline is None else max(self._deadline - time.monotonic(), 0))
                 if self._closed:
                     return
-                self._deadline = None
-            self._fire()  # outside the condition: the stop takes the port's lock
+                self._deadline, generation = None, self._generation
+            fire = self._fire()
+            if fire is None:  # the hand is gone
+                return
+            try:
+                fire(generation)  # outside the condition: the stop takes the port's lock
+            except Exception:  # noqa: BLE001  the stop never raises a fault; keep watching whatever happens
+                pass
+            del fire
 
 
 def _check_baud(name, baud):
