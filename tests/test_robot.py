@@ -183,3 +183,20 @@ def test_a_frame_that_cannot_be_read_mid_run_is_a_camera_fault_with_a_closed_log
     summary = json.loads(capsys.readouterr().out)
     assert code == 5 and summary["stop_reason"] == "camera_fault" and "cannot be read" in summary["stop_message"]
     assert read_log(tmp_path / "out" / "rosbag").stop["stop_reason"] == "camera_fault"
+
+
+def test_a_hand_that_does_not_answer_at_the_start_is_a_hand_fault_with_a_closed_log(frames, tmp_path, capsys):
+    import json
+
+    from shapegrasp.cli import main
+    from shapegrasp.drivers.emulator import HandEmulator
+    from shapegrasp.recording import read_log
+
+    with HandEmulator(time_scale=0.0) as emu:
+        emu.fault = "silence"  # switched off, or at another baud rate
+        code = main(["run", "--camera", f"folder:{frames}", "--hand", f"bh262:{emu.device}?timeout=0.2", "--point",
+                     "160,150", "--target", "dent:at=30/150/270,depth=10,width=20", "--yes", "--out",
+                     str(tmp_path / "out"), "--json"])
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 5 and summary["stop_reason"] == "hand_fault" and "no prompt from the hand" in summary["stop_message"]
+    assert read_log(tmp_path / "out" / "rosbag").stop["stop_reason"] == "hand_fault"

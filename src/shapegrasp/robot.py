@@ -180,7 +180,6 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
             driver = open_hand(hand)
         try:
             with stop_on_signals(driver):
-                driver.initialize()
                 rotation, spread_deg, method, miss = _alignment(grasp, px_per_mm)
                 record = RunRecord(
                     object={"name": "real object"},
@@ -203,6 +202,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     recorder = Recorder(out, grasp, region.contour, desired, (first.shape[1], first.shape[0]),
                                          30.0, False, record)
                 try:
+                    driver.initialize()
                     if driver.has_wrist:
                         driver.set_yaw(-np.deg2rad(rotation))
                     else:
@@ -225,7 +225,7 @@ def run_at_robot(camera, hand, *, setup=None, point=None, target=None, roi=None,
                     result = ShapingResult(StopReason.INTERRUPTED, "the input ended before the hand was confirmed "
                                            "turned: no confirmation, so the loop did not start (pass --yes, or "
                                            "assume_yes=True, to run without one)", ShapingLog(), grasps=[grasp])
-                except HandFault as exc:  # at the spread or the move to just outside the object
+                except HandFault as exc:  # at the start, the spread or the move to just outside the object
                     result = ShapingResult(StopReason.HAND_FAULT, f"{exc} (before the loop)", ShapingLog(),
                                            grasps=[grasp])
                 else:
