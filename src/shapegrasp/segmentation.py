@@ -47,7 +47,7 @@ DIST_SCALE = 4.0  # most distance-image levels per Lab unit (fewer when the crop
 L_UNIT = 100.0 / 255.0  # OpenCV's 8-bit Lab stores L* * 255 / 100
 MIN_CORE_MATCH = 0.4  # tracking: the object is lost when less of its core than this still matches its colour
 THRESHOLD_DRIFT = 1.5  # tracking: the threshold may change by this factor per frame, at most
-CLIPPED_SHARE = 0.1  # tracking: TrackingClipped when more of the region's outline lies on the motion limit (at the limit: 3%; a finger bar: up to 6%)
+CLIPPED_SHARE = 0.1  # tracking: TrackingClipped when more of the outline lies on the motion limit (3% there, 6% a finger)
 OTSU_RETRIES = 3  # times the near class is split again when the region is too large
 COARSE_PX = 40_000  # crops larger than this are first segmented at a lower resolution (fast path)
 LOW_CHROMA = 6.0  # (CIE a*b* units) below this chroma a pixel has no reliable hue (shading=True)

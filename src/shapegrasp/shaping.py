@@ -446,6 +446,13 @@ class ShapingResult:
     tracking_clipped_frames: int = 0
 
 
+ENDING_ERRORS = {  # the errors that end the loop, with their stop reasons
+    SegmentationError: StopReason.OBJECT_LOST,
+    SimulationUnstable: StopReason.UNSTABLE,
+    HandFault: StopReason.HAND_FAULT,
+    EndOfStream: StopReason.CAMERA_ENDED,
+    CameraError: StopReason.CAMERA_FAULT,
+}
 AREA_RANGE = (0.5, 2.0)  # plausible object area, as a fraction of its initial area
 PROFILE_SAMPLES = 36  # global-error samples in the Jacobian controller's error vector
 
@@ -767,28 +774,14 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
             # seen (or held), and watch it settle
             try:
                 restored = _restore(run, state, _restore_target(config, state, best), click)
-            except HandFault as exc:  # (raised here, the loop's own handlers below are not reached)
-                restored, reason, message = None, StopReason.HAND_FAULT, f"{exc} (going back to the best state)"
-            except CameraError as exc:
-                restored, reason, message = None, StopReason.CAMERA_FAULT, f"{exc} (going back to the best state)"
-            except KeyboardInterrupt:
-                restored, reason, message = None, StopReason.INTERRUPTED, "interrupted by the user (going back to " \
-                                                                          "the best state)"
+            except (*ENDING_ERRORS, KeyboardInterrupt) as exc:  # (here the handlers below are not reached)
+                reason, message = _ending(exc)
+                restored, message = None, f"{message} (going back to the best state)"
             if restored is not None:
                 contour = restored.region.contour
                 message += f" (there, the global error is {restored.global_mse:.1f} px^2)"
-    except SegmentationError as exc:
-        reason, message = StopReason.OBJECT_LOST, str(exc)
-    except SimulationUnstable as exc:
-        reason, message = StopReason.UNSTABLE, str(exc)
-    except HandFault as exc:
-        reason, message = StopReason.HAND_FAULT, str(exc)
-    except EndOfStream as exc:
-        reason, message = StopReason.CAMERA_ENDED, str(exc)
-    except CameraError as exc:
-        reason, message = StopReason.CAMERA_FAULT, str(exc)
-    except KeyboardInterrupt:
-        reason, message = StopReason.INTERRUPTED, "interrupted by the user"
+    except (*ENDING_ERRORS, KeyboardInterrupt) as exc:
+        reason, message = _ending(exc)
     finally:
         try:
             confirmed = hand.stop()
@@ -801,6 +794,13 @@ def shape(camera, hand, grasp, config=LoopConfig(), *, paths=None, initial_conto
         message += f" ({names} held at the end of travel)"
     return ShapingResult(reason, message, log, contour, state.grasps, eg0, best_mse, thresholds, timings,
                          state.clipped_frames)
+
+
+def _ending(exc):
+    """The stop reason and message of an exception that ends the loop (one of ``ENDING_ERRORS``, or Ctrl-C)."""
+    if isinstance(exc, KeyboardInterrupt):
+        return StopReason.INTERRUPTED, "interrupted by the user"
+    return next(reason for kind, reason in ENDING_ERRORS.items() if isinstance(exc, kind)), str(exc)
 
 
 def _regrasp_or_end(run, state, stop, m, best, eg0, regrasp):
@@ -890,7 +890,7 @@ def _watch(run, state, click, phase, min_s, max_s, done=lambda q: True):
             start = t if start is None else start
             state.t = t
             m = state.task.measure(frame, click)
-            if getattr(run.hand, "holds_speed", False):  # a speed lasts until the next command: steer it to the command every frame
+            if getattr(run.hand, "holds_speed", False):  # a speed lasts until the next command: steer it each frame
                 run.hand.move_fingers(state.command)
             hs = run.hand.read()
             q = np.asarray(hs.finger_rad, float)

@@ -307,9 +307,12 @@ class BH262(Hand):
         """:meth:`_command`, under the port lock; :class:`HandFault` if the watchdog has stopped the fingers
         (until :meth:`initialize`)."""
         with self._lock:
-            if self._halted is not None:
-                raise HandFault(self._halted)
+            self._check_halted()
             return self._command(text, timeout)
+
+    def _check_halted(self):
+        if self._halted is not None:
+            raise HandFault(self._halted)
 
     def _command(self, text, timeout=None):
         """Send one supervisory command; return its reply lines (echo and prompt removed).
@@ -599,8 +602,7 @@ class BH262(Hand):
     def _rt_exchange(self, header, control=b""):
         """One control block; returns (HandState, raw SG)."""
         with self._lock:
-            if self._halted is not None:
-                raise HandFault(self._halted)
+            self._check_halted()
             return self._rt_block(header, control)
 
     def _rt_block(self, header, control):
